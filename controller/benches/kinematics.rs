@@ -1,0 +1,96 @@
+//! Criterion benches of the kinematics hot paths on the seed arm: FK, the
+//! Jacobians, one step of each method, one full iteration of the default
+//! method (FK + Jacobian + step), and whole solves.
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use nalgebra::Vector3;
+use rtik::kinematics::{
+    evaluate, evaluate_into, solve, step, ChainState, Evaluation, Method, Model, SolveOptions,
+    StepOptions, Target,
+};
+use std::hint::black_box;
+
+fn benches(c: &mut Criterion) {
+    let arm = Model::seed_arm();
+    let q = arm.ready();
+    let target = Target::Position(Vector3::new(20.0, 20.0, 20.0));
+    let mut state = ChainState::default();
+
+    c.bench_function("fk", |b| {
+        b.iter(|| arm.forward_into(black_box(&q), &mut state))
+    });
+    arm.forward_into(&q, &mut state);
+    c.bench_function("jacobian_position", |b| {
+        b.iter(|| black_box(&state).position_jacobian())
+    });
+    c.bench_function("jacobian_pose", |b| {
+        b.iter(|| black_box(&state).pose_jacobian())
+    });
+
+    let ev = evaluate(&arm, &target, &q);
+    for method in Method::ALL {
+        let opts = StepOptions::with_method(method);
+        c.bench_function(&format!("step_{method}"), |b| {
+            b.iter(|| {
+                let mut qq = q;
+                step(&arm, black_box(&target), black_box(&ev), &mut qq, &opts);
+                qq
+            })
+        });
+    }
+    let pose = Target::pose_of(&arm.tip(&(q * 0.5)));
+    let ev_pose = evaluate(&arm, &pose, &q);
+    c.bench_function("step_lm_pose", |b| {
+        b.iter(|| {
+            let mut qq = q;
+            step(
+                &arm,
+                black_box(&pose),
+                black_box(&ev_pose),
+                &mut qq,
+                &StepOptions::default(),
+            );
+            qq
+        })
+    });
+
+    // One iteration of the default method as the controller runs it:
+    // FK + error, Jacobian and step.
+    let opts = StepOptions::default();
+    let mut ev_buf = Evaluation::default();
+    c.bench_function("iteration_lm_position", |b| {
+        b.iter(|| {
+            let mut qq = q;
+            evaluate_into(&arm, black_box(&target), &qq, &mut ev_buf);
+            step(&arm, &target, &ev_buf, &mut qq, &opts);
+            qq
+        })
+    });
+
+    let start = &q.as_slice()[..arm.dof()];
+    let solve_opts = SolveOptions::default();
+    c.bench_function("solve_lm_position_from_ready", |b| {
+        b.iter(|| solve(&arm, black_box(&target), start, &solve_opts))
+    });
+    c.bench_function("solve_lm_pose_from_ready", |b| {
+        b.iter(|| solve(&arm, black_box(&pose), start, &solve_opts))
+    });
+    let home = [0.0; 8];
+    c.bench_function("solve_lm_position_from_home_singular", |b| {
+        b.iter(|| {
+            solve(
+                &arm,
+                black_box(&Target::Position(Vector3::zeros())),
+                &home,
+                &solve_opts,
+            )
+        })
+    });
+}
+
+criterion_group! {
+    name = kinematics;
+    config = Criterion::default().warm_up_time(std::time::Duration::from_millis(500)).measurement_time(std::time::Duration::from_secs(2));
+    targets = benches
+}
+criterion_main!(kinematics);

@@ -1,0 +1,142 @@
+//! `rtik-controller ik-bench`: the standard IK benchmark protocol (TRAC-IK's):
+//! n random configurations uniform within the limits, FK, solve from the
+//! ready posture; success = error below 1e-5 within a 5 ms budget. Reports
+//! success rate, solve-time percentiles (failures included) and mean
+//! iterations.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::{Duration, Instant};
+
+use rtik::kinematics::{solve, JointVector, Method, Model, SolveOptions, Target};
+use rtik::rng::SplitMix64;
+
+use super::{load_model, parse_method};
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// Number of random targets.
+    #[arg(long, default_value_t = 10_000)]
+    n: usize,
+    /// Seed of the target generator.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    #[arg(long, default_value = "lm", value_parser = parse_method)]
+    method: Method,
+    /// position (3-D) or pose (6-D).
+    #[arg(long, default_value = "position", value_parser = ["position", "pose"])]
+    task: String,
+    #[arg(long)]
+    model: Option<PathBuf>,
+    /// One JSON object on stdout.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Success threshold of the protocol.
+pub const SUCCESS_ERROR: f64 = 1e-5;
+/// Time budget of the protocol.
+pub const BUDGET: Duration = Duration::from_millis(5);
+
+#[derive(Debug)]
+pub struct BenchResult {
+    pub n: usize,
+    pub successes: usize,
+    pub times_us: Vec<f64>,
+    pub iterations: Vec<usize>,
+}
+
+/// Random configuration uniform within the limits.
+pub fn random_configuration(model: &Model, rng: &mut SplitMix64) -> JointVector {
+    let mut q = JointVector::zeros();
+    for i in 0..model.dof() {
+        let (lo, hi) = (model.lower_limits()[i], model.upper_limits()[i]);
+        q[i] = lo + (hi - lo) * rng.next_f64();
+    }
+    q
+}
+
+pub fn bench(model: &Model, n: usize, seed: u64, opts: &SolveOptions, pose: bool) -> BenchResult {
+    let mut rng = SplitMix64::new(seed);
+    let start = model.ready();
+    let start = &start.as_slice()[..model.dof()];
+    let mut res = BenchResult {
+        n,
+        successes: 0,
+        times_us: Vec::with_capacity(n),
+        iterations: Vec::with_capacity(n),
+    };
+    for _ in 0..n {
+        let q = random_configuration(model, &mut rng);
+        let tip = model.tip(&q);
+        let target = if pose {
+            Target::pose_of(&tip)
+        } else {
+            Target::Position(tip.p)
+        };
+        let t0 = Instant::now();
+        let sol = solve(model, &target, start, opts);
+        let dt = t0.elapsed();
+        if sol.error < SUCCESS_ERROR && dt <= BUDGET {
+            res.successes += 1;
+        }
+        res.times_us.push(dt.as_secs_f64() * 1e6);
+        res.iterations.push(sol.iterations);
+    }
+    res
+}
+
+fn percentile(sorted: &[f64], p: f64) -> f64 {
+    if sorted.is_empty() {
+        return f64::NAN;
+    }
+    let rank = ((p / 100.0) * sorted.len() as f64).ceil() as usize;
+    sorted[rank.clamp(1, sorted.len()) - 1]
+}
+
+pub fn run(args: Args) -> Result<ExitCode, String> {
+    if args.n == 0 {
+        return Err("--n must be at least 1".into());
+    }
+    let model = load_model(args.model.as_deref())?;
+    let pose = args.task == "pose";
+    if pose && args.method == Method::Seed {
+        return Err("the seed method solves position targets only; use --task position".into());
+    }
+    let opts = SolveOptions::with_method(args.method);
+    let res = bench(&model, args.n, args.seed, &opts, pose);
+    let mut sorted = res.times_us.clone();
+    sorted.sort_by(f64::total_cmp);
+    let mean = sorted.iter().sum::<f64>() / sorted.len() as f64;
+    let mean_it = res.iterations.iter().sum::<usize>() as f64 / res.n as f64;
+    let rate = res.successes as f64 / res.n as f64;
+    let (p50, p99, max) = (
+        percentile(&sorted, 50.0),
+        percentile(&sorted, 99.0),
+        sorted[sorted.len() - 1],
+    );
+    if args.json {
+        println!(
+            "{}",
+            serde_json::json!({
+                "success_rate": rate, "mean_us": mean, "p50_us": p50, "p99_us": p99, "max_us": max,
+                "mean_iterations": mean_it, "n": res.n, "method": args.method.name(), "task": args.task,
+                "model": model.name, "seed": args.seed,
+            })
+        );
+    } else {
+        println!(
+            "ik-bench: model {}, method {}, task {}, n {}, seed {}, start ready",
+            model.name, args.method, args.task, res.n, args.seed
+        );
+        println!(
+            "  success {:.2}% (error < {:e} within {} ms)",
+            rate * 100.0,
+            SUCCESS_ERROR,
+            BUDGET.as_millis()
+        );
+        println!("  solve time (us): mean {mean:.2}  p50 {p50:.2}  p99 {p99:.2}  max {max:.2}");
+        println!("  mean iterations {mean_it:.2}");
+    }
+    Ok(ExitCode::SUCCESS)
+}

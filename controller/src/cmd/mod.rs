@@ -1,0 +1,72 @@
+//! The controller binary's subcommands. Each parses its arguments, calls the
+//! pure library, and prints.
+
+pub mod bench;
+pub mod solve;
+pub mod table1;
+
+use std::path::Path;
+
+use rtik::kinematics::{JointVector, Method, Model, Solution};
+
+/// `--model FILE`, or the built-in seed arm.
+pub fn load_model(path: Option<&Path>) -> Result<Model, String> {
+    match path {
+        None => Ok(Model::seed_arm()),
+        Some(p) => Model::from_toml_file(p).map_err(|e| e.to_string()),
+    }
+}
+
+/// `--from home|ready|Q1,...,Qn` (radians).
+pub fn parse_start(model: &Model, from: &str) -> Result<Vec<f64>, String> {
+    let q: JointVector = match from {
+        "home" => model.home(),
+        "ready" => model.ready(),
+        list => {
+            let values: Result<Vec<f64>, _> =
+                list.split(',').map(|s| s.trim().parse::<f64>()).collect();
+            let values = values.map_err(|e| {
+                format!("--from {list}: {e}; expected home, ready, or {} comma-separated joint values in radians", model.dof())
+            })?;
+            if values.len() != model.dof() {
+                return Err(format!(
+                    "--from {list}: {} values given, the model `{}` has {} joints",
+                    values.len(),
+                    model.name,
+                    model.dof()
+                ));
+            }
+            return Ok(values);
+        }
+    };
+    Ok(q.as_slice()[..model.dof()].to_vec())
+}
+
+pub fn parse_method(s: &str) -> Result<Method, String> {
+    s.parse()
+}
+
+/// A solution as the JSON object of `solve --json`.
+pub fn solution_json(model: &Model, target: [f64; 3], sol: &Solution) -> serde_json::Value {
+    let finite_or_null = |x: f64| {
+        if x.is_finite() {
+            serde_json::json!(x)
+        } else {
+            serde_json::Value::Null
+        }
+    };
+    let mut obj = serde_json::json!({
+        "target": target.iter().map(|&x| finite_or_null(x)).collect::<Vec<_>>(),
+        "status": sol.status.name(),
+        "q": sol.q.as_slice()[..model.dof()].to_vec(),
+        "tip": [sol.tip.p.x, sol.tip.p.y, sol.tip.p.z],
+        "error": finite_or_null(sol.error),
+        "iterations": sol.iterations,
+    });
+    if let rtik::kinematics::Status::Invalid(reason) = sol.status {
+        obj["reason"] = serde_json::json!(reason.to_string());
+        obj["q"] = serde_json::Value::Null;
+        obj["tip"] = serde_json::Value::Null;
+    }
+    obj
+}

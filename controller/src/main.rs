@@ -1,0 +1,47 @@
+//! `rtik-controller`: the rtik controller binary.
+//!
+//! Subcommands: `solve` (IK for given targets), `ik-bench` (the standard IK
+//! benchmark protocol), `table1` (the seed paper's experiment).
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+mod cmd;
+
+#[derive(Parser)]
+#[command(
+    name = "rtik-controller",
+    version,
+    about = "rtik: real-time inverse-kinematics controller"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Solve IK for one target (X Y Z) or a file of targets.
+    Solve(cmd::solve::Args),
+    /// The standard IK benchmark: random reachable targets, solve from ready.
+    IkBench(cmd::bench::Args),
+    /// The seed paper's Table I: 13 runs from home, ours beside the paper's.
+    Table1(cmd::table1::Args),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Solve(a) => cmd::solve::run(a),
+        Command::IkBench(a) => cmd::bench::run(a),
+        Command::Table1(a) => cmd::table1::run(a),
+    };
+    match result {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("rtik-controller: error: {e}");
+            ExitCode::from(2)
+        }
+    }
+}

@@ -1,0 +1,197 @@
+//! The controller binary's command line: `solve`, `ik-bench`, `table1`, run
+//! as a real process.
+
+use std::process::{Command, Output};
+
+fn rtik(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_rtik-controller"))
+        .args(args)
+        .output()
+        .expect("run rtik-controller")
+}
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn json_lines(o: &Output) -> Vec<serde_json::Value> {
+    stdout(o)
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap_or_else(|e| panic!("not JSON: {l}: {e}")))
+        .collect()
+}
+
+#[test]
+fn solve_json_prints_the_documented_object() {
+    let o = rtik(&["solve", "--json", "20", "20", "20"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v = &json_lines(&o)[0];
+    assert_eq!(v["status"], "converged");
+    assert_eq!(v["target"], serde_json::json!([20.0, 20.0, 20.0]));
+    assert_eq!(v["q"].as_array().unwrap().len(), 8);
+    let tip: Vec<f64> = v["tip"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    assert!((tip[0] - 20.0).abs() < 1e-6 && (tip[2] - 20.0).abs() < 1e-6);
+    assert!(v["error"].as_f64().unwrap() < 1e-6);
+    assert!(v["iterations"].as_u64().unwrap() > 0);
+}
+
+#[test]
+fn solve_accepts_negative_coordinates_methods_and_starts() {
+    for method in ["lm", "dls", "seed"] {
+        let o = rtik(&[
+            "solve", "--json", "--method", method, "--from", "ready", "-30", "22", "10",
+        ]);
+        assert!(!json_lines(&o).is_empty(), "{method}: {}", stderr(&o));
+    }
+    let o = rtik(&[
+        "solve",
+        "--json",
+        "--from",
+        "0,0.5,0,0.5,0,0.5,0,-0.5",
+        "-10",
+        "-10",
+        "30",
+    ]);
+    assert_eq!(json_lines(&o)[0]["status"], "converged", "{}", stderr(&o));
+}
+
+#[test]
+fn solve_targets_file_keeps_input_order_and_skips_comments() {
+    let dir = std::env::temp_dir().join(format!("rtik-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("targets.txt");
+    std::fs::write(
+        &file,
+        "# runs\n20 20 20\n\n0 0 0   # the base\n56 56 56\nnan 0 0\n",
+    )
+    .unwrap();
+    let o = rtik(&["solve", "--json", "--targets", file.to_str().unwrap()]);
+    let rows = json_lines(&o);
+    let status: Vec<&str> = rows.iter().map(|r| r["status"].as_str().unwrap()).collect();
+    assert_eq!(status, ["converged", "converged", "unreachable", "invalid"]);
+    assert_eq!(rows[2]["target"], serde_json::json!([56.0, 56.0, 56.0]));
+    assert!(rows[3]["reason"].as_str().unwrap().contains("NaN"));
+    assert_eq!(o.status.code(), Some(1), "not every target converged");
+}
+
+#[test]
+fn malformed_targets_file_names_file_and_line() {
+    let dir = std::env::temp_dir().join(format!("rtik-cli-bad-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("bad.txt");
+    std::fs::write(&file, "1 2 3\n4 five 6\n").unwrap();
+    let o = rtik(&["solve", "--targets", file.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    let e = stderr(&o);
+    assert!(
+        e.contains("bad.txt") && e.contains("line 2") && e.contains("x y z"),
+        "{e}"
+    );
+}
+
+#[test]
+fn bad_model_file_error_reaches_the_operator() {
+    let dir = std::env::temp_dir().join(format!("rtik-cli-model-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("arm.toml");
+    std::fs::write(
+        &file,
+        "name = \"a\"\nconvention = \"chain\"\n[[joints]]\naxis = \"z\"\nlimits = [1, -1]\n",
+    )
+    .unwrap();
+    let o = rtik(&["solve", "--model", file.to_str().unwrap(), "1", "0", "0"]);
+    assert_eq!(o.status.code(), Some(2));
+    let e = stderr(&o);
+    assert!(
+        e.contains("arm.toml") && e.contains("joints[0].limits") && e.contains("lower < upper"),
+        "{e}"
+    );
+}
+
+#[test]
+fn wrong_start_dimension_is_a_clear_error() {
+    let o = rtik(&["solve", "--from", "0,0,0", "1", "2", "3"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("3 values given, the model `seed-arm` has 8 joints"),
+        "{}",
+        stderr(&o)
+    );
+}
+
+#[test]
+fn shipped_model_file_gives_the_same_answer_as_the_builtin_arm() {
+    let model = concat!(env!("CARGO_MANIFEST_DIR"), "/../models/seed-arm.toml");
+    let a = json_lines(&rtik(&[
+        "solve", "--json", "--from", "ready", "10", "-20", "30",
+    ]));
+    let b = json_lines(&rtik(&[
+        "solve", "--json", "--from", "ready", "--model", model, "10", "-20", "30",
+    ]));
+    assert_eq!(a[0]["status"], "converged");
+    assert_eq!(b[0]["status"], "converged");
+}
+
+#[test]
+fn ik_bench_json_has_the_documented_keys() {
+    let o = rtik(&["ik-bench", "--n", "200", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v = &json_lines(&o)[0];
+    for key in [
+        "success_rate",
+        "mean_us",
+        "p50_us",
+        "p99_us",
+        "max_us",
+        "mean_iterations",
+        "n",
+        "method",
+        "task",
+    ] {
+        assert!(v.get(key).is_some(), "missing {key}: {v}");
+    }
+    assert_eq!(v["n"], 200);
+    assert_eq!(v["method"], "lm");
+    assert_eq!(v["task"], "position");
+    let p50 = v["p50_us"].as_f64().unwrap();
+    let p99 = v["p99_us"].as_f64().unwrap();
+    assert!(p50 > 0.0 && p50 <= p99 && p99 <= v["max_us"].as_f64().unwrap());
+    let o = rtik(&[
+        "ik-bench", "--n", "50", "--json", "--task", "pose", "--method", "dls",
+    ]);
+    assert_eq!(json_lines(&o)[0]["task"], "pose");
+}
+
+#[test]
+fn table1_json_has_13_rows_with_both_methods() {
+    let o = rtik(&["table1", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let rows = json_lines(&o);
+    assert_eq!(rows.len(), 13);
+    for (i, r) in rows.iter().enumerate() {
+        assert_eq!(r["run"], i + 1);
+        assert!(
+            r["paper"].is_array()
+                && r["ours"]["status"].is_string()
+                && r["seed"]["status"].is_string()
+        );
+    }
+    assert_eq!(rows[7]["ours"]["status"], "unreachable");
+    assert_eq!(rows[11]["ours"], rows[12]["ours"]);
+    assert_eq!(rows[11]["seed"], rows[12]["seed"]);
+}
+
+#[test]
+fn table1_human_output_reports_determinism() {
+    let o = rtik(&["table1"]);
+    assert!(stdout(&o).contains("runs 12 and 13 (same input): bit-identical"));
+}

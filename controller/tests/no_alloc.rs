@@ -1,0 +1,130 @@
+//! No heap allocation in FK, Jacobians, a step of any method, or a whole
+//! solve: a counting global allocator watches this thread while they run.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+use nalgebra::{Quaternion, Vector3};
+use rtik::kinematics::{
+    evaluate, smallest_singular_value, solve, step, ChainState, JointVector, Method, Model,
+    NullSpace, Objective, SolveOptions, StepOptions, Target,
+};
+
+struct Counting;
+
+thread_local! {
+    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
+}
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCATIONS.with(|c| c.set(c.get() + 1));
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        ALLOCATIONS.with(|c| c.set(c.get() + 1));
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn allocations_during(f: impl FnOnce()) -> usize {
+    let before = ALLOCATIONS.with(|c| c.get());
+    f();
+    ALLOCATIONS.with(|c| c.get()) - before
+}
+
+fn targets() -> Vec<Target> {
+    vec![
+        Target::Position(Vector3::new(20.0, 20.0, 20.0)),
+        Target::Position(Vector3::new(0.0, 0.0, 0.0)), // singular from home: restarts
+        Target::Position(Vector3::new(56.0, 56.0, 56.0)), // unreachable
+        Target::Position(Vector3::new(f64::NAN, 0.0, 0.0)), // invalid
+        Target::Pose {
+            position: Vector3::new(10.0, -30.0, 20.0),
+            orientation: Quaternion::new(0.8, 0.0, 0.6, 0.0),
+        },
+    ]
+}
+
+#[test]
+fn the_allocator_counts() {
+    assert!(allocations_during(|| drop(std::hint::black_box(vec![1u8; 64]))) >= 1);
+}
+
+#[test]
+fn fk_and_jacobians_do_not_allocate() {
+    let arm = Model::seed_arm();
+    let q = arm.ready();
+    let mut state = ChainState::default();
+    let n = allocations_during(|| {
+        for _ in 0..1000 {
+            arm.forward_into(std::hint::black_box(&q), &mut state);
+            std::hint::black_box(state.position_jacobian());
+            std::hint::black_box(state.pose_jacobian());
+            std::hint::black_box(arm.tip(&q));
+        }
+    });
+    assert_eq!(n, 0);
+}
+
+#[test]
+fn a_step_of_every_method_does_not_allocate() {
+    let arm = Model::seed_arm();
+    let mut variants: Vec<StepOptions> = Method::ALL
+        .iter()
+        .map(|&m| StepOptions::with_method(m))
+        .collect();
+    variants.push(StepOptions {
+        null_space: Some(NullSpace {
+            objective: Objective::RestPosture(arm.ready()),
+            gain: 0.1,
+        }),
+        max_joint_step: Some(JointVector::repeat(0.01)),
+        ..StepOptions::default()
+    });
+    let targets = targets();
+    let n = allocations_during(|| {
+        for opts in &variants {
+            for t in &targets {
+                if opts.method == Method::Seed && !matches!(t, Target::Position(_)) {
+                    continue;
+                }
+                let mut q = arm.ready();
+                for _ in 0..50 {
+                    let ev = evaluate(&arm, t, &q);
+                    std::hint::black_box(smallest_singular_value(&ev, t));
+                    step(&arm, t, &ev, &mut q, opts);
+                }
+            }
+        }
+    });
+    assert_eq!(n, 0);
+}
+
+#[test]
+fn a_whole_solve_does_not_allocate() {
+    let arm = Model::seed_arm();
+    let home = [0.0; 8];
+    let targets = targets();
+    let mut seed = SolveOptions::with_method(Method::Seed);
+    seed.seed_substeps = 500;
+    let all = [
+        SolveOptions::default(),
+        SolveOptions::with_method(Method::Dls),
+        seed,
+    ];
+    let n = allocations_during(|| {
+        for opts in &all {
+            for t in &targets {
+                std::hint::black_box(solve(&arm, t, &home, opts));
+            }
+        }
+    });
+    assert_eq!(n, 0);
+}
