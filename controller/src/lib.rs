@@ -7,6 +7,7 @@
 // Kinematics reads best with explicit joint indices.
 #![allow(clippy::needless_range_loop)]
 
+pub mod control;
 pub mod kinematics;
 pub mod rng;
 pub mod table1;

@@ -1,2 +1,381 @@
-//! rtik's wire contract: the payloads and service names every process
-//! shares. Filled in with the controller process (issue 3).
+//! rtik's wire contract: the payloads, service names and QoS every process
+//! uses to talk to the controller over iceoryx2 shared memory.
+//!
+//! Three publish-subscribe services per controller instance (default
+//! instance `rtik`):
+//!
+//! | service | payload | publisher | rate |
+//! |---|---|---|---|
+//! | `<instance>/target` | [`Target`] | clients | as they like |
+//! | `<instance>/command` | [`JointCommand`] | the controller (one) | every tick |
+//! | `<instance>/status` | [`Status`] | the controller (one) | ~10 Hz and on every state change |
+//!
+//! Every payload is `#[repr(C)]`, fixed size, pointer-free, starts with a
+//! layout version ([`LAYOUT_VERSION`]) and has an explicit iceoryx2 type name,
+//! so C, C++ and Python processes can match it (`docs/protocol.md`). Open the
+//! services only through [`open_target_service`], [`open_command_service`]
+//! and [`open_status_service`], so every process asks for the same QoS.
+//!
+//! ```
+//! use rtik_shared_types::{Target, Task, LAYOUT_VERSION};
+//! let t = Target::position(7, 123, [20.0, 20.0, 20.0]);
+//! assert_eq!(t.layout_version, LAYOUT_VERSION);
+//! assert_eq!(t.task, Task::Position as u32);
+//! ```
+
+use iceoryx2::prelude::*;
+
+mod services;
+pub use services::*;
+
+/// Version of the byte layout of every payload below. A receiver refuses a
+/// payload whose version differs.
+pub const LAYOUT_VERSION: u32 = 1;
+
+/// Joint slots in [`JointCommand`]: the controller's model has at most this
+/// many joints; `joint_count` says how many are used.
+pub const MAX_JOINTS: usize = 16;
+
+/// Bytes of [`Status::model_name`] (UTF-8, NUL-padded).
+pub const MODEL_NAME_LEN: usize = 32;
+
+/// What a [`Target`] asks for.
+#[repr(u32)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Task {
+    /// Tip position only; `orientation` is ignored.
+    Position = 0,
+    /// Tip position and orientation.
+    Pose = 1,
+}
+
+impl Task {
+    pub fn from_u32(v: u32) -> Option<Task> {
+        match v {
+            0 => Some(Task::Position),
+            1 => Some(Task::Pose),
+            _ => None,
+        }
+    }
+}
+
+/// An end-effector target, sent by a client.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
+#[type_name("rtik::Target")]
+pub struct Target {
+    /// Must equal [`LAYOUT_VERSION`].
+    pub layout_version: u32,
+    /// A [`Task`] value.
+    pub task: u32,
+    /// The sender's sequence number; echoed in every command that serves it.
+    pub sequence: u64,
+    /// `CLOCK_MONOTONIC` at send time, nanoseconds (the intended send time
+    /// for a load generator).
+    pub send_time_ns: u64,
+    /// Tip position in the model's base frame and length unit.
+    pub position: [f64; 3],
+    /// Unit quaternion `(w, x, y, z)`; used for [`Task::Pose`].
+    pub orientation: [f64; 4],
+    /// Largest Cartesian tip speed toward this target, length units per
+    /// second; `0` means the controller's configured speed.
+    pub max_speed: f64,
+}
+
+impl Target {
+    pub fn position(sequence: u64, send_time_ns: u64, position: [f64; 3]) -> Target {
+        Target {
+            layout_version: LAYOUT_VERSION,
+            task: Task::Position as u32,
+            sequence,
+            send_time_ns,
+            position,
+            orientation: [1.0, 0.0, 0.0, 0.0],
+            max_speed: 0.0,
+        }
+    }
+
+    pub fn pose(
+        sequence: u64,
+        send_time_ns: u64,
+        position: [f64; 3],
+        orientation: [f64; 4],
+    ) -> Target {
+        Target {
+            task: Task::Pose as u32,
+            orientation,
+            ..Target::position(sequence, send_time_ns, position)
+        }
+    }
+}
+
+/// What the controller is doing, in [`JointCommand::state`] and
+/// [`Status::state`].
+#[repr(u32)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ControllerState {
+    /// No target yet: holding the start posture.
+    Holding = 0,
+    /// Moving along the path to the current target.
+    Tracking = 1,
+    /// At the target (task error below tolerance), holding.
+    Converged = 2,
+    /// The target is out of reach: holding at the nearest point reached.
+    Unreachable = 3,
+    /// Shutting down: the last command and status.
+    Stopped = 4,
+}
+
+impl ControllerState {
+    pub fn from_u32(v: u32) -> Option<ControllerState> {
+        Some(match v {
+            0 => ControllerState::Holding,
+            1 => ControllerState::Tracking,
+            2 => ControllerState::Converged,
+            3 => ControllerState::Unreachable,
+            4 => ControllerState::Stopped,
+            _ => return None,
+        })
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            ControllerState::Holding => "holding",
+            ControllerState::Tracking => "tracking",
+            ControllerState::Converged => "converged",
+            ControllerState::Unreachable => "unreachable",
+            ControllerState::Stopped => "stopped",
+        }
+    }
+}
+
+/// Why the controller refused a target, in [`Status::last_reject_reason`].
+#[repr(u32)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RejectReason {
+    None = 0,
+    /// `layout_version` is not [`LAYOUT_VERSION`].
+    LayoutVersion = 1,
+    /// `task` is not a [`Task`] value.
+    UnknownTask = 2,
+    /// A NaN or infinite number.
+    NonFinite = 3,
+    /// A pose target whose quaternion is not unit (within 1e-6).
+    NonUnitQuaternion = 4,
+    /// A coordinate beyond any sensible workspace (|x| > 1e9).
+    OutOfRange = 5,
+    /// `max_speed` negative.
+    BadSpeed = 6,
+}
+
+impl RejectReason {
+    pub fn from_u32(v: u32) -> Option<RejectReason> {
+        Some(match v {
+            0 => RejectReason::None,
+            1 => RejectReason::LayoutVersion,
+            2 => RejectReason::UnknownTask,
+            3 => RejectReason::NonFinite,
+            4 => RejectReason::NonUnitQuaternion,
+            5 => RejectReason::OutOfRange,
+            6 => RejectReason::BadSpeed,
+            _ => return None,
+        })
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            RejectReason::None => "none",
+            RejectReason::LayoutVersion => "layout_version",
+            RejectReason::UnknownTask => "unknown_task",
+            RejectReason::NonFinite => "non_finite",
+            RejectReason::NonUnitQuaternion => "non_unit_quaternion",
+            RejectReason::OutOfRange => "out_of_range",
+            RejectReason::BadSpeed => "bad_speed",
+        }
+    }
+}
+
+/// The joint command of one tick, published by the controller every tick.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
+#[type_name("rtik::JointCommand")]
+pub struct JointCommand {
+    pub layout_version: u32,
+    /// A [`ControllerState`] value.
+    pub state: u32,
+    /// Tick number, from 0, one per period (skipped ticks after an overrun
+    /// are not numbered).
+    pub tick: u64,
+    /// The tick's absolute deadline on `CLOCK_MONOTONIC`, ns.
+    pub deadline_ns: u64,
+    /// `CLOCK_MONOTONIC` just before publishing, ns.
+    pub publish_ns: u64,
+    /// Sequence number of the target this command serves (0: none yet).
+    pub target_sequence: u64,
+    /// That target's `send_time_ns`.
+    pub target_send_ns: u64,
+    /// Joints used in `q` and `qdot`.
+    pub joint_count: u32,
+    pub reserved: u32,
+    /// Joint positions, radians (or length units for prismatic joints).
+    pub q: [f64; MAX_JOINTS],
+    /// Joint velocities over the last tick, per second.
+    pub qdot: [f64; MAX_JOINTS],
+    /// Error to the current target (position, or position and radians).
+    pub task_error: f64,
+    /// Smallest singular value of the task Jacobian at `q`.
+    pub sigma_min: f64,
+    /// Tip position at `q`.
+    pub tip: [f64; 3],
+}
+
+impl Default for JointCommand {
+    fn default() -> Self {
+        JointCommand {
+            layout_version: LAYOUT_VERSION,
+            state: ControllerState::Holding as u32,
+            tick: 0,
+            deadline_ns: 0,
+            publish_ns: 0,
+            target_sequence: 0,
+            target_send_ns: 0,
+            joint_count: 0,
+            reserved: 0,
+            q: [0.0; MAX_JOINTS],
+            qdot: [0.0; MAX_JOINTS],
+            task_error: 0.0,
+            sigma_min: 0.0,
+            tip: [0.0; 3],
+        }
+    }
+}
+
+/// Four percentiles of a latency histogram, ns.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, ZeroCopySend)]
+#[type_name("rtik::Percentiles")]
+pub struct Percentiles {
+    pub p50_ns: u64,
+    pub p99_ns: u64,
+    pub p999_ns: u64,
+    pub max_ns: u64,
+}
+
+/// The controller's health, ~10 Hz and on every state change.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
+#[type_name("rtik::Status")]
+pub struct Status {
+    pub layout_version: u32,
+    /// A [`ControllerState`] value.
+    pub state: u32,
+    /// The controller's process id.
+    pub pid: u32,
+    /// Joints of the model.
+    pub joint_count: u32,
+    /// Status message number, from 0.
+    pub sequence: u64,
+    /// `CLOCK_MONOTONIC` when written, ns.
+    pub time_ns: u64,
+    /// Configured loop rate, Hz.
+    pub rate_hz: f64,
+    /// Ticks run.
+    pub ticks: u64,
+    /// Ticks whose work ran past the next deadline.
+    pub overruns: u64,
+    /// Targets taken from the target service (valid or not).
+    pub targets_received: u64,
+    /// Targets refused (see `last_reject_reason`).
+    pub targets_rejected: u64,
+    /// Targets replaced by a newer one before a tick could serve them.
+    pub targets_superseded: u64,
+    /// A [`RejectReason`] value: why the last refused target was refused.
+    pub last_reject_reason: u32,
+    /// 1 when no valid target has come for longer than the configured stale
+    /// time (the controller keeps holding; it never moves on its own).
+    pub stale: u32,
+    /// Sequence number of the target being served (0: none).
+    pub target_sequence: u64,
+    /// Wake-up lateness (wake time minus deadline) since start.
+    pub lateness: Percentiles,
+    /// Wake-up lateness over the last status interval.
+    pub lateness_interval: Percentiles,
+    /// Tick compute time (wake to publish) since start.
+    pub compute: Percentiles,
+    /// Tick compute time over the last status interval.
+    pub compute_interval: Percentiles,
+    /// Heap allocations on the loop thread by rtik's own code since start
+    /// (0 is the guarantee).
+    pub loop_allocations: u64,
+    /// Heap allocations on the loop thread inside iceoryx2 calls since start
+    /// (iceoryx2 0.10 allocates once per loaned sample; see README).
+    pub transport_allocations: u64,
+    /// Time since the last valid target, ns (`u64::MAX` before the first).
+    pub target_age_ns: u64,
+    /// The model's name, UTF-8, NUL-padded.
+    pub model_name: [u8; MODEL_NAME_LEN],
+}
+
+impl Default for Status {
+    fn default() -> Self {
+        Status {
+            layout_version: LAYOUT_VERSION,
+            state: ControllerState::Holding as u32,
+            pid: 0,
+            joint_count: 0,
+            sequence: 0,
+            time_ns: 0,
+            rate_hz: 0.0,
+            ticks: 0,
+            overruns: 0,
+            targets_received: 0,
+            targets_rejected: 0,
+            targets_superseded: 0,
+            last_reject_reason: RejectReason::None as u32,
+            stale: 0,
+            target_sequence: 0,
+            lateness: Percentiles::default(),
+            lateness_interval: Percentiles::default(),
+            compute: Percentiles::default(),
+            compute_interval: Percentiles::default(),
+            loop_allocations: 0,
+            transport_allocations: 0,
+            target_age_ns: u64::MAX,
+            model_name: [0; MODEL_NAME_LEN],
+        }
+    }
+}
+
+impl Status {
+    /// The model name as text.
+    pub fn model(&self) -> &str {
+        let end = self
+            .model_name
+            .iter()
+            .position(|&b| b == 0)
+            .unwrap_or(MODEL_NAME_LEN);
+        std::str::from_utf8(&self.model_name[..end]).unwrap_or("?")
+    }
+
+    /// Writes `name` into `model_name`, truncated at a character boundary.
+    pub fn set_model(&mut self, name: &str) {
+        self.model_name = [0; MODEL_NAME_LEN];
+        let mut end = name.len().min(MODEL_NAME_LEN);
+        while !name.is_char_boundary(end) {
+            end -= 1;
+        }
+        self.model_name[..end].copy_from_slice(&name.as_bytes()[..end]);
+    }
+}
+
+/// `CLOCK_MONOTONIC` now, ns: the clock every timestamp in the payloads uses.
+pub fn monotonic_ns() -> u64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: clock_gettime writes the timespec we pass; CLOCK_MONOTONIC
+    // always exists on Linux.
+    unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
+    ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
+}

@@ -82,25 +82,25 @@ pub fn rotation_log(r: &Matrix3<f64>) -> Vector3<f64> {
     let s = v.norm(); // sin(angle)
     let c = (r.trace() - 1.0) * 0.5; // cos(angle)
     let angle = s.atan2(c);
-    if s > 1e-9 {
-        return v * (angle / s);
+    if c >= 0.0 || s > 1e-3 {
+        // v = sin(angle) axis; for angle ~ 0, v ~ angle axis.
+        return if s > 0.0 { v * (angle / s) } else { v };
     }
-    if c > 0.0 {
-        // angle ~ 0: v = sin(angle) axis ~ angle axis.
-        return v;
-    }
-    // angle ~ pi: the axis is the dominant column of (R + I) / 2 = axis axis^T.
-    let b = (r + Matrix3::identity()) * 0.5;
-    let (mut k, mut best) = (0, b[(0, 0)]);
+    // Near pi, sin(angle) is too small to divide by: the axis comes from
+    // the symmetric part, (R + R^T) / 2 = c I + (1 - c) a a^T.
+    let sym = (r + r.transpose()) * 0.5;
+    let m = (sym - Matrix3::identity() * c) / (1.0 - c);
+    let (mut k, mut best) = (0, m[(0, 0)]);
     for i in 1..3 {
-        if b[(i, i)] > best {
+        if m[(i, i)] > best {
             k = i;
-            best = b[(i, i)];
+            best = m[(i, i)];
         }
     }
-    let mut axis: Vector3<f64> = b.column(k).into();
+    let mut axis: Vector3<f64> = m.column(k).into();
+    axis /= best.sqrt();
     axis /= axis.norm();
-    // Keep the sign consistent with the (tiny) skew part when it has one.
+    // Keep the sign given by the (small) skew part.
     if axis.dot(&v) < 0.0 {
         axis = -axis;
     }
@@ -146,10 +146,21 @@ mod tests {
     #[test]
     fn rotation_log_inverts_rodrigues_across_angles() {
         let axis = Vector3::new(1.0, -2.0, 0.5).normalize();
-        for &angle in &[0.0, 1e-12, 1e-7, 0.3, 1.5, 3.0, std::f64::consts::PI - 1e-9] {
+        for &angle in &[
+            0.0,
+            1e-12,
+            1e-7,
+            0.3,
+            1.5,
+            3.0,
+            3.1405,
+            std::f64::consts::PI - 1e-5,
+            std::f64::consts::PI - 1e-9,
+            std::f64::consts::PI,
+        ] {
             let r = rotation_matrix(&axis, angle);
             let w = rotation_log(&r);
-            assert!((w - axis * angle).norm() < 1e-9, "angle {angle}: {w:?}");
+            assert!((w - axis * angle).norm() < 1e-12, "angle {angle}: {w:?}");
         }
     }
 

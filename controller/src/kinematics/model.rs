@@ -549,6 +549,20 @@ impl Model {
         self.reach
     }
 
+    /// `p` if it lies within the reach bound of the base origin, else its
+    /// projection on the reach sphere; and whether it was projected (then
+    /// `p` is certainly out of reach).
+    pub fn reach_projection(&self, p: &Vector3<f64>) -> (Vector3<f64>, bool) {
+        let base = self.base().p;
+        let d = p - base;
+        let n = d.norm();
+        if n > self.reach {
+            (base + d * (self.reach / n), true)
+        } else {
+            (*p, false)
+        }
+    }
+
     /// Clamps `q` into the joint limits (and zeroes entries past `dof`).
     pub fn clamp(&self, q: &mut JointVector) {
         for i in 0..MAX_JOINTS {

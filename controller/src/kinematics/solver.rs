@@ -883,13 +883,7 @@ fn solve_iterative(
     // sphere: the problem stays a small-residual one, where Gauss-Newton
     // methods converge, and for a ball-shaped workspace (the seed arm) the
     // projection's nearest point is the target's.
-    let goal = if bound > 0.0 {
-        let base = model.base().p;
-        let d = target.position() - base;
-        base + d * (model.reach() / d.norm())
-    } else {
-        target.position()
-    };
+    let (goal, _) = model.reach_projection(&target.position());
     let eval = |q: &JointVector, out: &mut Evaluation| {
         evaluate_with(model, &goal, rotation.as_ref(), q, out)
     };

@@ -1,0 +1,431 @@
+//! The controller's per-tick decision, pure and allocation-free.
+
+use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+use rtik_shared_types::{
+    ControllerState, JointCommand, RejectReason, Status, Target as WireTarget, Task,
+    LAYOUT_VERSION, MAX_JOINTS as WIRE_MAX_JOINTS,
+};
+
+use super::path::Path;
+use crate::kinematics::{
+    evaluate_into, smallest_singular_value, step, validate_target, Evaluation, InvalidInput,
+    JointVector, Method, Model, NullSpace, Objective, StepOptions, Target, MAX_JOINTS,
+};
+
+const _: () = assert!(
+    MAX_JOINTS == WIRE_MAX_JOINTS,
+    "wire and model joint capacity agree"
+);
+
+/// A coordinate beyond this is refused as absurd, whatever the model.
+pub const ABSURD_COORDINATE: f64 = 1e9;
+
+/// The control law's settings.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CoreConfig {
+    /// Loop period, ns.
+    pub period_ns: u64,
+    /// The IK step (method and its parameters).
+    pub step: StepOptions,
+    /// IK iterations per tick at most.
+    pub iterations_per_tick: usize,
+    /// Converged when the task error is below this.
+    pub tolerance: f64,
+    /// Largest Cartesian tip speed toward a new target, length units / s.
+    pub cartesian_speed: f64,
+    /// Length units one radian of tip rotation counts as, when pacing a pose
+    /// path.
+    pub rotation_scale: f64,
+    /// Joint velocity limit, rad/s (or length/s), for joints whose model
+    /// gives none; the model's own limit applies where it is lower.
+    pub joint_velocity: f64,
+    /// Status says "stale" when no valid target came for this long, ns.
+    pub stale_after_ns: u64,
+    /// Ticks at the path's end without progress before the target is
+    /// declared unreachable.
+    pub settle_ticks: u64,
+    /// Gain of the null-space pull toward the model's ready posture while
+    /// tracking (0: off). It steers the arm out of singular postures such
+    /// as home without disturbing the task.
+    pub null_space_gain: f64,
+}
+
+impl Default for CoreConfig {
+    fn default() -> Self {
+        CoreConfig {
+            period_ns: 1_000_000,
+            step: StepOptions::with_method(Method::Lm),
+            iterations_per_tick: 4,
+            tolerance: 1e-6,
+            cartesian_speed: 100.0,
+            rotation_scale: 20.0,
+            joint_velocity: std::f64::consts::PI,
+            stale_after_ns: 1_000_000_000,
+            settle_ticks: 200,
+            null_space_gain: 0.02,
+        }
+    }
+}
+
+/// One tick as the scheduler hands it over.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Tick {
+    pub tick: u64,
+    pub deadline_ns: u64,
+}
+
+/// Target bookkeeping.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Counters {
+    pub received: u64,
+    pub rejected: u64,
+    pub superseded: u64,
+    pub last_reject_reason: Option<RejectReason>,
+}
+
+#[derive(Clone, Copy, Debug)]
+struct Pending {
+    sequence: u64,
+    send_ns: u64,
+    target: Target,
+    speed: f64,
+}
+
+#[derive(Clone, Copy, Debug)]
+struct Active {
+    sequence: u64,
+    send_ns: u64,
+    /// What the client asked for.
+    target: Target,
+    /// Where the arm goes: the target, or its projection into reach.
+    goal: Target,
+    beyond_reach: bool,
+    path: Path,
+    best_error: f64,
+    no_progress: u64,
+}
+
+/// Checks a target from the wire and turns it into a kinematic target and
+/// its speed cap (0: none).
+pub fn validate_wire_target(t: &WireTarget) -> Result<(Target, f64), RejectReason> {
+    if t.layout_version != LAYOUT_VERSION {
+        return Err(RejectReason::LayoutVersion);
+    }
+    let task = Task::from_u32(t.task).ok_or(RejectReason::UnknownTask)?;
+    if !t.max_speed.is_finite() {
+        return Err(RejectReason::NonFinite);
+    }
+    if t.max_speed < 0.0 {
+        return Err(RejectReason::BadSpeed);
+    }
+    let position = Vector3::from(t.position);
+    let [w, x, y, z] = t.orientation;
+    let target = match task {
+        Task::Position => Target::Position(position),
+        Task::Pose => Target::Pose {
+            position,
+            orientation: Quaternion::new(w, x, y, z),
+        },
+    };
+    match validate_target(&target) {
+        Err(InvalidInput::NonUnitQuaternion) => return Err(RejectReason::NonUnitQuaternion),
+        Err(_) => return Err(RejectReason::NonFinite),
+        Ok(()) => {}
+    }
+    if t.position.iter().any(|c| c.abs() > ABSURD_COORDINATE) {
+        return Err(RejectReason::OutOfRange);
+    }
+    Ok((target, t.max_speed))
+}
+
+/// The controller's state between ticks.
+pub struct ControlCore {
+    model: Model,
+    cfg: CoreConfig,
+    rest: JointVector,
+    max_step: JointVector,
+    q: JointVector,
+    q_prev: JointVector,
+    state: ControllerState,
+    pending: Option<Pending>,
+    active: Option<Active>,
+    counters: Counters,
+    last_valid_ns: Option<u64>,
+    ev: Evaluation,
+    command: JointCommand,
+}
+
+impl ControlCore {
+    /// A core holding `start` (clamped into the limits).
+    pub fn new(model: Model, cfg: CoreConfig, start: JointVector) -> ControlCore {
+        let mut q = start;
+        model.clamp(&mut q);
+        let period_s = cfg.period_ns as f64 * 1e-9;
+        let mut max_step = JointVector::zeros();
+        for i in 0..model.dof() {
+            max_step[i] = model.velocity_limits()[i].min(cfg.joint_velocity) * period_s;
+        }
+        let rest = model.ready();
+        let mut core = ControlCore {
+            model,
+            cfg,
+            rest,
+            max_step,
+            q,
+            q_prev: q,
+            state: ControllerState::Holding,
+            pending: None,
+            active: None,
+            counters: Counters::default(),
+            last_valid_ns: None,
+            ev: Evaluation::default(),
+            command: JointCommand::default(),
+        };
+        core.fill_command(&Tick {
+            tick: 0,
+            deadline_ns: 0,
+        });
+        core
+    }
+
+    pub fn config(&self) -> &CoreConfig {
+        &self.cfg
+    }
+
+    pub fn model(&self) -> &Model {
+        &self.model
+    }
+
+    pub fn state(&self) -> ControllerState {
+        self.state
+    }
+
+    pub fn q(&self) -> &JointVector {
+        &self.q
+    }
+
+    pub fn counters(&self) -> Counters {
+        self.counters
+    }
+
+    /// The command of the last tick.
+    pub fn command(&self) -> &JointCommand {
+        &self.command
+    }
+
+    pub fn command_mut(&mut self) -> &mut JointCommand {
+        &mut self.command
+    }
+
+    /// The newest target taken this tick; `superseded` older ones came
+    /// with it and are dropped unseen. An invalid target is rejected with a
+    /// reason and the last valid one keeps being served.
+    pub fn offer(
+        &mut self,
+        t: &WireTarget,
+        superseded: u64,
+        now_ns: u64,
+    ) -> Result<(), RejectReason> {
+        self.counters.received += 1 + superseded;
+        self.counters.superseded += superseded;
+        match validate_wire_target(t) {
+            Ok((target, speed)) => {
+                if self.pending.is_some() {
+                    self.counters.superseded += 1;
+                }
+                self.pending = Some(Pending {
+                    sequence: t.sequence,
+                    send_ns: t.send_time_ns,
+                    target,
+                    speed,
+                });
+                self.last_valid_ns = Some(now_ns);
+                Ok(())
+            }
+            Err(reason) => {
+                self.counters.rejected += 1;
+                self.counters.last_reject_reason = Some(reason);
+                Err(reason)
+            }
+        }
+    }
+
+    /// Runs one tick; returns whether the state changed.
+    pub fn tick(&mut self, t: &Tick) -> bool {
+        let before = self.state;
+        self.q_prev = self.q;
+        if let Some(p) = self.pending.take() {
+            self.start(p, t.deadline_ns);
+        }
+        if self.state == ControllerState::Tracking {
+            self.advance(t);
+        }
+        self.fill_command(t);
+        before != self.state
+    }
+
+    /// Marks the controller stopped (the final command and status say so).
+    pub fn stop(&mut self) {
+        self.state = ControllerState::Stopped;
+        self.command.state = ControllerState::Stopped as u32;
+        self.command.qdot = [0.0; MAX_JOINTS];
+    }
+
+    fn start(&mut self, p: Pending, now_ns: u64) {
+        let tip = self.model.tip(&self.q);
+        let (goal_position, beyond_reach) = self.model.reach_projection(&p.target.position());
+        let current_rotation = UnitQuaternion::from_matrix(&tip.r);
+        let (goal, to_rotation) = match p.target {
+            Target::Position(_) => (Target::Position(goal_position), current_rotation),
+            Target::Pose { orientation, .. } => (
+                Target::Pose {
+                    position: goal_position,
+                    orientation,
+                },
+                UnitQuaternion::from_quaternion(orientation),
+            ),
+        };
+        let speed = if p.speed > 0.0 {
+            p.speed.min(self.cfg.cartesian_speed)
+        } else {
+            self.cfg.cartesian_speed
+        };
+        let path = Path::new(
+            tip.p,
+            goal_position,
+            current_rotation,
+            to_rotation,
+            speed,
+            self.cfg.rotation_scale,
+            now_ns,
+        );
+        self.active = Some(Active {
+            sequence: p.sequence,
+            send_ns: p.send_ns,
+            target: p.target,
+            goal,
+            beyond_reach,
+            path,
+            best_error: f64::INFINITY,
+            no_progress: 0,
+        });
+        self.state = ControllerState::Tracking;
+    }
+
+    fn advance(&mut self, t: &Tick) {
+        let Some(mut a) = self.active else {
+            return;
+        };
+        let s = a.path.progress(t.deadline_ns);
+        let waypoint = match a.goal {
+            Target::Position(_) => Target::Position(a.path.position_at(s)),
+            Target::Pose { .. } => Target::Pose {
+                position: a.path.position_at(s),
+                orientation: *a.path.rotation_at(s).quaternion(),
+            },
+        };
+        let opts = StepOptions {
+            max_joint_step: Some(self.max_step),
+            // Only along the path: at its end the task alone settles, and a
+            // pull toward the ready posture would fight a stretched arm.
+            null_space: (self.cfg.null_space_gain > 0.0 && s < 1.0).then_some(NullSpace {
+                objective: Objective::RestPosture(self.rest),
+                gain: self.cfg.null_space_gain,
+            }),
+            ..self.cfg.step
+        };
+        let q0 = self.q;
+        for _ in 0..self.cfg.iterations_per_tick {
+            evaluate_into(&self.model, &waypoint, &self.q, &mut self.ev);
+            if self.ev.error <= 0.5 * self.cfg.tolerance {
+                break;
+            }
+            step(&self.model, &waypoint, &self.ev, &mut self.q, &opts);
+        }
+        // The velocity limit holds for the tick as a whole.
+        let mut ratio: f64 = 1.0;
+        for i in 0..self.model.dof() {
+            ratio = ratio.max((self.q[i] - q0[i]).abs() / self.max_step[i]);
+        }
+        if ratio > 1.0 {
+            for i in 0..self.model.dof() {
+                self.q[i] = q0[i] + (self.q[i] - q0[i]) / ratio;
+            }
+        }
+        if s >= 1.0 {
+            evaluate_into(&self.model, &a.goal, &self.q, &mut self.ev);
+            let error = self.ev.error;
+            if error <= self.cfg.tolerance {
+                self.state = if a.beyond_reach {
+                    ControllerState::Unreachable
+                } else {
+                    ControllerState::Converged
+                };
+            } else if error < a.best_error * (1.0 - 1e-9) {
+                a.best_error = error;
+                a.no_progress = 0;
+            } else {
+                a.no_progress += 1;
+                if a.no_progress >= self.cfg.settle_ticks {
+                    self.state = ControllerState::Unreachable;
+                }
+            }
+        }
+        self.active = Some(a);
+    }
+
+    fn fill_command(&mut self, t: &Tick) {
+        let n = self.model.dof();
+        let period_s = self.cfg.period_ns as f64 * 1e-9;
+        let c = &mut self.command;
+        c.state = self.state as u32;
+        c.tick = t.tick;
+        c.deadline_ns = t.deadline_ns;
+        c.joint_count = n as u32;
+        for i in 0..MAX_JOINTS {
+            c.q[i] = if i < n { self.q[i] } else { 0.0 };
+            c.qdot[i] = if i < n {
+                (self.q[i] - self.q_prev[i]) / period_s
+            } else {
+                0.0
+            };
+        }
+        let target = match &self.active {
+            Some(a) => {
+                c.target_sequence = a.sequence;
+                c.target_send_ns = a.send_ns;
+                a.target
+            }
+            None => Target::Position(self.model.tip_position(&self.q)),
+        };
+        evaluate_into(&self.model, &target, &self.q, &mut self.ev);
+        c.task_error = if self.active.is_some() {
+            self.ev.error
+        } else {
+            0.0
+        };
+        c.sigma_min = smallest_singular_value(&self.ev, &target);
+        let tip = self.ev.chain.tip.p;
+        c.tip = [tip.x, tip.y, tip.z];
+    }
+
+    /// Fills the parts of a [`Status`] the core knows.
+    pub fn fill_status(&self, s: &mut Status, now_ns: u64) {
+        s.state = self.state as u32;
+        s.joint_count = self.model.dof() as u32;
+        s.targets_received = self.counters.received;
+        s.targets_rejected = self.counters.rejected;
+        s.targets_superseded = self.counters.superseded;
+        s.last_reject_reason = self
+            .counters
+            .last_reject_reason
+            .unwrap_or(RejectReason::None) as u32;
+        s.target_sequence = self.active.map(|a| a.sequence).unwrap_or(0);
+        s.target_age_ns = self
+            .last_valid_ns
+            .map(|t| now_ns.saturating_sub(t))
+            .unwrap_or(u64::MAX);
+        s.stale =
+            u32::from(self.last_valid_ns.is_some() && s.target_age_ns > self.cfg.stale_after_ns);
+    }
+}

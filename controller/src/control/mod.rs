@@ -1,0 +1,32 @@
+//! The control law as a pure step: `(state, newest target, tick) -> command`.
+//!
+//! Nothing here touches shared memory, the clock or the heap: the shell
+//! ([`crate::runtime`]) reads targets, takes the time, sleeps and publishes;
+//! this module decides. So overrun handling, rejection, superseding, holding
+//! and path progress are tested deterministically, without sleeping.
+//!
+//! ```
+//! use rtik::control::{ControlCore, CoreConfig, Tick};
+//! use rtik::kinematics::Model;
+//! use rtik_shared_types::{ControllerState, Target};
+//!
+//! let arm = Model::seed_arm();
+//! let start = arm.ready();
+//! let mut core = ControlCore::new(arm, CoreConfig::default(), start);
+//! core.offer(&Target::position(1, 0, [20.0, 20.0, 20.0]), 0, 0);
+//! let period = core.config().period_ns;
+//! for k in 0..5000 {
+//!     core.tick(&Tick { tick: k, deadline_ns: k * period });
+//! }
+//! assert_eq!(core.command().state, ControllerState::Converged as u32);
+//! ```
+
+mod core;
+mod path;
+mod schedule;
+mod stats;
+
+pub use self::core::{validate_wire_target, ControlCore, CoreConfig, Counters, Tick};
+pub use path::Path;
+pub use schedule::{Schedule, WakeUp};
+pub use stats::{LatencyStats, Recorder};

@@ -1,0 +1,104 @@
+//! Wake-up lateness and compute-time histograms of the loop (HdrHistogram),
+//! since start and over the last status interval. Created with fixed bounds
+//! so recording never allocates.
+
+use hdrhistogram::Histogram;
+use rtik_shared_types::Percentiles;
+
+/// Largest value recorded, ns (longer values are clamped to it).
+pub const MAX_RECORDED_NS: u64 = 10_000_000_000;
+
+/// One quantity, since start and since the last interval reset.
+pub struct Recorder {
+    total: Histogram<u64>,
+    interval: Histogram<u64>,
+}
+
+impl Recorder {
+    pub fn new() -> Recorder {
+        let make = || {
+            let mut h = Histogram::<u64>::new_with_bounds(1, MAX_RECORDED_NS, 3)
+                .expect("valid histogram bounds");
+            h.auto(false);
+            h
+        };
+        Recorder {
+            total: make(),
+            interval: make(),
+        }
+    }
+
+    #[inline]
+    pub fn record(&mut self, ns: u64) {
+        let v = ns.clamp(1, MAX_RECORDED_NS);
+        // In bounds by construction: these cannot fail.
+        let _ = self.total.record(v);
+        let _ = self.interval.record(v);
+    }
+
+    pub fn total(&self) -> Percentiles {
+        percentiles(&self.total)
+    }
+
+    /// The interval's percentiles; starts a new interval.
+    pub fn take_interval(&mut self) -> Percentiles {
+        let p = percentiles(&self.interval);
+        self.interval.reset();
+        p
+    }
+
+    pub fn histogram(&self) -> &Histogram<u64> {
+        &self.total
+    }
+}
+
+impl Default for Recorder {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+fn percentiles(h: &Histogram<u64>) -> Percentiles {
+    if h.is_empty() {
+        return Percentiles::default();
+    }
+    Percentiles {
+        p50_ns: h.value_at_quantile(0.5),
+        p99_ns: h.value_at_quantile(0.99),
+        p999_ns: h.value_at_quantile(0.999),
+        max_ns: h.max(),
+    }
+}
+
+/// The loop's two latency quantities.
+#[derive(Default)]
+pub struct LatencyStats {
+    /// Wake time minus deadline.
+    pub lateness: Recorder,
+    /// Wake to publish.
+    pub compute: Recorder,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn percentiles_and_intervals() {
+        let mut r = Recorder::new();
+        for v in 1..=1000u64 {
+            r.record(v * 1000);
+        }
+        let p = r.take_interval();
+        assert!((p.p50_ns as f64 - 500_000.0).abs() < 1_000.0, "{p:?}");
+        assert!(p.max_ns >= 999_000);
+        assert_eq!(
+            r.take_interval(),
+            Percentiles::default(),
+            "interval restarts"
+        );
+        assert_eq!(r.total().max_ns, p.max_ns, "total keeps everything");
+        r.record(u64::MAX);
+        assert!(r.total().max_ns >= MAX_RECORDED_NS, "clamped, not lost");
+    }
+}

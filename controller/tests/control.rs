@@ -1,0 +1,297 @@
+//! The control law as a pure step, driven tick by tick with a simulated
+//! clock: holding, tracking, convergence, rejection, superseding,
+//! unreachable targets, limits, staleness and determinism. No shared memory,
+//! no sleeping.
+
+use nalgebra::Vector3;
+use rtik::control::{ControlCore, CoreConfig, Tick};
+use rtik::kinematics::{JointVector, Model};
+use rtik_shared_types::{ControllerState, RejectReason, Status, Target, LAYOUT_VERSION};
+
+const PERIOD: u64 = 1_000_000; // 1 kHz
+
+fn core_at(start: JointVector) -> ControlCore {
+    ControlCore::new(Model::seed_arm(), CoreConfig::default(), start)
+}
+
+/// Runs ticks `from..to`, checking the invariants every tick; returns the
+/// number of the tick at which the state first became `until` (if any).
+fn run(core: &mut ControlCore, from: u64, to: u64, until: Option<ControllerState>) -> Option<u64> {
+    let arm = Model::seed_arm();
+    let vmax = CoreConfig::default().joint_velocity;
+    for k in from..to {
+        core.tick(&Tick {
+            tick: k,
+            deadline_ns: k * PERIOD,
+        });
+        let c = core.command();
+        assert_eq!(c.tick, k);
+        assert_eq!(c.joint_count, 8);
+        for i in 0..8 {
+            assert!(c.q[i].is_finite() && c.qdot[i].is_finite(), "tick {k}: NaN");
+            assert!(
+                c.q[i] >= arm.lower_limits()[i] && c.q[i] <= arm.upper_limits()[i],
+                "tick {k}: joint {i} out of limits"
+            );
+            assert!(
+                c.qdot[i].abs() <= vmax * (1.0 + 1e-9),
+                "tick {k}: joint {i} at {} rad/s",
+                c.qdot[i]
+            );
+        }
+        if let Some(s) = until {
+            if c.state == s as u32 {
+                return Some(k);
+            }
+        }
+    }
+    None
+}
+
+fn state(core: &ControlCore) -> ControllerState {
+    ControllerState::from_u32(core.command().state).unwrap()
+}
+
+#[test]
+fn before_the_first_target_it_holds_the_start_posture() {
+    let start = Model::seed_ready();
+    let mut core = core_at(start);
+    run(&mut core, 0, 1000, None);
+    assert_eq!(state(&core), ControllerState::Holding);
+    assert_eq!(core.q(), &start);
+    assert!(core.command().qdot.iter().all(|&v| v == 0.0));
+    assert_eq!(core.command().target_sequence, 0);
+}
+
+#[test]
+fn a_reachable_target_converges_and_then_the_arm_holds_still() {
+    let mut core = core_at(Model::seed_ready());
+    core.offer(&Target::position(5, 0, [20.0, 20.0, 20.0]), 0, 0)
+        .unwrap();
+    let at = run(&mut core, 0, 20_000, Some(ControllerState::Converged)).expect("converges");
+    let c = *core.command();
+    assert_eq!(c.target_sequence, 5);
+    assert!(c.task_error < 1e-6, "{}", c.task_error);
+    assert!((Vector3::from(c.tip) - Vector3::new(20.0, 20.0, 20.0)).norm() < 1e-6);
+    // It never moves on its own: thousands of ticks later, bit-identical q.
+    let q = *core.q();
+    run(&mut core, at + 1, at + 3000, None);
+    assert_eq!(core.q(), &q);
+    assert_eq!(state(&core), ControllerState::Converged);
+    assert!(core.command().qdot.iter().all(|&v| v == 0.0));
+}
+
+#[test]
+fn the_tip_follows_the_straight_path_at_the_configured_speed() {
+    let arm = Model::seed_arm();
+    let ready = arm.ready();
+    let from = arm.tip_position(&ready);
+    let to = Vector3::new(10.0, -30.0, 25.0);
+    let cfg = CoreConfig {
+        cartesian_speed: 20.0,
+        ..CoreConfig::default()
+    };
+    let mut core = ControlCore::new(arm, cfg, ready);
+    core.offer(&Target::position(1, 0, to.into()), 0, 0)
+        .unwrap();
+    let length = (to - from).norm();
+    let duration_ticks = (length / 20.0 * 1000.0) as u64;
+    let dir = (to - from) / length;
+    for k in 0..duration_ticks {
+        core.tick(&Tick {
+            tick: k,
+            deadline_ns: k * PERIOD,
+        });
+        let tip = Vector3::from(core.command().tip);
+        let along = (tip - from).dot(&dir);
+        let off_line = ((tip - from) - dir * along).norm();
+        let expected = 20.0 * k as f64 / 1000.0;
+        assert!(off_line < 0.05, "tick {k}: {off_line} off the line");
+        assert!(
+            (along - expected).abs() < 0.1,
+            "tick {k}: {along} along, expected {expected}"
+        );
+    }
+}
+
+#[test]
+fn from_the_singular_home_posture_targets_still_converge() {
+    for t in [
+        [0.0, 0.0, 0.0],
+        [40.0, 13.0, 0.0],
+        [0.0, 6.0, 32.0],
+        [-50.0, 22.0, 5.0],
+    ] {
+        let mut core = core_at(JointVector::zeros());
+        core.offer(&Target::position(1, 0, t), 0, 0).unwrap();
+        assert!(
+            run(&mut core, 0, 60_000, Some(ControllerState::Converged)).is_some(),
+            "target {t:?}: {:?}, error {}",
+            state(&core),
+            core.command().task_error
+        );
+    }
+}
+
+#[test]
+fn an_unreachable_target_ends_at_the_nearest_point_and_holds() {
+    let mut core = core_at(Model::seed_ready());
+    let t = Vector3::new(56.0, 56.0, 56.0);
+    core.offer(&Target::position(9, 0, t.into()), 0, 0).unwrap();
+    let at = run(&mut core, 0, 60_000, Some(ControllerState::Unreachable))
+        .expect("reported unreachable");
+    let c = *core.command();
+    let nearest = t * (56.0 / t.norm());
+    assert!(
+        (Vector3::from(c.tip) - nearest).norm() < 1e-3,
+        "{:?}",
+        c.tip
+    );
+    assert!((c.task_error - (t.norm() - 56.0)).abs() < 1e-3);
+    let q = *core.q();
+    run(&mut core, at + 1, at + 1000, None);
+    assert_eq!(core.q(), &q, "holds");
+}
+
+#[test]
+fn invalid_targets_are_rejected_with_a_reason_and_the_last_valid_one_is_kept() {
+    let mut core = core_at(Model::seed_ready());
+    core.offer(&Target::position(1, 0, [20.0, 20.0, 20.0]), 0, 0)
+        .unwrap();
+    run(&mut core, 0, 10, None);
+    let mut bad_version = Target::position(2, 0, [0.0, 0.0, 0.0]);
+    bad_version.layout_version = LAYOUT_VERSION + 1;
+    let mut bad_task = Target::position(3, 0, [0.0, 0.0, 0.0]);
+    bad_task.task = 7;
+    let mut bad_speed = Target::position(4, 0, [1.0, 1.0, 1.0]);
+    bad_speed.max_speed = -1.0;
+    let cases = [
+        (
+            Target::position(5, 0, [f64::NAN, 0.0, 0.0]),
+            RejectReason::NonFinite,
+        ),
+        (
+            Target::position(6, 0, [0.0, f64::INFINITY, 0.0]),
+            RejectReason::NonFinite,
+        ),
+        (
+            Target::pose(7, 0, [1.0, 2.0, 3.0], [1.0, 1.0, 0.0, 0.0]),
+            RejectReason::NonUnitQuaternion,
+        ),
+        (
+            Target::pose(8, 0, [1.0, 2.0, 3.0], [f64::NAN, 0.0, 0.0, 0.0]),
+            RejectReason::NonFinite,
+        ),
+        (
+            Target::position(9, 0, [1e300, 0.0, 0.0]),
+            RejectReason::OutOfRange,
+        ),
+        (bad_version, RejectReason::LayoutVersion),
+        (bad_task, RejectReason::UnknownTask),
+        (bad_speed, RejectReason::BadSpeed),
+    ];
+    for (i, (t, why)) in cases.iter().enumerate() {
+        assert_eq!(core.offer(t, 0, 0), Err(*why));
+        assert_eq!(core.counters().last_reject_reason, Some(*why));
+        assert_eq!(core.counters().rejected, i as u64 + 1);
+        run(&mut core, 10 + i as u64 * 10, 20 + i as u64 * 10, None);
+        assert_eq!(
+            core.command().target_sequence,
+            1,
+            "still serving the last valid target"
+        );
+    }
+    assert!(run(&mut core, 200, 20_000, Some(ControllerState::Converged)).is_some());
+}
+
+#[test]
+fn newer_targets_supersede_older_ones() {
+    let mut core = core_at(Model::seed_ready());
+    // three came in one tick: the shell hands over the newest and the count
+    core.offer(&Target::position(3, 0, [10.0, 10.0, 10.0]), 2, 0)
+        .unwrap();
+    // another before the tick ran
+    core.offer(&Target::position(4, 0, [15.0, 10.0, 10.0]), 0, 0)
+        .unwrap();
+    let c = core.counters();
+    assert_eq!((c.received, c.superseded, c.rejected), (4, 3, 0));
+    run(&mut core, 0, 1, None);
+    assert_eq!(core.command().target_sequence, 4);
+}
+
+#[test]
+fn a_pose_target_converges_in_position_and_orientation() {
+    let arm = Model::seed_arm();
+    let mut q = arm.ready();
+    q[0] = 0.4;
+    q[2] = -0.3;
+    q[5] = 0.5;
+    let want = arm.tip(&q);
+    let quat = nalgebra::UnitQuaternion::from_matrix(&want.r);
+    let mut core = core_at(Model::seed_ready());
+    let t = Target::pose(1, 0, want.p.into(), [quat.w, quat.i, quat.j, quat.k]);
+    core.offer(&t, 0, 0).unwrap();
+    assert!(run(&mut core, 0, 60_000, Some(ControllerState::Converged)).is_some());
+    let got = arm.tip(core.q());
+    assert!((got.p - want.p).norm() < 1e-6 && (got.r - want.r).norm() < 1e-6);
+}
+
+#[test]
+fn status_says_stale_after_the_configured_silence_and_the_arm_keeps_holding() {
+    let mut core = core_at(Model::seed_ready());
+    let mut s = Status::default();
+    core.fill_status(&mut s, 0);
+    assert_eq!(s.stale, 0, "no target yet is not stale");
+    assert_eq!(s.target_age_ns, u64::MAX);
+    core.offer(&Target::position(1, 0, [20.0, 20.0, 20.0]), 0, 0)
+        .unwrap();
+    let at = run(&mut core, 0, 20_000, Some(ControllerState::Converged)).unwrap();
+    let q = *core.q();
+    let later = (at + 2000) * PERIOD;
+    run(&mut core, at + 1, at + 2000, None);
+    core.fill_status(&mut s, later);
+    assert_eq!(s.stale, 1);
+    assert_eq!(s.target_age_ns, later);
+    assert_eq!(core.q(), &q);
+}
+
+#[test]
+fn identical_inputs_give_identical_command_streams() {
+    let mut a = core_at(JointVector::zeros());
+    let mut b = core_at(JointVector::zeros());
+    for core in [&mut a, &mut b] {
+        core.offer(&Target::position(1, 0, [-30.0, 22.0, 42.0]), 0, 0)
+            .unwrap();
+    }
+    for k in 0..3000 {
+        a.tick(&Tick {
+            tick: k,
+            deadline_ns: k * PERIOD,
+        });
+        b.tick(&Tick {
+            tick: k,
+            deadline_ns: k * PERIOD,
+        });
+        assert_eq!(a.command(), b.command());
+        if k == 1500 {
+            a.offer(&Target::position(2, 0, [0.0, 6.0, 32.0]), 0, 0)
+                .unwrap();
+            b.offer(&Target::position(2, 0, [0.0, 6.0, 32.0]), 0, 0)
+                .unwrap();
+        }
+    }
+}
+
+#[test]
+fn a_new_target_while_tracking_starts_a_new_path_from_where_the_tip_is() {
+    let mut core = core_at(Model::seed_ready());
+    core.offer(&Target::position(1, 0, [20.0, 20.0, 20.0]), 0, 0)
+        .unwrap();
+    run(&mut core, 0, 100, None);
+    assert_eq!(state(&core), ControllerState::Tracking);
+    core.offer(&Target::position(2, 0, [-20.0, 10.0, 30.0]), 0, 0)
+        .unwrap();
+    assert!(run(&mut core, 100, 30_000, Some(ControllerState::Converged)).is_some());
+    assert_eq!(core.command().target_sequence, 2);
+    assert!((Vector3::from(core.command().tip) - Vector3::new(-20.0, 10.0, 30.0)).norm() < 1e-6);
+}

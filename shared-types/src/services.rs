@@ -1,0 +1,225 @@
+//! Service names and the one builder per service that every process uses,
+//! so all ask for the same QoS (QoS given when opening are minimums; safe
+//! overflow must match).
+
+use iceoryx2::prelude::*;
+use iceoryx2::service::builder::publish_subscribe::{
+    PublishSubscribeCreateError, PublishSubscribeOpenError, PublishSubscribeOpenOrCreateError,
+};
+use iceoryx2::service::port_factory::publish_subscribe::PortFactory;
+
+use crate::{JointCommand, Status, Target};
+
+/// The instance prefix when none is given.
+pub const DEFAULT_INSTANCE: &str = "rtik";
+
+/// The iceoryx2 version every process must use (services refuse others).
+pub const ICEORYX2_VERSION: &str = "0.10.0";
+
+pub type TargetService = PortFactory<ipc::Service, Target, ()>;
+pub type CommandService = PortFactory<ipc::Service, JointCommand, ()>;
+pub type StatusService = PortFactory<ipc::Service, Status, ()>;
+
+/// The QoS of one service.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Qos {
+    pub max_publishers: usize,
+    pub max_subscribers: usize,
+    pub max_nodes: usize,
+    /// Samples a subscriber can hold unread before the oldest is overwritten.
+    pub subscriber_buffer: usize,
+    /// Samples a late subscriber receives on connecting.
+    pub history: usize,
+}
+
+/// Targets: a few clients may publish (a driver, a fault injector); the
+/// controller drains the buffer every tick and serves the newest.
+pub const TARGET_QOS: Qos = Qos {
+    max_publishers: 4,
+    max_subscribers: 4,
+    max_nodes: 16,
+    subscriber_buffer: 64,
+    history: 0,
+};
+
+/// Commands: one publisher (the controller: a second one is refused), every
+/// tick. The buffer lets a client miss ~250 ticks of polling without losing
+/// a command.
+pub const COMMAND_QOS: Qos = Qos {
+    max_publishers: 1,
+    max_subscribers: 8,
+    max_nodes: 16,
+    subscriber_buffer: 256,
+    history: 0,
+};
+
+/// Status: one publisher; a late subscriber gets the last status at once.
+pub const STATUS_QOS: Qos = Qos {
+    max_publishers: 1,
+    max_subscribers: 8,
+    max_nodes: 16,
+    subscriber_buffer: 16,
+    history: 1,
+};
+
+/// Why a service could not be opened: says which, and what to do.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum ServiceError {
+    /// The instance name cannot be part of a service name.
+    BadInstance { instance: String },
+    /// iceoryx2 refused to open or create the service.
+    Open {
+        service: String,
+        error: PublishSubscribeOpenOrCreateError,
+    },
+}
+
+impl std::fmt::Display for ServiceError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            ServiceError::BadInstance { instance } => write!(
+                f,
+                "instance name `{instance}`: use letters, digits, `-`, `_` or `.` (1 to 64 characters)"
+            ),
+            ServiceError::Open { service, error } => {
+                let what = advice(error);
+                write!(f, "cannot open iceoryx2 service `{service}`: {what} ({error:?})")
+            }
+        }
+    }
+}
+
+impl std::error::Error for ServiceError {}
+
+fn advice(e: &PublishSubscribeOpenOrCreateError) -> &'static str {
+    use PublishSubscribeOpenError as O;
+    match e {
+        PublishSubscribeOpenOrCreateError::PublishSubscribeOpenError(o) => match o {
+            O::IncompatibleTypes => {
+                "it carries another payload type or layout version: a process built from another rtik version (or another program) uses this instance; use the same rtik version or another --instance"
+            }
+            O::VersionMismatch => {
+                "it was made by another iceoryx2 version: every process must use iceoryx2 0.10.0"
+            }
+            O::InsufficientPermissions => {
+                "it belongs to another user: run as the user who started the controller"
+            }
+            O::IncompatibleOverflowBehavior
+            | O::IncompatibleMessagingPattern
+            | O::DoesNotSupportRequestedMinBufferSize
+            | O::DoesNotSupportRequestedMinHistorySize
+            | O::DoesNotSupportRequestedMinSubscriberBorrowedSamples
+            | O::DoesNotSupportRequestedAmountOfPublishers
+            | O::DoesNotSupportRequestedAmountOfSubscribers
+            | O::DoesNotSupportRequestedAmountOfNodes => {
+                "it exists with other QoS: a process not built on rtik-shared-types made it; stop it or use another --instance"
+            }
+            O::ExceedsMaxNumberOfNodes => {
+                "too many processes use it; if some died, their resources are cleaned when a new node starts: retry"
+            }
+            O::ServiceInCorruptedState | O::IsMarkedForDestruction | O::HangsInCreation => {
+                "it is being created or removed, or was left half-made by a crash: retry in a moment"
+            }
+            _ => "see the iceoryx2 error",
+        },
+        PublishSubscribeOpenOrCreateError::PublishSubscribeCreateError(c) => match c {
+            PublishSubscribeCreateError::InsufficientPermissions => {
+                "no permission to create it: check /dev/shm and /tmp/iceoryx2"
+            }
+            _ => "creation failed: retry; if it persists, check /dev/shm space",
+        },
+        PublishSubscribeOpenOrCreateError::SystemInFlux => {
+            "services are being created and removed concurrently: retry"
+        }
+    }
+}
+
+/// Checks an instance name.
+pub fn check_instance(instance: &str) -> Result<(), ServiceError> {
+    let ok = !instance.is_empty()
+        && instance.len() <= 64
+        && instance
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || matches!(c, '-' | '_' | '.'));
+    if ok {
+        Ok(())
+    } else {
+        Err(ServiceError::BadInstance {
+            instance: instance.to_string(),
+        })
+    }
+}
+
+/// `<instance>/target`.
+pub fn target_service_name(instance: &str) -> String {
+    format!("{instance}/target")
+}
+
+/// `<instance>/command`.
+pub fn command_service_name(instance: &str) -> String {
+    format!("{instance}/command")
+}
+
+/// `<instance>/status`.
+pub fn status_service_name(instance: &str) -> String {
+    format!("{instance}/status")
+}
+
+macro_rules! open_service {
+    ($node:expr, $name:expr, $payload:ty, $qos:expr) => {{
+        let name = $name;
+        let service_name: ServiceName =
+            name.as_str()
+                .try_into()
+                .map_err(|_| ServiceError::BadInstance {
+                    instance: name.clone(),
+                })?;
+        let q = $qos;
+        $node
+            .service_builder(&service_name)
+            .publish_subscribe::<$payload>()
+            .max_publishers(q.max_publishers)
+            .max_subscribers(q.max_subscribers)
+            .max_nodes(q.max_nodes)
+            .subscriber_max_buffer_size(q.subscriber_buffer)
+            .history_size(q.history)
+            .enable_safe_overflow(true)
+            .open_or_create()
+            .map_err(|error| ServiceError::Open {
+                service: name.clone(),
+                error,
+            })
+    }};
+}
+
+/// Opens (or creates) `<instance>/target`.
+pub fn open_target_service(
+    node: &Node<ipc::Service>,
+    instance: &str,
+) -> Result<TargetService, ServiceError> {
+    check_instance(instance)?;
+    open_service!(node, target_service_name(instance), Target, TARGET_QOS)
+}
+
+/// Opens (or creates) `<instance>/command`.
+pub fn open_command_service(
+    node: &Node<ipc::Service>,
+    instance: &str,
+) -> Result<CommandService, ServiceError> {
+    check_instance(instance)?;
+    open_service!(
+        node,
+        command_service_name(instance),
+        JointCommand,
+        COMMAND_QOS
+    )
+}
+
+/// Opens (or creates) `<instance>/status`.
+pub fn open_status_service(
+    node: &Node<ipc::Service>,
+    instance: &str,
+) -> Result<StatusService, ServiceError> {
+    check_instance(instance)?;
+    open_service!(node, status_service_name(instance), Status, STATUS_QOS)
+}
