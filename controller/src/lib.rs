@@ -1,13 +1,18 @@
 //! rtik: a real-time inverse-kinematics controller.
 //!
-//! The library holds the pure parts the controller binary is built from:
-//! [`kinematics`] (models, FK, Jacobians, IK solvers) and [`table1`] (the
-//! seed paper's experiment).
+//! The library holds what the controller binary is built from: the pure
+//! parts, [`kinematics`] (models, FK, Jacobians, IK solvers), [`control`]
+//! (the per-tick control law) and [`table1`] (the seed paper's experiment);
+//! and the thin shell, [`runtime`] (the pinned loop thread over iceoryx2),
+//! [`config`] and [`alloc_count`].
 
 // Kinematics reads best with explicit joint indices.
 #![allow(clippy::needless_range_loop)]
 
+pub mod alloc_count;
+pub mod config;
 pub mod control;
 pub mod kinematics;
 pub mod rng;
+pub mod runtime;
 pub mod table1;

@@ -1,13 +1,18 @@
 //! `rtik-controller`: the rtik controller binary.
 //!
-//! Subcommands: `solve` (IK for given targets), `ik-bench` (the standard IK
-//! benchmark protocol), `table1` (the seed paper's experiment).
+//! Subcommands: `run` (the default: the real-time controller process),
+//! `solve` (IK for given targets), `ik-bench` (the standard IK benchmark
+//! protocol), `table1` (the seed paper's experiment).
 
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
 mod cmd;
+
+/// Counts heap allocations on the loop thread (reported in Status).
+#[global_allocator]
+static ALLOCATOR: rtik::alloc_count::CountingAllocator = rtik::alloc_count::CountingAllocator;
 
 #[derive(Parser)]
 #[command(
@@ -17,11 +22,13 @@ mod cmd;
 )]
 struct Cli {
     #[command(subcommand)]
-    command: Command,
+    command: Option<Command>,
 }
 
 #[derive(Subcommand)]
 enum Command {
+    /// Run the controller: a fixed-rate IK loop serving targets over iceoryx2 (the default).
+    Run(rtik::config::RunArgs),
     /// Solve IK for one target (X Y Z) or a file of targets.
     Solve(cmd::solve::Args),
     /// The standard IK benchmark: random reachable targets, solve from ready.
@@ -32,7 +39,8 @@ enum Command {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    let result = match cli.command {
+    let result = match cli.command.unwrap_or(Command::Run(Default::default())) {
+        Command::Run(a) => cmd::run::run(a),
         Command::Solve(a) => cmd::solve::run(a),
         Command::IkBench(a) => cmd::bench::run(a),
         Command::Table1(a) => cmd::table1::run(a),

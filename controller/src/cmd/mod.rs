@@ -2,6 +2,7 @@
 //! pure library, and prints.
 
 pub mod bench;
+pub mod run;
 pub mod solve;
 pub mod table1;
 

@@ -17,7 +17,10 @@ pub struct Recorder {
 impl Recorder {
     pub fn new() -> Recorder {
         let make = || {
-            let mut h = Histogram::<u64>::new_with_bounds(1, MAX_RECORDED_NS, 3)
+            // Two significant digits (1% resolution) keep the counts array
+            // small, so the percentiles of a status message cost a few us
+            // on the loop thread.
+            let mut h = Histogram::<u64>::new_with_bounds(1, MAX_RECORDED_NS, 2)
                 .expect("valid histogram bounds");
             h.auto(false);
             h
@@ -62,10 +65,11 @@ fn percentiles(h: &Histogram<u64>) -> Percentiles {
     if h.is_empty() {
         return Percentiles::default();
     }
+    let mut q = h.value_at_quantiles([0.5, 0.99, 0.999]);
     Percentiles {
-        p50_ns: h.value_at_quantile(0.5),
-        p99_ns: h.value_at_quantile(0.99),
-        p999_ns: h.value_at_quantile(0.999),
+        p50_ns: q.next().unwrap_or(0),
+        p99_ns: q.next().unwrap_or(0),
+        p999_ns: q.next().unwrap_or(0),
         max_ns: h.max(),
     }
 }
@@ -90,7 +94,7 @@ mod tests {
             r.record(v * 1000);
         }
         let p = r.take_interval();
-        assert!((p.p50_ns as f64 - 500_000.0).abs() < 1_000.0, "{p:?}");
+        assert!((p.p50_ns as f64 - 500_000.0).abs() < 5_000.0, "{p:?}");
         assert!(p.max_ns >= 999_000);
         assert_eq!(
             r.take_interval(),

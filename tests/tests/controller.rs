@@ -1,0 +1,168 @@
+//! The real controller process and a test process over real iceoryx2
+//! shared memory: targets converge, bad input is rejected while the loop
+//! runs on, SIGTERM stops it cleanly, a second controller is refused, and
+//! the loop thread allocates nothing of its own.
+
+use rtik_shared_types::{monotonic_ns, ControllerState, RejectReason, Target, LAYOUT_VERSION};
+use rtik_tests::{instance, Client, Controller};
+
+fn state(s: u32) -> ControllerState {
+    ControllerState::from_u32(s).expect("a known state")
+}
+
+#[test]
+fn targets_sent_over_shared_memory_converge_and_every_tick_is_published() {
+    let name = instance("converge");
+    let mut c = Controller::start(&name, &["--start", "ready", "--duration", "120"]);
+    let client = Client::new(&name);
+    let first = client.command_until("at all", |_| true);
+    assert_eq!(state(first.state), ControllerState::Holding);
+    assert_eq!(first.joint_count, 8);
+    client.send(Target::position(1, monotonic_ns(), [20.0, 20.0, 20.0]));
+    let mut last_tick = first.tick;
+    let mut missed = 0;
+    let done = client.command_until("converged on target 1", |cmd| {
+        missed += cmd.tick.saturating_sub(last_tick + 1);
+        last_tick = cmd.tick;
+        assert!(cmd.q.iter().chain(cmd.qdot.iter()).all(|x| x.is_finite()));
+        cmd.target_sequence == 1 && state(cmd.state) == ControllerState::Converged
+    });
+    assert_eq!(missed, 0, "command ticks are consecutive");
+    assert!(done.task_error < 1e-6);
+    let tip = nalgebra_free_norm([done.tip[0] - 20.0, done.tip[1] - 20.0, done.tip[2] - 20.0]);
+    assert!(tip < 1e-6, "tip {:?}", done.tip);
+    assert!(done.publish_ns >= done.deadline_ns);
+    c.signal(libc::SIGTERM);
+    assert_eq!(c.wait(), Some(0), "{}", c.stderr());
+}
+
+fn nalgebra_free_norm(v: [f64; 3]) -> f64 {
+    (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
+}
+
+#[test]
+fn bad_targets_are_rejected_with_reasons_while_commands_keep_coming() {
+    let name = instance("reject");
+    let _c = Controller::start(&name, &["--start", "ready", "--duration", "120"]);
+    let client = Client::new(&name);
+    client.command_until("at all", |_| true);
+    client.send(Target::position(1, monotonic_ns(), [10.0, -20.0, 30.0]));
+    client.command_until("serving target 1", |c| c.target_sequence == 1);
+    let mut bad_version = Target::position(4, monotonic_ns(), [1.0, 1.0, 1.0]);
+    bad_version.layout_version = LAYOUT_VERSION + 7;
+    let cases = [
+        (
+            Target::position(2, monotonic_ns(), [f64::NAN, 0.0, 0.0]),
+            RejectReason::NonFinite,
+        ),
+        (
+            Target::pose(3, monotonic_ns(), [1.0, 2.0, 3.0], [0.5, 0.5, 0.0, 0.0]),
+            RejectReason::NonUnitQuaternion,
+        ),
+        (bad_version, RejectReason::LayoutVersion),
+        (
+            Target::position(5, monotonic_ns(), [f64::INFINITY, 0.0, 0.0]),
+            RejectReason::NonFinite,
+        ),
+    ];
+    for (i, (t, why)) in cases.iter().enumerate() {
+        client.send(*t);
+        let s = client.status_until("counting the rejection", |s| {
+            s.targets_rejected == i as u64 + 1
+        });
+        assert_eq!(RejectReason::from_u32(s.last_reject_reason), Some(*why));
+        assert_eq!(s.target_sequence, 1, "still serving the last valid target");
+    }
+    // The loop kept running: fresh commands, still for target 1, reaching it.
+    let before = client.command_until("after the bad ones", |_| true).tick;
+    let c = client.command_until("converged", |c| {
+        state(c.state) == ControllerState::Converged && c.tick > before
+    });
+    assert_eq!(c.target_sequence, 1);
+}
+
+#[test]
+fn sigterm_finishes_the_tick_publishes_a_final_stopped_status_and_exits_0() {
+    let name = instance("sigterm");
+    let mut c = Controller::start(&name, &["--duration", "120"]);
+    let client = Client::new(&name);
+    client.command_until("at all", |_| true);
+    c.signal(libc::SIGTERM);
+    let s = client.status_until("stopped", |s| state(s.state) == ControllerState::Stopped);
+    assert!(s.ticks > 0);
+    let cmd = client.command_until("stopped", |c| state(c.state) == ControllerState::Stopped);
+    assert!(cmd.qdot.iter().all(|&v| v == 0.0));
+    assert_eq!(c.wait(), Some(0), "{}", c.stderr());
+    assert!(c.stdout().contains("stopped after"), "{}", c.stdout());
+}
+
+#[test]
+fn sigint_stops_it_the_same_way() {
+    let name = instance("sigint");
+    let mut c = Controller::start(&name, &["--duration", "120"]);
+    let client = Client::new(&name);
+    client.command_until("at all", |_| true);
+    c.signal(libc::SIGINT);
+    assert_eq!(c.wait(), Some(0), "{}", c.stderr());
+}
+
+#[test]
+fn a_second_controller_on_the_same_instance_is_refused_and_the_first_runs_on() {
+    let name = instance("second");
+    let first = Controller::start(&name, &["--duration", "120"]);
+    let client = Client::new(&name);
+    let before = client.command_until("from the first", |_| true);
+    let mut second = Controller::start(&name, &["--duration", "120"]);
+    assert_eq!(second.wait(), Some(1));
+    let err = second.stderr();
+    assert!(
+        err.contains("another controller already serves instance"),
+        "{err}"
+    );
+    assert!(err.contains(&format!("pid {}", first.pid())), "{err}");
+    let after = client.command_until("still coming", |c| c.tick > before.tick + 100);
+    assert_eq!(state(after.state), ControllerState::Holding);
+}
+
+#[test]
+fn the_loop_thread_makes_no_allocation_of_its_own_over_thousands_of_ticks() {
+    let name = instance("alloc");
+    let _c = Controller::start(&name, &["--start", "ready", "--duration", "120"]);
+    let client = Client::new(&name);
+    client.command_until("at all", |_| true);
+    // Work the loop: targets, a rejection, tracking, converging.
+    client.send(Target::position(1, monotonic_ns(), [20.0, 20.0, 20.0]));
+    client.command_until("converged", |c| {
+        state(c.state) == ControllerState::Converged
+    });
+    client.send(Target::position(2, monotonic_ns(), [f64::NAN, 0.0, 0.0]));
+    client.send(Target::position(3, monotonic_ns(), [-20.0, 10.0, 30.0]));
+    let s = client.status_until("3000 ticks on", |s| {
+        s.ticks > 3000 && s.target_sequence == 3
+    });
+    assert_eq!(
+        s.loop_allocations, 0,
+        "rtik's own allocations on the loop thread"
+    );
+    // iceoryx2 0.10 allocates one Rc per loaned sample: about one per tick.
+    assert!(s.transport_allocations >= s.ticks / 2, "{s:?}");
+}
+
+#[test]
+fn an_unreachable_target_is_reported_and_held() {
+    let name = instance("unreachable");
+    let _c = Controller::start(&name, &["--start", "ready", "--duration", "120"]);
+    let client = Client::new(&name);
+    // Targets sent before the controller subscribes are not kept (history 0).
+    client.command_until("at all", |_| true);
+    client.send(Target::position(1, monotonic_ns(), [56.0, 56.0, 56.0]));
+    let c = client.command_until("unreachable", |c| {
+        state(c.state) == ControllerState::Unreachable
+    });
+    let n = nalgebra_free_norm(c.tip);
+    assert!((n - 56.0).abs() < 1e-3, "tip {:?} at |{n}|", c.tip);
+    let s = client.status_until("says unreachable", |s| {
+        state(s.state) == ControllerState::Unreachable
+    });
+    assert_eq!(s.target_sequence, 1);
+}
