@@ -86,6 +86,8 @@ pub struct RunConfig {
     pub status_hz: f64,
     /// Stop after this many seconds (tests, timing runs); none = until signalled.
     pub duration_s: Option<f64>,
+    /// Print nothing but errors (timing runs).
+    pub quiet: bool,
 }
 
 impl Default for RunConfig {
@@ -108,6 +110,7 @@ impl Default for RunConfig {
             stale_after_s: 1.0,
             status_hz: 10.0,
             duration_s: None,
+            quiet: false,
         }
     }
 }

@@ -35,6 +35,8 @@ enum Command {
     IkBench(cmd::bench::Args),
     /// The seed paper's Table I: 13 runs from home, ours beside the paper's.
     Table1(cmd::table1::Args),
+    /// Loop wake-up lateness and compute time beside cyclictest, as ratios.
+    LoopTiming(cmd::timing::Args),
 }
 
 fn main() -> ExitCode {
@@ -44,6 +46,7 @@ fn main() -> ExitCode {
         Command::Solve(a) => cmd::solve::run(a),
         Command::IkBench(a) => cmd::bench::run(a),
         Command::Table1(a) => cmd::table1::run(a),
+        Command::LoopTiming(a) => cmd::timing::run(a),
     };
     match result {
         Ok(code) => code,

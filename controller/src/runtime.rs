@@ -153,7 +153,9 @@ struct Started {
 /// Prints the configuration in force, then events; returns the summary.
 pub fn run(cfg: RunConfig, model: Model) -> Result<Summary, String> {
     let start = cfg.start_posture(&model).map_err(|e| e.to_string())?;
-    println!("{}", cfg.dump(&model));
+    if !cfg.quiet {
+        println!("{}", cfg.dump(&model));
+    }
     // iceoryx2 talks only about errors unless asked (IOX2_LOG_LEVEL).
     set_log_level_from_env_or(LogLevel::Error);
     install_signal_handlers();
@@ -169,10 +171,12 @@ pub fn run(cfg: RunConfig, model: Model) -> Result<Summary, String> {
             for w in &s.warnings {
                 eprintln!("rtik-controller: warning: {w}");
             }
-            println!(
+            if !cfg.quiet {
+                println!(
                 "serving instance `{}`: {}/target -> {}/command, {}/status (cleaned {} dead node(s) at start)",
                 cfg.instance, cfg.instance, cfg.instance, cfg.instance, s.cleaned_dead_nodes
-            );
+                );
+            }
         }
         Ok(Err(e)) => {
             let _ = handle.join();
@@ -190,6 +194,9 @@ pub fn run(cfg: RunConfig, model: Model) -> Result<Summary, String> {
     let (mut overruns, mut last_overrun_report) = (0u64, monotonic_ns());
     loop {
         while let Ok(e) = events_rx.pop() {
+            if cfg.quiet {
+                continue;
+            }
             let at = |tick: u64| tick as f64 * period_s;
             match e {
                 Event::State {
@@ -219,7 +226,7 @@ pub fn run(cfg: RunConfig, model: Model) -> Result<Summary, String> {
             }
         }
         let now = monotonic_ns();
-        if overruns > 0 && now - last_overrun_report > 1_000_000_000 {
+        if overruns > 0 && now - last_overrun_report > 1_000_000_000 && !cfg.quiet {
             println!(
                 "[{:9.3} s] {overruns} overrun(s) in the last second",
                 (now - t0) as f64 * 1e-9

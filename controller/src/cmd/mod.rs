@@ -5,6 +5,7 @@ pub mod bench;
 pub mod run;
 pub mod solve;
 pub mod table1;
+pub mod timing;
 
 use std::path::Path;
 

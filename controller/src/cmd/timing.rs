@@ -1,0 +1,236 @@
+//! `rtik-controller loop-timing`: the loop's wake-up lateness and compute
+//! time at each rate, beside `cyclictest` (rt-tests) at the same interval on
+//! the same core in the same run, printed as ratios.
+//!
+//! For each rate: first cyclictest alone for the duration, then the real
+//! controller loop (its own instance) for the duration while a feeder thread
+//! on another core streams a circular target at 100 Hz over iceoryx2, so
+//! every tick does real IK work.
+
+use std::process::{Command, ExitCode};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::Duration;
+
+use iceoryx2::prelude::*;
+use rtik::config::{RunConfig, WaitStrategy};
+use rtik::runtime;
+use rtik_shared_types::{monotonic_ns, open_target_service, Percentiles, Target};
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// Seconds per measurement (each rate runs cyclictest, then the loop).
+    #[arg(long, default_value_t = 30.0)]
+    duration: f64,
+    /// Loop rates to measure, Hz.
+    #[arg(long, value_delimiter = ',', default_value = "1000,10000")]
+    rates: Vec<f64>,
+    /// Core for the loop thread (and cyclictest's thread).
+    #[arg(long, default_value_t = 1)]
+    cpu: usize,
+    /// Core for the target feeder.
+    #[arg(long, default_value_t = 0)]
+    feeder_cpu: usize,
+    /// sleep, spin or hybrid.
+    #[arg(long, default_value = "hybrid")]
+    wait: String,
+    /// SCHED_FIFO priority for both the loop and cyclictest (0: normal).
+    #[arg(long, default_value_t = 0)]
+    priority: i32,
+    /// One JSON object per rate on stdout.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Percentiles (ns) from cyclictest's `-h` histogram (1 us buckets).
+fn cyclictest(rate: f64, args: &Args) -> Result<(Percentiles, u64), String> {
+    let interval_us = (1e6 / rate).round() as u64;
+    let hist_us = 20_000;
+    let mut cmd = Command::new("cyclictest");
+    cmd.args(["-m", "-q", "-t1", "-a"])
+        .arg(args.cpu.to_string())
+        .arg(format!("-i{interval_us}"))
+        .arg(format!("-h{hist_us}"))
+        .arg(format!("--duration={}", args.duration.ceil() as u64));
+    if args.priority > 0 {
+        cmd.arg(format!("-p{}", args.priority));
+    }
+    let out = cmd.output().map_err(|e| {
+        format!("cannot run cyclictest ({e}): install it with `apt-get install -y rt-tests`")
+    })?;
+    let text = String::from_utf8_lossy(&out.stdout);
+    let mut buckets: Vec<(u64, u64)> = Vec::new();
+    let (mut overflows, mut max_us) = (0u64, 0u64);
+    for line in text.lines() {
+        if let Some(rest) = line.strip_prefix("# Histogram Overflows:") {
+            overflows = rest.trim().parse().unwrap_or(0);
+        } else if let Some(rest) = line.strip_prefix("# Max Latencies:") {
+            max_us = rest.trim().parse().unwrap_or(0);
+        } else if !line.starts_with('#') {
+            let mut f = line.split_whitespace();
+            if let (Some(v), Some(c)) = (f.next(), f.next()) {
+                if let (Ok(v), Ok(c)) = (v.parse::<u64>(), c.parse::<u64>()) {
+                    buckets.push((v, c));
+                }
+            }
+        }
+    }
+    let total: u64 = buckets.iter().map(|b| b.1).sum::<u64>() + overflows;
+    if total == 0 {
+        return Err(format!(
+            "cyclictest printed no histogram (exit {:?}): {}",
+            out.status.code(),
+            String::from_utf8_lossy(&out.stderr).trim()
+        ));
+    }
+    let at = |q: f64| {
+        let want = ((q * total as f64).ceil() as u64).max(1);
+        let mut seen = 0;
+        for &(v, c) in &buckets {
+            seen += c;
+            if seen >= want {
+                return v * 1000;
+            }
+        }
+        max_us * 1000 // in the overflow
+    };
+    Ok((
+        Percentiles {
+            p50_ns: at(0.5),
+            p99_ns: at(0.99),
+            p999_ns: at(0.999),
+            max_ns: max_us * 1000,
+        },
+        total,
+    ))
+}
+
+/// Streams a circle (radius 10 around (20, 0, 30), 0.5 Hz) at 100 Hz.
+fn feeder(instance: String, cpu: usize, stop: Arc<AtomicBool>) -> std::thread::JoinHandle<()> {
+    std::thread::spawn(move || {
+        core_affinity::set_for_current(core_affinity::CoreId { id: cpu });
+        let node = NodeBuilder::new()
+            .signal_handling_mode(SignalHandlingMode::Disabled)
+            .create::<ipc::Service>()
+            .expect("feeder node");
+        let publisher = open_target_service(&node, &instance)
+            .expect("target service")
+            .publisher_builder()
+            .create()
+            .expect("target publisher");
+        let t0 = monotonic_ns();
+        let mut seq = 0;
+        while !stop.load(Ordering::Relaxed) {
+            seq += 1;
+            let t = (monotonic_ns() - t0) as f64 * 1e-9;
+            let a = std::f64::consts::TAU * 0.5 * t;
+            let p = [20.0 + 10.0 * a.cos(), 10.0 * a.sin(), 30.0];
+            let _ = publisher.send_copy(Target::position(seq, monotonic_ns(), p));
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    })
+}
+
+fn us(ns: u64) -> f64 {
+    ns as f64 / 1000.0
+}
+
+fn ratio(a: u64, b: u64) -> String {
+    if b == 0 {
+        "-".into()
+    } else {
+        format!("{:.2}", a as f64 / b as f64)
+    }
+}
+
+pub fn run(args: Args) -> Result<ExitCode, String> {
+    let wait = match args.wait.as_str() {
+        "sleep" => WaitStrategy::Sleep,
+        "spin" => WaitStrategy::Spin,
+        "hybrid" => WaitStrategy::Hybrid,
+        w => return Err(format!("--wait {w}: expected sleep, spin or hybrid")),
+    };
+    for &rate in &args.rates {
+        let (floor, samples) = cyclictest(rate, &args)?;
+        let instance = format!("timing-{}-{}", std::process::id(), rate as u64);
+        let cfg = RunConfig {
+            instance: instance.clone(),
+            rate_hz: rate,
+            cpu: Some(args.cpu),
+            wait,
+            spin_us: (50.0f64).min(0.5e6 / rate),
+            priority: args.priority,
+            duration_s: Some(args.duration),
+            start: rtik::config::StartPosture::Ready,
+            quiet: true,
+            ..RunConfig::default()
+        };
+        cfg.check("loop-timing").map_err(|e| e.to_string())?;
+        let stop = Arc::new(AtomicBool::new(false));
+        let feed = feeder(instance, args.feeder_cpu, Arc::clone(&stop));
+        let summary = runtime::run(cfg, rtik::kinematics::Model::seed_arm());
+        stop.store(true, Ordering::Relaxed);
+        let _ = feed.join();
+        let summary = summary?;
+        let s = summary.status.unwrap_or_default();
+        if args.json {
+            let p = |p: &Percentiles| serde_json::json!({"p50_ns": p.p50_ns, "p99_ns": p.p99_ns, "p999_ns": p.p999_ns, "max_ns": p.max_ns});
+            println!(
+                "{}",
+                serde_json::json!({
+                    "rate_hz": rate, "duration_s": args.duration, "cpu": args.cpu, "wait": args.wait,
+                    "priority": args.priority, "ticks": summary.ticks, "overruns": summary.overruns,
+                    "lateness": p(&s.lateness), "compute": p(&s.compute), "cyclictest": p(&floor),
+                    "cyclictest_samples": samples,
+                    "loop_allocations": summary.own_allocations,
+                    "transport_allocations": summary.transport_allocations,
+                })
+            );
+            continue;
+        }
+        println!(
+            "\nloop timing at {rate} Hz, {} s each, loop and cyclictest on cpu {}, wait {}, {}",
+            args.duration,
+            args.cpu,
+            args.wait,
+            if args.priority > 0 {
+                format!("SCHED_FIFO {}", args.priority)
+            } else {
+                "SCHED_OTHER".into()
+            }
+        );
+        println!(
+            "{:<28} {:>10} {:>10} {:>10} {:>10}",
+            "(us)", "p50", "p99", "p99.9", "max"
+        );
+        let row = |name: &str, p: &Percentiles| {
+            println!(
+                "{:<28} {:>10.1} {:>10.1} {:>10.1} {:>10.1}",
+                name,
+                us(p.p50_ns),
+                us(p.p99_ns),
+                us(p.p999_ns),
+                us(p.max_ns)
+            )
+        };
+        row(&format!("cyclictest ({samples} wake-ups)"), &floor);
+        row(
+            &format!("rtik lateness ({} ticks)", summary.ticks),
+            &s.lateness,
+        );
+        println!(
+            "{:<28} {:>10} {:>10} {:>10} {:>10}",
+            "ratio rtik / cyclictest",
+            ratio(s.lateness.p50_ns, floor.p50_ns),
+            ratio(s.lateness.p99_ns, floor.p99_ns),
+            ratio(s.lateness.p999_ns, floor.p999_ns),
+            ratio(s.lateness.max_ns, floor.max_ns)
+        );
+        row("rtik compute (wake->publish)", &s.compute);
+        println!(
+            "overruns: {} of {} ticks; loop-thread allocations: {} own, {} in iceoryx2",
+            summary.overruns, summary.ticks, summary.own_allocations, summary.transport_allocations
+        );
+    }
+    Ok(ExitCode::SUCCESS)
+}

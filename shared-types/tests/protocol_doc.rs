@@ -1,0 +1,161 @@
+//! `docs/protocol.md` states every payload's size, alignment, field types and
+//! offsets, the service QoS and the enumeration values; this test parses it
+//! and holds the Rust definitions to it.
+
+use std::collections::BTreeMap;
+use std::mem::{align_of, offset_of, size_of};
+
+use iceoryx2::prelude::ZeroCopySend;
+use rtik_shared_types::*;
+
+fn doc() -> String {
+    std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../docs/protocol.md"))
+        .expect("docs/protocol.md")
+}
+
+/// A field as the document lists it: name, type, offset.
+type Field = (String, String, usize);
+/// A payload table: iceoryx2 type name, size, alignment, fields.
+type Table = (String, usize, usize, Vec<Field>);
+
+/// `### Name (`type`, N bytes, alignment A)` followed by `| field | type | offset | ... |` rows.
+fn tables(doc: &str) -> BTreeMap<String, Table> {
+    let mut out = BTreeMap::new();
+    let mut current: Option<String> = None;
+    for line in doc.lines() {
+        if let Some(h) = line.strip_prefix("### ") {
+            current = None;
+            if let Some((name, rest)) = h.split_once(" (`") {
+                let (ty, rest) = rest.split_once("`, ").unwrap();
+                let size: usize = rest.split(' ').next().unwrap().parse().unwrap();
+                let align: usize = rest
+                    .rsplit(' ')
+                    .next()
+                    .unwrap()
+                    .trim_end_matches(')')
+                    .parse()
+                    .unwrap();
+                out.insert(name.to_string(), (ty.to_string(), size, align, Vec::new()));
+                current = Some(name.to_string());
+            }
+        } else if let Some(name) = &current {
+            let cells: Vec<&str> = line.split('|').map(str::trim).collect();
+            if cells.len() >= 5 {
+                if let Ok(offset) = cells[3].parse::<usize>() {
+                    out.get_mut(name).unwrap().3.push((
+                        cells[1].to_string(),
+                        cells[2].to_string(),
+                        offset,
+                    ));
+                }
+            }
+        }
+    }
+    out
+}
+
+macro_rules! fields {
+    ($t:ty: $($f:ident : $ty:literal),* $(,)?) => {
+        vec![$((stringify!($f).to_string(), $ty.to_string(), offset_of!($t, $f))),*]
+    };
+}
+
+fn check<T: ZeroCopySend>(docs: &BTreeMap<String, Table>, name: &str, actual: Vec<Field>) {
+    let (ty, size, align, rows) = docs
+        .get(name)
+        .unwrap_or_else(|| panic!("no table for {name}"));
+    // SAFETY: type_name only reads a static string.
+    assert_eq!(
+        unsafe { <T as ZeroCopySend>::type_name() },
+        ty.as_str(),
+        "{name}: iceoryx2 type name"
+    );
+    assert_eq!(size_of::<T>(), *size, "{name}: size");
+    assert_eq!(align_of::<T>(), *align, "{name}: alignment");
+    assert_eq!(rows, &actual, "{name}: fields, types and offsets");
+}
+
+#[test]
+fn payload_sizes_alignments_and_offsets_are_those_the_document_states() {
+    let d = tables(&doc());
+    check::<Target>(
+        &d,
+        "Target",
+        fields!(Target:
+        layout_version: "u32", task: "u32", sequence: "u64", send_time_ns: "u64",
+        position: "[f64; 3]", orientation: "[f64; 4]", max_speed: "f64"),
+    );
+    check::<JointCommand>(
+        &d,
+        "JointCommand",
+        fields!(JointCommand:
+        layout_version: "u32", state: "u32", tick: "u64", deadline_ns: "u64", publish_ns: "u64",
+        target_sequence: "u64", target_send_ns: "u64", joint_count: "u32", reserved: "u32",
+        q: "[f64; 16]", qdot: "[f64; 16]", task_error: "f64", sigma_min: "f64", tip: "[f64; 3]"),
+    );
+    check::<Percentiles>(
+        &d,
+        "Percentiles",
+        fields!(Percentiles:
+        p50_ns: "u64", p99_ns: "u64", p999_ns: "u64", max_ns: "u64"),
+    );
+    check::<Status>(
+        &d,
+        "Status",
+        fields!(Status:
+        layout_version: "u32", state: "u32", pid: "u32", joint_count: "u32", sequence: "u64",
+        time_ns: "u64", rate_hz: "f64", ticks: "u64", overruns: "u64", targets_received: "u64",
+        targets_rejected: "u64", targets_superseded: "u64", last_reject_reason: "u32", stale: "u32",
+        target_sequence: "u64", lateness: "Percentiles", lateness_interval: "Percentiles",
+        compute: "Percentiles", compute_interval: "Percentiles", loop_allocations: "u64",
+        transport_allocations: "u64", target_age_ns: "u64", model_name: "[u8; 32]"),
+    );
+}
+
+#[test]
+fn qos_version_and_enumerations_are_those_the_document_states() {
+    let d = doc();
+    assert!(d.contains(&format!("iceoryx2 **{ICEORYX2_VERSION}**")));
+    assert!(d.contains(&format!("must be {LAYOUT_VERSION} (`LAYOUT_VERSION`)")));
+    for (svc, ty, q) in [
+        ("target", "Target", TARGET_QOS),
+        ("command", "JointCommand", COMMAND_QOS),
+        ("status", "Status", STATUS_QOS),
+    ] {
+        let row = format!(
+            "| `I/{svc}` | `rtik::{ty}` | {} | {} | {} | {} | {} | yes |",
+            q.max_publishers, q.max_subscribers, q.max_nodes, q.subscriber_buffer, q.history
+        );
+        assert!(d.contains(&row), "missing or different: {row}");
+    }
+    for v in 0..5 {
+        let s = ControllerState::from_u32(v).unwrap();
+        assert!(d.contains(&format!("| {v} | {} |", s.name())), "state {v}");
+    }
+    assert!(ControllerState::from_u32(5).is_none());
+    for v in 0..7 {
+        let r = RejectReason::from_u32(v).unwrap();
+        assert!(d.contains(&format!("| {v} | {} |", r.name())), "reason {v}");
+    }
+    assert_eq!(target_service_name("rtik"), "rtik/target");
+    assert_eq!(command_service_name("rtik"), "rtik/command");
+    assert_eq!(status_service_name("rtik"), "rtik/status");
+}
+
+#[test]
+fn instance_names_are_checked() {
+    assert!(check_instance("rtik").is_ok());
+    assert!(check_instance("t-1_a.b").is_ok());
+    for bad in ["", "a/b", "a b", &"x".repeat(65)] {
+        assert!(check_instance(bad).is_err(), "{bad:?}");
+    }
+}
+
+#[test]
+fn model_names_round_trip_and_truncate_at_a_character_boundary() {
+    let mut s = Status::default();
+    s.set_model("seed-arm");
+    assert_eq!(s.model(), "seed-arm");
+    s.set_model(&"é".repeat(40));
+    assert_eq!(s.model(), "é".repeat(16));
+}
