@@ -425,14 +425,15 @@ fn run_loop(
         if stopping {
             core.stop();
         }
-        let command = core.command_mut();
-        command.publish_ns = monotonic_ns();
-        let command = *command;
         let _ = in_transport(|| {
-            commands
-                .loan_uninit()
-                .map(|s| s.write_payload(command).send())
+            commands.loan_uninit().map(|sample| {
+                // Stamped after the loan, as close to the send as it gets.
+                let command = core.command_mut();
+                command.publish_ns = monotonic_ns();
+                sample.write_payload(*command).send()
+            })
         });
+        let command = *core.command();
         if changed || stopping {
             let _ = events.push(Event::State {
                 tick: wake_up.tick,

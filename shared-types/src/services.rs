@@ -43,13 +43,13 @@ pub const TARGET_QOS: Qos = Qos {
 };
 
 /// Commands: one publisher (the controller: a second one is refused), every
-/// tick. The buffer lets a client miss ~250 ticks of polling without losing
-/// a command.
+/// tick. The buffer lets a client be descheduled for ~1 s at 1 kHz without
+/// losing a command.
 pub const COMMAND_QOS: Qos = Qos {
     max_publishers: 1,
     max_subscribers: 8,
     max_nodes: 16,
-    subscriber_buffer: 256,
+    subscriber_buffer: 1024,
     history: 0,
 };
 

@@ -1,0 +1,275 @@
+//! Reports: a folder per scenario with a readable `summary.txt`, one `.hgrm`
+//! per histogram (HdrHistogram's percentile-distribution text, as Java's
+//! `outputPercentileDistribution` writes it and the HdrHistogram plotter
+//! reads it) and `summary.json`.
+//!
+//! `summary.json` schema (`"schema": "rtik-client-summary/1"`):
+//!
+//! ```json
+//! {
+//!   "schema": "rtik-client-summary/1",
+//!   "scenario": "latency",
+//!   "instance": "rtik",
+//!   "verdict": "pass",                 // or "fail"
+//!   "reasons": ["..."],                // why it failed (empty on pass)
+//!   "histograms": {
+//!     "ipc_latency": {"unit": "ns", "count": 1, "p50": 1, "p90": 1, "p99": 1,
+//!                     "p999": 1, "p9999": 1, "max": 1, "mean": 1.0}
+//!   },
+//!   "values": { }                      // scenario-specific figures
+//! }
+//! ```
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use hdrhistogram::Histogram;
+use serde_json::{json, Map, Value};
+
+/// The schema name written into every `summary.json`.
+pub const SCHEMA: &str = "rtik-client-summary/1";
+
+/// A latency histogram in nanoseconds, bounded (1 ns .. 60 s, 3 digits) so
+/// recording never allocates.
+pub fn latency_histogram() -> Histogram<u64> {
+    let mut h = Histogram::<u64>::new_with_bounds(1, 60_000_000_000, 3).expect("valid bounds");
+    h.auto(false);
+    h
+}
+
+/// Records `ns` clamped into the histogram's range (never allocates).
+pub fn record(h: &mut Histogram<u64>, ns: u64) {
+    let _ = h.record(ns.clamp(h.low(), h.high()));
+}
+
+/// The percentile distribution in HdrHistogram's standard text format, values
+/// divided by `scale` (1000.0: ns recorded, us written), 5 ticks per half
+/// distance.
+pub fn hgrm(h: &Histogram<u64>, scale: f64) -> String {
+    let mut s = format!(
+        "{:>12} {:>14} {:>10} {:>14}\n\n",
+        "Value", "Percentile", "TotalCount", "1/(1-Percentile)"
+    );
+    let mut total = 0u64;
+    if !h.is_empty() {
+        for v in h.iter_quantiles(5) {
+            total += v.count_since_last_iteration();
+            let q = v.quantile_iterated_to();
+            let value = v.value_iterated_to() as f64 / scale;
+            if q < 1.0 {
+                s.push_str(&format!(
+                    "{:12.3} {:2.12} {:10} {:14.2}\n",
+                    value,
+                    q,
+                    total,
+                    1.0 / (1.0 - q)
+                ));
+            } else {
+                s.push_str(&format!("{:12.3} {:2.12} {:10}\n", value, q, total));
+            }
+        }
+    }
+    let sub_buckets = (2.0 * 10f64.powi(h.sigfig() as i32)).log2().ceil().exp2() as u64;
+    s.push_str(&format!(
+        "#[Mean    = {:12.3}, StdDeviation   = {:12.3}]\n",
+        if h.is_empty() { 0.0 } else { h.mean() / scale },
+        if h.is_empty() { 0.0 } else { h.stdev() / scale }
+    ));
+    s.push_str(&format!(
+        "#[Max     = {:12.3}, Total count    = {:12}]\n",
+        h.max() as f64 / scale,
+        h.len()
+    ));
+    s.push_str(&format!(
+        "#[Buckets = {:12}, SubBuckets     = {:12}]\n",
+        h.buckets(),
+        sub_buckets
+    ));
+    s
+}
+
+/// The summary figures of a histogram, ns, as `summary.json` carries them.
+pub fn histogram_json(h: &Histogram<u64>) -> Value {
+    let q = |x: f64| {
+        if h.is_empty() {
+            0
+        } else {
+            h.value_at_quantile(x)
+        }
+    };
+    json!({
+        "unit": "ns",
+        "count": h.len(),
+        "p50": q(0.5),
+        "p90": q(0.9),
+        "p99": q(0.99),
+        "p999": q(0.999),
+        "p9999": q(0.9999),
+        "max": h.max(),
+        "mean": if h.is_empty() { 0.0 } else { h.mean() },
+    })
+}
+
+/// A scenario's report being assembled.
+pub struct Report {
+    pub dir: PathBuf,
+    pub scenario: String,
+    pub instance: String,
+    histograms: Vec<(String, Histogram<u64>)>,
+    values: Map<String, Value>,
+    reasons: Vec<String>,
+    text: String,
+}
+
+impl Report {
+    pub fn new(dir: &Path, scenario: &str, instance: &str) -> Report {
+        Report {
+            dir: dir.to_path_buf(),
+            scenario: scenario.to_string(),
+            instance: instance.to_string(),
+            histograms: Vec::new(),
+            values: Map::new(),
+            reasons: Vec::new(),
+            text: String::new(),
+        }
+    }
+
+    pub fn histogram(&mut self, name: &str, h: Histogram<u64>) {
+        self.histograms.push((name.to_string(), h));
+    }
+
+    pub fn value(&mut self, key: &str, v: Value) {
+        self.values.insert(key.to_string(), v);
+    }
+
+    /// A failed check: the verdict becomes `fail`.
+    pub fn fail(&mut self, reason: impl Into<String>) {
+        self.reasons.push(reason.into());
+    }
+
+    /// A line of the readable summary (also printed).
+    pub fn line(&mut self, l: impl AsRef<str>) {
+        println!("{}", l.as_ref());
+        self.text.push_str(l.as_ref());
+        self.text.push('\n');
+    }
+
+    pub fn passed(&self) -> bool {
+        self.reasons.is_empty()
+    }
+
+    pub fn summary_json(&self) -> Value {
+        let hist: Map<String, Value> = self
+            .histograms
+            .iter()
+            .map(|(n, h)| (n.clone(), histogram_json(h)))
+            .collect();
+        json!({
+            "schema": SCHEMA,
+            "scenario": self.scenario,
+            "instance": self.instance,
+            "verdict": if self.passed() { "pass" } else { "fail" },
+            "reasons": self.reasons,
+            "histograms": hist,
+            "values": self.values,
+        })
+    }
+
+    /// Writes the folder: `summary.txt`, `summary.json`, one `<name>.hgrm`
+    /// (microseconds) per histogram.
+    pub fn write(&mut self) -> std::io::Result<PathBuf> {
+        std::fs::create_dir_all(&self.dir)?;
+        let verdict = if self.passed() {
+            "verdict: PASS".to_string()
+        } else {
+            format!("verdict: FAIL ({})", self.reasons.join("; "))
+        };
+        self.line(&verdict);
+        for (name, h) in &self.histograms {
+            std::fs::write(self.dir.join(format!("{name}.hgrm")), hgrm(h, 1000.0))?;
+        }
+        std::fs::write(self.dir.join("summary.txt"), &self.text)?;
+        let mut f = std::fs::File::create(self.dir.join("summary.json"))?;
+        writeln!(f, "{}", serde_json::to_string_pretty(&self.summary_json())?)?;
+        Ok(self.dir.clone())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Parses an `.hgrm` back: (value, percentile, total count) rows and the
+    /// footer's max and total count.
+    fn parse(text: &str) -> (Vec<(f64, f64, u64)>, f64, u64) {
+        let mut rows = Vec::new();
+        let (mut max, mut count) = (0.0, 0);
+        for line in text.lines() {
+            if let Some(rest) = line.strip_prefix("#[Max     =") {
+                let (m, c) = rest.split_once(", Total count    =").unwrap();
+                max = m.trim().parse().unwrap();
+                count = c.trim_end_matches(']').trim().parse().unwrap();
+                continue;
+            }
+            let f: Vec<&str> = line.split_whitespace().collect();
+            if f.len() >= 3 {
+                if let (Ok(v), Ok(p), Ok(n)) = (f[0].parse(), f[1].parse(), f[2].parse()) {
+                    rows.push((v, p, n));
+                }
+            }
+        }
+        (rows, max, count)
+    }
+
+    #[test]
+    fn hgrm_parses_back_to_the_recorded_distribution() {
+        let mut h = latency_histogram();
+        for v in 1..=10_000u64 {
+            record(&mut h, v * 1000); // 1 us .. 10 ms
+        }
+        let text = hgrm(&h, 1000.0);
+        assert!(text.starts_with("       Value     Percentile TotalCount 1/(1-Percentile)\n\n"));
+        let (rows, max, count) = parse(&text);
+        assert_eq!(count, 10_000);
+        assert!((max - 10_000.0).abs() < 10.0, "{max}");
+        let last = rows.last().unwrap();
+        assert_eq!(last.1, 1.0);
+        assert_eq!(last.2, 10_000);
+        // monotone and the median where it should be
+        assert!(rows
+            .windows(2)
+            .all(|w| w[0].0 <= w[1].0 && w[0].1 <= w[1].1 && w[0].2 <= w[1].2));
+        let median = rows.iter().find(|r| r.1 >= 0.5).unwrap();
+        assert!((median.0 - 5000.0).abs() < 10.0, "{median:?}");
+        assert!(text.contains("#[Buckets ="));
+        assert!(text.contains("SubBuckets     =         2048]"));
+    }
+
+    #[test]
+    fn summary_json_follows_the_schema() {
+        let dir = std::env::temp_dir().join(format!("rtik-report-{}", std::process::id()));
+        let mut r = Report::new(&dir, "latency", "rtik");
+        let mut h = latency_histogram();
+        record(&mut h, 1500);
+        r.histogram("ipc_latency", h);
+        r.value("ratio", json!(1.2));
+        r.write().unwrap();
+        let v: Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap())
+                .unwrap();
+        assert_eq!(v["schema"], SCHEMA);
+        assert_eq!(v["scenario"], "latency");
+        assert_eq!(v["verdict"], "pass");
+        assert!(v["reasons"].as_array().unwrap().is_empty());
+        let ipc = &v["histograms"]["ipc_latency"];
+        for k in [
+            "unit", "count", "p50", "p90", "p99", "p999", "p9999", "max", "mean",
+        ] {
+            assert!(!ipc[k].is_null(), "{k}");
+        }
+        assert_eq!(ipc["count"], 1);
+        assert!(dir.join("ipc_latency.hgrm").exists() && dir.join("summary.txt").exists());
+        r.fail("something");
+        assert_eq!(r.summary_json()["verdict"], "fail");
+    }
+}

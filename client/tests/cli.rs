@@ -1,0 +1,31 @@
+//! The client binary on its own: no controller means a clear error and exit 2.
+
+use std::process::Command;
+
+#[test]
+fn without_a_controller_it_says_how_to_start_one() {
+    let instance = format!("nobody-{}", std::process::id());
+    let o = Command::new(env!("CARGO_BIN_EXE_rtik-client"))
+        .args(["table1", "--instance", &instance, "--heartbeat-ms", "300"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(e.contains("no controller is running on instance"), "{e}");
+    assert!(
+        e.contains(&format!("rtik-controller run --instance {instance}")),
+        "{e}"
+    );
+}
+
+#[test]
+fn every_scenario_has_help() {
+    for s in ["table1", "latency", "demo"] {
+        let o = Command::new(env!("CARGO_BIN_EXE_rtik-client"))
+            .args([s, "--help"])
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{s}");
+        assert!(String::from_utf8_lossy(&o.stdout).contains("--instance"));
+    }
+}

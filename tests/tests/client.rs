@@ -1,0 +1,161 @@
+//! rtik-client scenarios against a real controller process over iceoryx2.
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+use rtik_tests::{binary, instance, Controller};
+
+fn client(args: &[&str]) -> Output {
+    Command::new(binary("rtik-client"))
+        .args(args)
+        .output()
+        .expect("run rtik-client")
+}
+
+fn out_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("rtik-client-test-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn summary(dir: &std::path::Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).expect("summary.json"))
+        .expect("JSON")
+}
+
+#[test]
+fn table1_over_ipc_passes_and_writes_its_report() {
+    let name = instance("c-table1");
+    let _c = Controller::start(&name, &["--start", "home", "--duration", "300"]);
+    let dir = out_dir("table1");
+    let o = client(&[
+        "table1",
+        "--instance",
+        &name,
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}\n{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let s = summary(&dir);
+    assert_eq!(s["scenario"], "table1");
+    assert_eq!(s["verdict"], "pass");
+    let runs = s["values"]["runs"].as_array().unwrap();
+    assert_eq!(runs.len(), 13);
+    assert_eq!(runs[7]["state"], "unreachable");
+    assert_eq!(runs[8]["state"], "converged");
+    assert_eq!(s["histograms"]["settle_time"]["count"], 13);
+    assert!(dir.join("settle_time.hgrm").exists());
+}
+
+#[test]
+fn latency_reports_ipc_reaction_settle_and_its_own_baseline() {
+    let name = instance("c-latency");
+    let _c = Controller::start(&name, &["--start", "ready", "--duration", "300"]);
+    let dir = out_dir("latency");
+    let o = client(&[
+        "latency",
+        "--instance",
+        &name,
+        "--duration",
+        "2",
+        "--out",
+        dir.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}\n{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let s = summary(&dir);
+    assert_eq!(s["verdict"], "pass");
+    for h in [
+        "ipc_latency",
+        "baseline_pingpong",
+        "reaction_latency",
+        "settle_time",
+    ] {
+        assert!(s["histograms"][h]["count"].as_u64().unwrap() > 0, "{h}");
+        assert!(dir.join(format!("{h}.hgrm")).exists(), "{h}.hgrm");
+    }
+    assert_eq!(s["values"]["missed_ticks"], 0);
+    assert!(s["values"]["ipc_over_baseline_p50"].as_f64().unwrap() > 0.0);
+    // --json printed the same summary
+    assert!(String::from_utf8_lossy(&o.stdout).contains("\"schema\": \"rtik-client-summary/1\""));
+}
+
+#[test]
+fn a_controller_that_dies_mid_run_ends_the_run_with_a_clear_error_not_a_hang() {
+    let name = instance("c-gone");
+    let c = Controller::start(&name, &["--start", "ready", "--duration", "300"]);
+    let dir = out_dir("gone");
+    let mut run = Command::new(binary("rtik-client"))
+        .args([
+            "latency",
+            "--instance",
+            &name,
+            "--duration",
+            "60",
+            "--heartbeat-ms",
+            "500",
+            "--out",
+            dir.to_str().unwrap(),
+        ])
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_secs(3));
+    c.signal(libc::SIGKILL);
+    let out = run_wait(&mut run);
+    assert_eq!(out.0, Some(2));
+    assert!(out.1.contains("went silent"), "{}", out.1);
+}
+
+fn run_wait(child: &mut std::process::Child) -> (Option<i32>, String) {
+    use std::io::Read;
+    let t0 = std::time::Instant::now();
+    loop {
+        if let Ok(Some(s)) = child.try_wait() {
+            let mut e = String::new();
+            child.stderr.take().unwrap().read_to_string(&mut e).unwrap();
+            return (s.code(), e);
+        }
+        if t0.elapsed() > rtik_tests::PATIENCE {
+            let _ = child.kill();
+            panic!("client hung");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+}
+
+#[test]
+fn demo_starts_a_controller_runs_and_stops_it() {
+    let name = instance("c-demo");
+    let dir = out_dir("demo");
+    let o = client(&["demo", "--instance", &name, "--out", dir.to_str().unwrap()]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}\n{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(stdout.contains("starting"), "{stdout}");
+    assert_eq!(summary(&dir)["verdict"], "pass");
+    assert_eq!(summary(&dir.join("table1"))["verdict"], "pass");
+    assert_eq!(summary(&dir.join("latency"))["verdict"], "pass");
+    let log = std::fs::read_to_string(dir.join("controller.log")).unwrap();
+    assert!(
+        log.contains("stopped after"),
+        "the demo's controller was stopped cleanly:\n{log}"
+    );
+}
