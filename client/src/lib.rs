@@ -8,5 +8,6 @@
 //! - [`scenario`]: `table1`, `latency`, `demo`.
 
 pub mod connection;
+pub mod plot;
 pub mod report;
 pub mod scenario;

@@ -55,6 +55,40 @@ enum Cmd {
         #[arg(long, default_value_t = 10.0)]
         duration: f64,
     },
+    /// Random reachable targets: success rate and settle-time histogram.
+    Random {
+        #[command(flatten)]
+        common: Common,
+        #[arg(long, default_value_t = 100)]
+        n: usize,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Fail below this success rate.
+        #[arg(long, default_value_t = 0.99)]
+        min_success: f64,
+    },
+    /// A streamed trajectory: tracking-error histogram, largest joint step per tick.
+    Track {
+        #[command(flatten)]
+        common: Common,
+        /// circle, line or figure8.
+        #[arg(long, default_value = "circle")]
+        shape: String,
+        /// Length units per second along the shape.
+        #[arg(long, default_value_t = 20.0)]
+        speed: f64,
+        /// Targets per second.
+        #[arg(long, default_value_t = 100.0)]
+        rate: f64,
+        /// Seconds.
+        #[arg(long, default_value_t = 5.0)]
+        duration: f64,
+        /// Fail when the tracking error's p99 exceeds this (length units).
+        #[arg(long, default_value_t = 1.0)]
+        max_error: f64,
+    },
+    /// Bad inputs: each must get its rejection while commands go on.
+    Faults(Common),
     /// The main job: starts a controller if none serves the instance, runs
     /// table1 and a short latency run, writes the report folder, stops the
     /// controller it started.
@@ -192,6 +226,19 @@ fn demo(c: &Common) -> Result<bool, String> {
     finish(summary, c.json)
 }
 
+/// Connects, pins, runs one scenario, writes its report.
+fn with_connection(
+    c: &Common,
+    name: &str,
+    f: impl FnOnce(&mut Connection, &std::path::Path) -> Result<Report, ClientError>,
+) -> Result<bool, String> {
+    let mut conn = Connection::open(&c.instance, Duration::from_millis(c.heartbeat_ms))
+        .map_err(|e| e.to_string())?;
+    scenario::pin(Some(c.cpu));
+    let r = f(&mut conn, &out_dir(c, name)).map_err(|e| e.to_string())?;
+    finish(r, c.json)
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result: Result<bool, String> = match cli.command {
@@ -219,6 +266,39 @@ fn main() -> ExitCode {
                 .map_err(|e| e.to_string())
             })
             .and_then(|r| finish(r, c.json)),
+        Cmd::Random {
+            common: c,
+            n,
+            seed,
+            min_success,
+        } => with_connection(&c, "random", |conn, dir| {
+            scenario::random(conn, n, seed, min_success, dir)
+        }),
+        Cmd::Faults(c) => with_connection(&c, "faults", scenario::faults),
+        Cmd::Track {
+            common: c,
+            shape,
+            speed,
+            rate,
+            duration,
+            max_error,
+        } => match scenario::Shape::parse(&shape) {
+            None => Err(format!("--shape {shape}: expected circle, line or figure8")),
+            Some(_) if !(speed > 0.0 && rate > 0.0 && duration > 0.0) => {
+                Err("--speed, --rate and --duration must be positive".into())
+            }
+            Some(sh) => with_connection(&c, "track", |conn, dir| {
+                scenario::track(
+                    conn,
+                    sh,
+                    speed,
+                    rate,
+                    Duration::from_secs_f64(duration),
+                    max_error,
+                    dir,
+                )
+            }),
+        },
         Cmd::Demo(c) => demo(&c),
     };
     match result {

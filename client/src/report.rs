@@ -1,5 +1,5 @@
-//! Reports: a folder per scenario with a readable `summary.txt`, one `.hgrm`
-//! per histogram (HdrHistogram's percentile-distribution text, as Java's
+//! Reports: a folder per scenario with a readable `summary.txt`, SVG plots,
+//! one `.hgrm` per histogram (HdrHistogram's percentile-distribution text, as Java's
 //! `outputPercentileDistribution` writes it and the HdrHistogram plotter
 //! reads it) and `summary.json`.
 //!
@@ -13,7 +13,8 @@
 //!   "verdict": "pass",                 // or "fail"
 //!   "reasons": ["..."],                // why it failed (empty on pass)
 //!   "histograms": {
-//!     "ipc_latency": {"unit": "ns", "count": 1, "p50": 1, "p90": 1, "p99": 1,
+//!     "ipc_latency": {"unit": "ns", "count": 1,   // unit: "ns", or e.g.
+//!                                                 // "1e-9 length units" (tracking error) "p50": 1, "p90": 1, "p99": 1,
 //!                     "p999": 1, "p9999": 1, "max": 1, "mean": 1.0}
 //!   },
 //!   "values": { }                      // scenario-specific figures
@@ -115,10 +116,11 @@ pub struct Report {
     pub dir: PathBuf,
     pub scenario: String,
     pub instance: String,
-    histograms: Vec<(String, Histogram<u64>)>,
+    histograms: Vec<(String, Histogram<u64>, &'static str)>,
     values: Map<String, Value>,
     reasons: Vec<String>,
     text: String,
+    svgs: Vec<(String, String)>,
 }
 
 impl Report {
@@ -131,11 +133,31 @@ impl Report {
             values: Map::new(),
             reasons: Vec::new(),
             text: String::new(),
+            svgs: Vec::new(),
         }
     }
 
+    /// An SVG plot written as `<name>.svg`.
+    pub fn svg(&mut self, name: &str, svg: String) {
+        self.svgs.push((name.to_string(), svg));
+    }
+
+    pub fn histogram_ref(&self, name: &str) -> Option<&Histogram<u64>> {
+        self.histograms
+            .iter()
+            .find(|(n, _, _)| n == name)
+            .map(|(_, h, _)| h)
+    }
+
+    /// A latency histogram in ns (its `.hgrm` is in us).
     pub fn histogram(&mut self, name: &str, h: Histogram<u64>) {
-        self.histograms.push((name.to_string(), h));
+        self.histograms.push((name.to_string(), h, "ns"));
+    }
+
+    /// A histogram of another quantity; `unit` names what one count of the
+    /// recorded value is (the `.hgrm` divides by 1000, like ns -> us).
+    pub fn histogram_in(&mut self, name: &str, h: Histogram<u64>, unit: &'static str) {
+        self.histograms.push((name.to_string(), h, unit));
     }
 
     pub fn value(&mut self, key: &str, v: Value) {
@@ -162,7 +184,11 @@ impl Report {
         let hist: Map<String, Value> = self
             .histograms
             .iter()
-            .map(|(n, h)| (n.clone(), histogram_json(h)))
+            .map(|(n, h, unit)| {
+                let mut v = histogram_json(h);
+                v["unit"] = json!(unit);
+                (n.clone(), v)
+            })
             .collect();
         json!({
             "schema": SCHEMA,
@@ -185,8 +211,11 @@ impl Report {
             format!("verdict: FAIL ({})", self.reasons.join("; "))
         };
         self.line(&verdict);
-        for (name, h) in &self.histograms {
+        for (name, h, _) in &self.histograms {
             std::fs::write(self.dir.join(format!("{name}.hgrm")), hgrm(h, 1000.0))?;
+        }
+        for (name, svg) in &self.svgs {
+            std::fs::write(self.dir.join(format!("{name}.svg")), svg)?;
         }
         std::fs::write(self.dir.join("summary.txt"), &self.text)?;
         let mut f = std::fs::File::create(self.dir.join("summary.json"))?;

@@ -51,6 +51,8 @@ fn table1_over_ipc_passes_and_writes_its_report() {
     assert_eq!(runs[8]["state"], "converged");
     assert_eq!(s["histograms"]["settle_time"]["count"], 13);
     assert!(dir.join("settle_time.hgrm").exists());
+    let svg = std::fs::read_to_string(dir.join("arm_poses.svg")).unwrap();
+    assert!(svg.starts_with("<svg") && svg.matches("run ").count() >= 13);
 }
 
 #[test]
@@ -87,6 +89,9 @@ fn latency_reports_ipc_reaction_settle_and_its_own_baseline() {
         assert!(dir.join(format!("{h}.hgrm")).exists(), "{h}.hgrm");
     }
     assert_eq!(s["values"]["missed_ticks"], 0);
+    assert!(std::fs::read_to_string(dir.join("latency.svg"))
+        .unwrap()
+        .contains("<polyline"));
     assert!(s["values"]["ipc_over_baseline_p50"].as_f64().unwrap() > 0.0);
     // --json printed the same summary
     assert!(String::from_utf8_lossy(&o.stdout).contains("\"schema\": \"rtik-client-summary/1\""));
@@ -158,4 +163,100 @@ fn demo_starts_a_controller_runs_and_stops_it() {
         log.contains("stopped after"),
         "the demo's controller was stopped cleanly:\n{log}"
     );
+}
+
+#[test]
+fn random_reachable_targets_all_converge() {
+    let name = instance("c-random");
+    let _c = Controller::start(&name, &["--start", "ready", "--duration", "300"]);
+    let dir = out_dir("random");
+    let o = client(&[
+        "random",
+        "--instance",
+        &name,
+        "--n",
+        "20",
+        "--seed",
+        "3",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}\n{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let s = summary(&dir);
+    assert_eq!(s["values"]["success_rate"], 1.0);
+    assert_eq!(s["histograms"]["settle_time"]["count"], 20);
+    assert!(dir.join("settle_time.svg").exists());
+}
+
+#[test]
+fn faults_get_their_rejections_while_commands_go_on() {
+    let name = instance("c-faults");
+    let _c = Controller::start(&name, &["--start", "ready", "--duration", "300"]);
+    let dir = out_dir("faults");
+    let o = client(&[
+        "faults",
+        "--instance",
+        &name,
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{text}\n{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let s = summary(&dir);
+    let checks = s["values"]["checks"].as_array().unwrap();
+    assert_eq!(checks.len(), 9);
+    assert!(checks.iter().all(|c| c["ok"] == true), "{checks:?}");
+    assert!(s["values"]["burst_superseded"].as_u64().unwrap() >= 1);
+}
+
+#[test]
+fn a_streamed_trajectory_is_tracked_within_bounds_for_every_shape() {
+    let name = instance("c-track");
+    let _c = Controller::start(&name, &["--start", "ready", "--duration", "300"]);
+    for shape in ["circle", "line", "figure8"] {
+        let dir = out_dir(&format!("track-{shape}"));
+        let o = client(&[
+            "track",
+            "--instance",
+            &name,
+            "--shape",
+            shape,
+            "--duration",
+            "1.5",
+            "--out",
+            dir.to_str().unwrap(),
+        ]);
+        assert_eq!(
+            o.status.code(),
+            Some(0),
+            "{shape}: {}\n{}",
+            String::from_utf8_lossy(&o.stdout),
+            String::from_utf8_lossy(&o.stderr)
+        );
+        let s = summary(&dir);
+        assert_eq!(
+            s["histograms"]["tracking_error"]["unit"],
+            "1e-9 length units"
+        );
+        assert!(s["histograms"]["tracking_error"]["count"].as_u64().unwrap() > 100);
+        // 180 deg/s at 1 kHz: the controller's default joint velocity limit
+        assert!(
+            s["values"]["max_joint_step_rad"].as_f64().unwrap()
+                <= std::f64::consts::PI / 1000.0 * (1.0 + 1e-9)
+        );
+        assert!(dir.join("tracking_error.svg").exists());
+    }
+    let o = client(&["track", "--instance", &name, "--shape", "spiral"]);
+    assert_eq!(o.status.code(), Some(2));
 }

@@ -44,6 +44,12 @@ pub fn table1(conn: &mut Connection, out: &Path) -> Result<Report, ClientError> 
     ));
     let fmt = |v: [f64; 3]| format!("({:6.2}, {:6.2}, {:6.2})", v[0], v[1], v[2]);
     let mut tips = Vec::new();
+    let model = Model::seed_arm();
+    let seed_arm = conn
+        .poll_status()
+        .map(|st| st.model() == model.name)
+        .unwrap_or(false);
+    let mut poses = Vec::new();
     for (run, seed) in rtik::table1::RUNS.iter().zip(&offline) {
         let seq = conn.next_sequence();
         let sent = monotonic_ns();
@@ -92,6 +98,27 @@ pub fn table1(conn: &mut Connection, out: &Path) -> Result<Report, ClientError> 
             }
         }
         tips.push(c.tip);
+        if seed_arm {
+            if let Some(q) = model.joint_vector(&c.q[..c.joint_count as usize]) {
+                let chain = model.forward(&q);
+                let mut points: Vec<[f64; 3]> = chain.origins[..model.dof()]
+                    .iter()
+                    .map(|o| [o.x, o.y, o.z])
+                    .collect();
+                points.dedup();
+                points.push(c.tip);
+                poses.push(crate::plot::Pose {
+                    label: format!(
+                        "run {}: {} ({:.2e})",
+                        run.number,
+                        state.name(),
+                        c.task_error
+                    ),
+                    points,
+                    target: run.target,
+                });
+            }
+        }
         rows.push(json!({
             "run": run.number, "desired": run.target, "achieved": c.tip, "paper": run.paper,
             "error": c.task_error, "state": state.name(), "settle_ns": settle_ns,
@@ -102,6 +129,16 @@ pub fn table1(conn: &mut Connection, out: &Path) -> Result<Report, ClientError> 
     let same = (Vector3::from(tips[11]) - Vector3::from(tips[12])).norm();
     if same > 1e-6 {
         r.fail(format!("runs 12 and 13 differ by {same:e}"));
+    }
+    if !poses.is_empty() {
+        r.svg(
+            "arm_poses",
+            crate::plot::arm_poses(
+                "Table I over IPC: the arm at each run's end (x = target)",
+                &poses,
+                56.0,
+            ),
+        );
     }
     r.histogram("settle_time", settle);
     r.value("runs", json!(rows));
@@ -215,9 +252,392 @@ pub fn latency(
     r.value("controller_lateness_ns", p(&status.lateness));
     r.value("controller_compute_ns", p(&status.compute));
     r.value("controller_overruns", json!(status.overruns));
+    r.svg(
+        "latency",
+        crate::plot::percentile_plot(
+            &format!("latency by percentile, instance {}", conn.instance),
+            &[
+                ("ipc (publish -> receive)", &ipc),
+                ("baseline ping-pong, one way", &baseline),
+                ("reaction (send -> first command)", &reaction),
+            ],
+        ),
+    );
     r.histogram("ipc_latency", ipc);
     r.histogram("baseline_pingpong", baseline);
     r.histogram("reaction_latency", reaction);
     r.histogram("settle_time", settle);
+    Ok(r)
+}
+
+/// Random reachable targets: FK of configurations uniform within the seed
+/// arm's limits, one after another; success rate and settle time.
+pub fn random(
+    conn: &mut Connection,
+    n: usize,
+    seed: u64,
+    min_success: f64,
+    out: &Path,
+) -> Result<Report, ClientError> {
+    let mut r = Report::new(out, "random", &conn.instance);
+    let model = Model::seed_arm();
+    let mut rng = rtik::rng::SplitMix64::new(seed);
+    let mut settle = latency_histogram();
+    let (mut converged, mut other) = (0usize, Vec::new());
+    for _ in 0..n {
+        let mut q = rtik::kinematics::JointVector::zeros();
+        for i in 0..model.dof() {
+            let (lo, hi) = (model.lower_limits()[i], model.upper_limits()[i]);
+            q[i] = lo + (hi - lo) * rng.next_f64();
+        }
+        let p = model.tip_position(&q);
+        let seq = conn.next_sequence();
+        let sent = monotonic_ns();
+        conn.send(Target::position(seq, sent, [p.x, p.y, p.z]))?;
+        let done = conn.wait_command(|c| {
+            c.command.target_sequence == seq
+                && matches!(
+                    state_of(c.command.state),
+                    ControllerState::Converged | ControllerState::Unreachable
+                )
+        })?;
+        if state_of(done.command.state) == ControllerState::Converged {
+            converged += 1;
+            record(&mut settle, done.receive_ns - sent);
+        } else {
+            other.push(json!({"target": [p.x, p.y, p.z], "error": done.command.task_error}));
+        }
+    }
+    let rate = converged as f64 / n.max(1) as f64;
+    r.line(format!("random on instance `{}`: {n} reachable targets (seed {seed}), {converged} converged ({:.2}%)", conn.instance, rate * 100.0));
+    r.line(format!(
+        "  settle time p50 {:.1} ms, p99 {:.1} ms, max {:.1} ms",
+        settle.value_at_quantile(0.5) as f64 * 1e-6,
+        settle.value_at_quantile(0.99) as f64 * 1e-6,
+        settle.max() as f64 * 1e-6
+    ));
+    if rate < min_success {
+        r.fail(format!(
+            "success {:.2}% below {:.2}%",
+            rate * 100.0,
+            min_success * 100.0
+        ));
+    }
+    r.value("n", json!(n));
+    r.value("seed", json!(seed));
+    r.value("success_rate", json!(rate));
+    r.value("not_converged", json!(other));
+    r.svg(
+        "settle_time",
+        crate::plot::percentile_plot(
+            "settle time by percentile (random targets)",
+            &[("settle", &settle)],
+        ),
+    );
+    r.histogram("settle_time", settle);
+    Ok(r)
+}
+
+/// Bad input: each case must get its rejection (or the unreachable state)
+/// while the command stream goes on.
+pub fn faults(conn: &mut Connection, out: &Path) -> Result<Report, ClientError> {
+    use rtik_shared_types::{RejectReason as R, LAYOUT_VERSION};
+    let mut r = Report::new(out, "faults", &conn.instance);
+    r.line(format!("faults on instance `{}`", conn.instance));
+    // A valid target first, so there is something to keep serving.
+    let good = conn.next_sequence();
+    conn.send(Target::position(good, monotonic_ns(), [15.0, -10.0, 30.0]))?;
+    conn.wait_command(|c| c.command.target_sequence == good)?;
+    let mk = |seq: u64, p: [f64; 3]| Target::position(seq, monotonic_ns(), p);
+    let mut cases: Vec<(&str, Target, R)> = Vec::new();
+    let s = |c: &mut Connection| c.next_sequence();
+    cases.push((
+        "NaN coordinate",
+        mk(s(conn), [f64::NAN, 0.0, 0.0]),
+        R::NonFinite,
+    ));
+    cases.push((
+        "+infinity",
+        mk(s(conn), [f64::INFINITY, 0.0, 0.0]),
+        R::NonFinite,
+    ));
+    cases.push((
+        "-infinity",
+        mk(s(conn), [0.0, f64::NEG_INFINITY, 0.0]),
+        R::NonFinite,
+    ));
+    cases.push((
+        "non-unit quaternion",
+        Target::pose(
+            s(conn),
+            monotonic_ns(),
+            [1.0, 2.0, 3.0],
+            [2.0, 0.0, 0.0, 0.0],
+        ),
+        R::NonUnitQuaternion,
+    ));
+    cases.push((
+        "NaN quaternion",
+        Target::pose(
+            s(conn),
+            monotonic_ns(),
+            [1.0, 2.0, 3.0],
+            [f64::NAN, 0.0, 0.0, 0.0],
+        ),
+        R::NonFinite,
+    ));
+    cases.push((
+        "absurd coordinates",
+        mk(s(conn), [1e12, -1e12, 0.0]),
+        R::OutOfRange,
+    ));
+    let mut t = mk(s(conn), [1.0, 1.0, 1.0]);
+    t.layout_version = LAYOUT_VERSION + 1;
+    cases.push(("wrong layout version", t, R::LayoutVersion));
+    let mut t = mk(s(conn), [1.0, 1.0, 1.0]);
+    t.task = 9;
+    cases.push(("unknown task", t, R::UnknownTask));
+    let mut t = mk(s(conn), [1.0, 1.0, 1.0]);
+    t.max_speed = -5.0;
+    cases.push(("negative speed", t, R::BadSpeed));
+    let mut checks = Vec::new();
+    for (name, target, want) in cases {
+        let before = conn.poll_status().map(|s| s.targets_rejected).unwrap_or(0);
+        let tick0 = conn.wait_command(|_| true)?.command.tick;
+        conn.send(target)?;
+        let t0 = monotonic_ns();
+        let status = loop {
+            let st = conn.poll_status();
+            if let Some(st) = st.filter(|st| st.targets_rejected > before) {
+                break Some(st);
+            }
+            conn.poll_command()?;
+            if monotonic_ns() - t0 > 2_000_000_000 {
+                break None;
+            }
+        };
+        let tick1 = conn.wait_command(|_| true)?.command.tick;
+        let got = status.and_then(|s| R::from_u32(s.last_reject_reason));
+        let serving = status.map(|s| s.target_sequence == good).unwrap_or(false);
+        let ok = got == Some(want) && tick1 > tick0 && serving;
+        r.line(format!(
+            "  {name:<22} -> {:<20} {}",
+            got.map(|g| g.name()).unwrap_or("no rejection seen"),
+            if ok { "ok" } else { "FAIL" }
+        ));
+        if !ok {
+            r.fail(format!("{name}: expected {}, got {:?}; commands went on: {}; still serving the last valid target: {serving}", want.name(), got.map(|g| g.name()), tick1 > tick0));
+        }
+        checks.push(
+            json!({"case": name, "expected": want.name(), "got": got.map(|g| g.name()), "ok": ok}),
+        );
+    }
+    // A burst faster than the loop: all but the newest are superseded.
+    let before = conn
+        .poll_status()
+        .map(|s| s.targets_superseded)
+        .unwrap_or(0);
+    let mut last = 0;
+    for i in 0..50 {
+        last = conn.next_sequence();
+        conn.send(Target::position(
+            last,
+            monotonic_ns(),
+            [10.0 + 0.1 * i as f64, -10.0, 30.0],
+        ))?;
+    }
+    let served = conn.wait_command(|c| c.command.target_sequence == last)?;
+    let t0 = monotonic_ns();
+    let after = loop {
+        let s = conn
+            .poll_status()
+            .map(|s| s.targets_superseded)
+            .unwrap_or(0);
+        conn.poll_command()?;
+        if s > before || monotonic_ns() - t0 > 2_000_000_000 {
+            break s;
+        }
+    };
+    let burst_ok = after > before && served.command.target_sequence == last;
+    r.line(format!(
+        "  burst of 50 targets     -> {} superseded, newest served: {}",
+        after - before,
+        if burst_ok { "ok" } else { "FAIL" }
+    ));
+    if !burst_ok {
+        r.fail("a burst did not supersede older targets or serve the newest");
+    }
+    // An unreachable target: reported, the stream goes on.
+    let far = conn.next_sequence();
+    conn.send(Target::position(far, monotonic_ns(), [0.0, 300.0, 0.0]))?;
+    let c = conn.wait_command(|c| {
+        c.command.target_sequence == far
+            && state_of(c.command.state) == ControllerState::Unreachable
+    })?;
+    let near = (Vector3::from(c.command.tip) - Vector3::new(0.0, 56.0, 0.0)).norm();
+    r.line(format!(
+        "  unreachable (0,300,0)   -> unreachable, tip {near:.1e} from the nearest point"
+    ));
+    if near > 1e-3 {
+        r.fail(format!(
+            "unreachable target: tip {near:e} from the nearest point"
+        ));
+    }
+    r.value("checks", json!(checks));
+    r.value("burst_superseded", json!(after - before));
+    Ok(r)
+}
+
+/// The shape of a streamed trajectory.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Shape {
+    Circle,
+    Line,
+    Figure8,
+}
+
+impl Shape {
+    pub fn parse(s: &str) -> Option<Shape> {
+        match s {
+            "circle" => Some(Shape::Circle),
+            "line" => Some(Shape::Line),
+            "figure8" => Some(Shape::Figure8),
+            _ => None,
+        }
+    }
+
+    /// The point at arclength-ish parameter `d` (length units travelled).
+    fn at(self, d: f64) -> [f64; 3] {
+        let (cx, cy, cz, r) = (20.0, 0.0, 30.0, 10.0);
+        match self {
+            Shape::Circle => {
+                let a = d / r;
+                [cx + r * a.cos(), cy + r * a.sin(), cz]
+            }
+            Shape::Line => {
+                // back and forth over 30 units
+                let u = d.rem_euclid(60.0);
+                let y = if u < 30.0 { u } else { 60.0 - u } - 15.0;
+                [cx - 10.0, y, cz]
+            }
+            Shape::Figure8 => {
+                // a lemniscate of Gerono in the y-z plane; its length is ~6.1 r
+                let a = d / r * (std::f64::consts::TAU / 6.1);
+                [cx - 5.0, r * a.sin(), cz + r * a.sin() * a.cos()]
+            }
+        }
+    }
+}
+
+/// A streamed trajectory at `rate` Hz and `speed` units/s for `duration`:
+/// tracking error (tip to the target each command serves), the largest joint
+/// step between consecutive ticks, and the error over time.
+pub fn track(
+    conn: &mut Connection,
+    shape: Shape,
+    speed: f64,
+    rate: f64,
+    duration: Duration,
+    max_error: f64,
+    out: &Path,
+) -> Result<Report, ClientError> {
+    let mut r = Report::new(out, "track", &conn.instance);
+    let mut error_h = latency_histogram();
+    let interval = (1e9 / rate) as u64;
+    // Start on the path and let the arm get there first.
+    let first = conn.next_sequence();
+    conn.send(Target::position(first, monotonic_ns(), shape.at(0.0)))?;
+    conn.wait_command(|c| {
+        c.command.target_sequence == first
+            && state_of(c.command.state) == ControllerState::Converged
+    })?;
+    let start = monotonic_ns();
+    let end = start + duration.as_nanos() as u64;
+    let mut next_send = start;
+    let mut targets: std::collections::VecDeque<(u64, [f64; 3])> =
+        std::collections::VecDeque::with_capacity(1024);
+    let (mut last, mut missed, mut max_step, mut non_finite) =
+        (None::<rtik_shared_types::JointCommand>, 0u64, 0.0f64, 0u64);
+    let mut series = Vec::with_capacity((duration.as_secs_f64() * 1100.0) as usize + 16);
+    while monotonic_ns() < end {
+        let now = monotonic_ns();
+        if now >= next_send {
+            let t = (next_send - start) as f64 * 1e-9;
+            let p = shape.at(speed * t);
+            let seq = conn.next_sequence();
+            conn.send(Target::position(seq, next_send, p))?;
+            targets.push_back((seq, p));
+            if targets.len() > 1000 {
+                targets.pop_front();
+            }
+            next_send += interval;
+        }
+        let Some(rcv) = conn.poll_command()? else {
+            std::hint::spin_loop();
+            continue;
+        };
+        let c = rcv.command;
+        let n = c.joint_count as usize;
+        if !c.q[..n]
+            .iter()
+            .chain(c.qdot[..n].iter())
+            .all(|x| x.is_finite())
+        {
+            non_finite += 1;
+        }
+        if let Some(prev) = last {
+            missed += c.tick.saturating_sub(prev.tick + 1);
+            if c.tick == prev.tick + 1 {
+                for i in 0..n {
+                    max_step = max_step.max((c.q[i] - prev.q[i]).abs());
+                }
+            }
+        }
+        last = Some(c);
+        if let Some((_, p)) = targets.iter().find(|(s, _)| *s == c.target_sequence) {
+            let e = (Vector3::from(c.tip) - Vector3::from(*p)).norm();
+            record(&mut error_h, (e * 1e9) as u64);
+            series.push(((rcv.receive_ns - start) as f64 * 1e-9, e));
+        }
+    }
+    let p99 = error_h.value_at_quantile(0.99) as f64 * 1e-9;
+    let status = conn.poll_status().unwrap_or_default();
+    r.line(format!(
+        "track on instance `{}`: {shape:?} at {speed} units/s, targets at {rate} Hz for {duration:?}",
+        conn.instance
+    ));
+    r.line(format!(
+        "  tracking error p50 {:.4}  p99 {p99:.4}  max {:.4} units ({} commands)",
+        error_h.value_at_quantile(0.5) as f64 * 1e-9,
+        error_h.max() as f64 * 1e-9,
+        error_h.len()
+    ));
+    r.line(format!(
+        "  largest joint step between ticks {:.5} rad ({:.1} deg/s at the controller's {} Hz); missed ticks {missed}; non-finite commands {non_finite}",
+        max_step,
+        (max_step * status.rate_hz).to_degrees(),
+        status.rate_hz
+    ));
+    if missed > 0 {
+        r.fail(format!("{missed} command tick(s) missed"));
+    }
+    if non_finite > 0 {
+        r.fail(format!("{non_finite} command(s) with NaN or infinity"));
+    }
+    if error_h.is_empty() {
+        r.fail("no command served the streamed targets");
+    } else if p99 > max_error {
+        r.fail(format!("tracking error p99 {p99:.4} above {max_error}"));
+    }
+    r.value("shape", json!(format!("{shape:?}").to_lowercase()));
+    r.value("speed", json!(speed));
+    r.value("rate_hz", json!(rate));
+    r.value("max_joint_step_rad", json!(max_step));
+    r.value("missed_ticks", json!(missed));
+    r.svg(
+        "tracking_error",
+        crate::plot::time_plot("tracking error over time", "error (length units)", &series),
+    );
+    r.histogram_in("tracking_error", error_h, "1e-9 length units");
     Ok(r)
 }

@@ -1,0 +1,268 @@
+//! SVG plots, written by hand (a few hundred bytes of markup each; no plotting
+//! dependency needed): the latency percentile distribution on HdrHistogram's
+//! log axis, a time series, and the arm's pose in top and side views.
+
+use hdrhistogram::Histogram;
+
+const COLORS: [&str; 6] = [
+    "#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b",
+];
+
+fn esc(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+}
+
+fn header(w: f64, h: f64) -> String {
+    format!(
+        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w}\" height=\"{h}\" viewBox=\"0 0 {w} {h}\" font-family=\"sans-serif\" font-size=\"12\">\n<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n"
+    )
+}
+
+/// Latency by percentile, as HdrHistogram's plotter draws it: x is
+/// `1/(1-percentile)` on a log axis (50%, 90%, 99%, ... at equal steps), y the
+/// latency in microseconds. Histograms hold nanoseconds.
+pub fn percentile_plot(title: &str, series: &[(&str, &Histogram<u64>)]) -> String {
+    let (w, h, l, r, t, b) = (760.0, 440.0, 90.0, 20.0, 40.0, 60.0);
+    let (pw, ph) = (w - l - r, h - t - b);
+    let max_nines = 5.0; // up to 99.999%
+    let mut ymax: f64 = 0.0;
+    let mut lines = Vec::new();
+    for (_, hist) in series {
+        let mut pts = Vec::new();
+        if !hist.is_empty() {
+            for v in hist.iter_quantiles(5) {
+                let q = v.quantile_iterated_to();
+                if q >= 1.0 {
+                    continue;
+                }
+                let x = (1.0 / (1.0 - q)).log10().min(max_nines);
+                let y = v.value_iterated_to() as f64 / 1000.0;
+                ymax = ymax.max(y);
+                pts.push((x, y));
+            }
+        }
+        lines.push(pts);
+    }
+    let ymax = if ymax > 0.0 { ymax * 1.05 } else { 1.0 };
+    let sx = |x: f64| l + x / max_nines * pw;
+    let sy = |y: f64| t + ph - y / ymax * ph;
+    let mut s = header(w, h);
+    s += &format!(
+        "<text x=\"{}\" y=\"24\" text-anchor=\"middle\" font-size=\"15\">{}</text>\n",
+        w / 2.0,
+        esc(title)
+    );
+    s += &format!("<rect x=\"{l}\" y=\"{t}\" width=\"{pw}\" height=\"{ph}\" fill=\"none\" stroke=\"#444\"/>\n");
+    for (i, label) in ["0%", "90%", "99%", "99.9%", "99.99%", "99.999%"]
+        .iter()
+        .enumerate()
+    {
+        let x = sx(i as f64);
+        s += &format!(
+            "<line x1=\"{x}\" y1=\"{t}\" x2=\"{x}\" y2=\"{}\" stroke=\"#ddd\"/>\n",
+            t + ph
+        );
+        s += &format!(
+            "<text x=\"{x}\" y=\"{}\" text-anchor=\"middle\">{label}</text>\n",
+            t + ph + 18.0
+        );
+    }
+    for k in 0..=5 {
+        let v = ymax * k as f64 / 5.0;
+        let y = sy(v);
+        s += &format!(
+            "<line x1=\"{l}\" y1=\"{y}\" x2=\"{}\" y2=\"{y}\" stroke=\"#eee\"/>\n",
+            l + pw
+        );
+        s += &format!(
+            "<text x=\"{}\" y=\"{}\" text-anchor=\"end\">{v:.1}</text>\n",
+            l - 6.0,
+            y + 4.0
+        );
+    }
+    s += &format!(
+        "<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">percentile</text>\n",
+        l + pw / 2.0,
+        h - 14.0
+    );
+    s += &format!("<text x=\"14\" y=\"{}\" transform=\"rotate(-90 14 {})\" text-anchor=\"middle\">latency (us)</text>\n", t + ph / 2.0, t + ph / 2.0);
+    for (i, ((name, _), pts)) in series.iter().zip(&lines).enumerate() {
+        let c = COLORS[i % COLORS.len()];
+        let path: Vec<String> = pts
+            .iter()
+            .map(|(x, y)| format!("{:.2},{:.2}", sx(*x), sy(*y)))
+            .collect();
+        if !path.is_empty() {
+            s += &format!(
+                "<polyline fill=\"none\" stroke=\"{c}\" stroke-width=\"2\" points=\"{}\"/>\n",
+                path.join(" ")
+            );
+        }
+        let ly = t + 16.0 + 16.0 * i as f64;
+        s += &format!(
+            "<rect x=\"{}\" y=\"{}\" width=\"12\" height=\"4\" fill=\"{c}\"/>\n",
+            l + 10.0,
+            ly - 4.0
+        );
+        s += &format!("<text x=\"{}\" y=\"{ly}\">{}</text>\n", l + 28.0, esc(name));
+    }
+    s + "</svg>\n"
+}
+
+/// A time series: (seconds, value) points.
+pub fn time_plot(title: &str, y_label: &str, points: &[(f64, f64)]) -> String {
+    let (w, h, l, r, t, b) = (760.0, 360.0, 90.0, 20.0, 40.0, 50.0);
+    let (pw, ph) = (w - l - r, h - t - b);
+    let xmax = points.iter().map(|p| p.0).fold(0.0, f64::max).max(1e-9);
+    let ymax = points.iter().map(|p| p.1).fold(0.0, f64::max).max(1e-12) * 1.05;
+    let sx = |x: f64| l + x / xmax * pw;
+    let sy = |y: f64| t + ph - y / ymax * ph;
+    let mut s = header(w, h);
+    s += &format!(
+        "<text x=\"{}\" y=\"24\" text-anchor=\"middle\" font-size=\"15\">{}</text>\n",
+        w / 2.0,
+        esc(title)
+    );
+    s += &format!("<rect x=\"{l}\" y=\"{t}\" width=\"{pw}\" height=\"{ph}\" fill=\"none\" stroke=\"#444\"/>\n");
+    for k in 0..=5 {
+        let (xv, yv) = (xmax * k as f64 / 5.0, ymax * k as f64 / 5.0);
+        s += &format!(
+            "<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">{xv:.1}</text>\n",
+            sx(xv),
+            t + ph + 18.0
+        );
+        s += &format!(
+            "<text x=\"{}\" y=\"{}\" text-anchor=\"end\">{yv:.3}</text>\n",
+            l - 6.0,
+            sy(yv) + 4.0
+        );
+    }
+    s += &format!(
+        "<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">time (s)</text>\n",
+        l + pw / 2.0,
+        h - 8.0
+    );
+    s += &format!("<text x=\"14\" y=\"{}\" transform=\"rotate(-90 14 {})\" text-anchor=\"middle\">{}</text>\n", t + ph / 2.0, t + ph / 2.0, esc(y_label));
+    // Thin the polyline to at most ~2000 points.
+    let step = (points.len() / 2000).max(1);
+    let path: Vec<String> = points
+        .iter()
+        .step_by(step)
+        .map(|(x, y)| format!("{:.2},{:.2}", sx(*x), sy(*y)))
+        .collect();
+    if !path.is_empty() {
+        s += &format!(
+            "<polyline fill=\"none\" stroke=\"{}\" stroke-width=\"1.5\" points=\"{}\"/>\n",
+            COLORS[0],
+            path.join(" ")
+        );
+    }
+    s + "</svg>\n"
+}
+
+/// One arm pose: the joint origins and tip, base frame, with its target.
+pub struct Pose {
+    pub label: String,
+    pub points: Vec<[f64; 3]>,
+    pub target: [f64; 3],
+}
+
+/// Each pose in two views, top (x-y) and side (x-z), one row per pose;
+/// `reach` sets the scale (the 56-ball is drawn as a circle).
+pub fn arm_poses(title: &str, poses: &[Pose], reach: f64) -> String {
+    let cell = 220.0;
+    let (w, h) = (2.0 * cell + 260.0, 40.0 + cell * poses.len() as f64);
+    let mut s = header(w, h);
+    s += &format!(
+        "<text x=\"{}\" y=\"24\" text-anchor=\"middle\" font-size=\"15\">{}</text>\n",
+        w / 2.0,
+        esc(title)
+    );
+    let scale = (cell / 2.0 - 12.0) / (reach * 1.1);
+    for (row, pose) in poses.iter().enumerate() {
+        let top = 40.0 + cell * row as f64;
+        s += &format!(
+            "<text x=\"{}\" y=\"{}\">{}</text>\n",
+            2.0 * cell + 10.0,
+            top + cell / 2.0,
+            esc(&pose.label)
+        );
+        for (view, (a, b, name)) in [(0usize, 1usize, "top (x, y)"), (0, 2, "side (x, z)")]
+            .iter()
+            .enumerate()
+        {
+            let cx = cell * view as f64 + cell / 2.0;
+            let cy = top + cell / 2.0;
+            let px = |p: &[f64; 3]| (cx + p[*a] * scale, cy - p[*b] * scale);
+            s += &format!("<rect x=\"{}\" y=\"{top}\" width=\"{cell}\" height=\"{cell}\" fill=\"none\" stroke=\"#ccc\"/>\n", cell * view as f64);
+            s += &format!("<circle cx=\"{cx}\" cy=\"{cy}\" r=\"{}\" fill=\"none\" stroke=\"#bbb\" stroke-dasharray=\"4 3\"/>\n", reach * scale);
+            s += &format!(
+                "<text x=\"{}\" y=\"{}\" font-size=\"10\">{name}</text>\n",
+                cell * view as f64 + 6.0,
+                top + 14.0
+            );
+            let pts: Vec<String> = pose
+                .points
+                .iter()
+                .map(|p| {
+                    let (x, y) = px(p);
+                    format!("{x:.1},{y:.1}")
+                })
+                .collect();
+            s += &format!("<polyline fill=\"none\" stroke=\"{}\" stroke-width=\"3\" stroke-linejoin=\"round\" points=\"{}\"/>\n", COLORS[0], pts.join(" "));
+            for p in &pose.points {
+                let (x, y) = px(p);
+                s += &format!("<circle cx=\"{x:.1}\" cy=\"{y:.1}\" r=\"2.5\" fill=\"#333\"/>\n");
+            }
+            let (tx, ty) = px(&pose.target);
+            s += &format!(
+                "<path d=\"M{} {}L{} {}M{} {}L{} {}\" stroke=\"{}\" stroke-width=\"2\"/>\n",
+                tx - 5.0,
+                ty - 5.0,
+                tx + 5.0,
+                ty + 5.0,
+                tx - 5.0,
+                ty + 5.0,
+                tx + 5.0,
+                ty - 5.0,
+                COLORS[1]
+            );
+        }
+    }
+    s + "</svg>\n"
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::report::{latency_histogram, record};
+
+    fn well_formed(svg: &str) {
+        assert!(svg.starts_with("<svg xmlns=\"http://www.w3.org/2000/svg\""));
+        assert!(svg.trim_end().ends_with("</svg>"));
+        assert_eq!(svg.matches("<svg").count(), 1);
+        assert!(!svg.contains("NaN") && !svg.contains("inf"));
+    }
+
+    #[test]
+    fn plots_are_well_formed_svg() {
+        let mut h = latency_histogram();
+        for v in 1..1000u64 {
+            record(&mut h, v * 1000);
+        }
+        let empty = latency_histogram();
+        let p = percentile_plot("latency <a&b>", &[("ipc", &h), ("none", &empty)]);
+        well_formed(&p);
+        assert!(p.contains("&lt;a&amp;b&gt;") && p.contains("99.99%") && p.contains("<polyline"));
+        well_formed(&time_plot("err", "units", &[(0.0, 1.0), (1.0, 0.5)]));
+        well_formed(&time_plot("empty", "units", &[]));
+        let pose = Pose {
+            label: "run 1".into(),
+            points: vec![[0.0; 3], [0.0, 0.0, 14.0]],
+            target: [1.0, 2.0, 3.0],
+        };
+        well_formed(&arm_poses("poses", &[pose], 56.0));
+    }
+}
