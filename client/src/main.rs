@@ -87,11 +87,33 @@ enum Cmd {
         #[arg(long, default_value_t = 1.0)]
         max_error: f64,
     },
+    /// A mix for as long as asked, with interval logs, RSS sampling and a verdict.
+    Soak {
+        #[command(flatten)]
+        common: Common,
+        /// Seconds.
+        #[arg(long, default_value_t = 60.0)]
+        duration: f64,
+        /// Largest allowed RSS growth of the controller, KiB.
+        #[arg(long, default_value_t = 1024)]
+        max_rss_growth_kib: u64,
+        /// Largest allowed fraction of overrun ticks.
+        #[arg(long, default_value_t = 0.01)]
+        max_overrun_fraction: f64,
+    },
+    /// A live terminal view of the controller's Status.
+    Monitor {
+        #[command(flatten)]
+        common: Common,
+        /// Stop after this many seconds (default: until interrupted).
+        #[arg(long)]
+        duration: Option<f64>,
+    },
     /// Bad inputs: each must get its rejection while commands go on.
     Faults(Common),
     /// The main job: starts a controller if none serves the instance, runs
-    /// table1 and a short latency run, writes the report folder, stops the
-    /// controller it started.
+    /// table1, a short latency run and a short tracking run, writes the
+    /// report folder, stops the controller it started.
     Demo(Common),
     /// The echo side of the ping-pong baseline (started by `latency`).
     #[command(hide = true)]
@@ -203,6 +225,18 @@ fn demo(c: &Common) -> Result<bool, String> {
     )
     .map_err(|e| e.to_string())?;
     let lat_pass = finish(lat, false)?;
+    println!();
+    let trk = scenario::track(
+        &mut conn,
+        scenario::Shape::Circle,
+        20.0,
+        100.0,
+        Duration::from_secs(3),
+        1.0,
+        &base.join("track"),
+    )
+    .map_err(|e| e.to_string())?;
+    let trk_pass = finish(trk, false)?;
     drop(conn);
     drop(started);
     let mut summary = Report::new(&base, "demo", &c.instance);
@@ -217,6 +251,14 @@ fn demo(c: &Common) -> Result<bool, String> {
         if lat_pass { "pass" } else { "FAIL" },
         base.display()
     ));
+    summary.line(format!(
+        "  track: {} (a 10-unit circle at 20 units/s streamed at 100 Hz; error over time in {}/track/tracking_error.svg)",
+        if trk_pass { "pass" } else { "FAIL" },
+        base.display()
+    ));
+    if !trk_pass {
+        summary.fail("track failed");
+    }
     if !t1_pass {
         summary.fail("table1 failed");
     }
@@ -275,6 +317,29 @@ fn main() -> ExitCode {
             scenario::random(conn, n, seed, min_success, dir)
         }),
         Cmd::Faults(c) => with_connection(&c, "faults", scenario::faults),
+        Cmd::Monitor {
+            common: c,
+            duration,
+        } => Connection::open(&c.instance, Duration::from_millis(c.heartbeat_ms))
+            .and_then(|mut conn| {
+                scenario::monitor(&mut conn, duration.map(Duration::from_secs_f64))
+            })
+            .map(|_| true)
+            .map_err(|e| e.to_string()),
+        Cmd::Soak {
+            common: c,
+            duration,
+            max_rss_growth_kib,
+            max_overrun_fraction,
+        } => {
+            let limits = scenario::SoakLimits {
+                rss_growth_kib: max_rss_growth_kib,
+                overrun_fraction: max_overrun_fraction,
+            };
+            with_connection(&c, "soak", |conn, dir| {
+                scenario::soak(conn, Duration::from_secs_f64(duration), limits, dir)
+            })
+        }
         Cmd::Track {
             common: c,
             shape,

@@ -111,6 +111,50 @@ pub fn histogram_json(h: &Histogram<u64>) -> Value {
     })
 }
 
+/// An HdrHistogram interval log (`.hlog`, format 1.3) with V2 + DEFLATE
+/// encoded histograms, readable by HdrHistogram's own tools.
+pub struct Hlog {
+    file: std::io::BufWriter<std::fs::File>,
+    serializer: hdrhistogram::serialization::V2DeflateSerializer,
+}
+
+impl Hlog {
+    pub fn create(path: &Path, comment: &str) -> std::io::Result<Hlog> {
+        if let Some(d) = path.parent() {
+            std::fs::create_dir_all(d)?;
+        }
+        let mut file = std::io::BufWriter::new(std::fs::File::create(path)?);
+        let mut serializer = hdrhistogram::serialization::V2DeflateSerializer::new();
+        let now = std::time::SystemTime::now();
+        hdrhistogram::serialization::interval_log::IntervalLogWriterBuilder::new()
+            .add_comment(comment)
+            .with_start_time(now)
+            .with_base_time(now)
+            .begin_log_with(&mut file, &mut serializer)
+            .map_err(|e| std::io::Error::other(format!("{e:?}")))?;
+        writeln!(
+            file,
+            "\"StartTimestamp\",\"Interval_Length\",\"Interval_Max\",\"Interval_Compressed_Histogram\""
+        )?;
+        Ok(Hlog { file, serializer })
+    }
+
+    /// Appends one interval: `start` since the log's base time.
+    pub fn write(
+        &mut self,
+        h: &Histogram<u64>,
+        start: std::time::Duration,
+        length: std::time::Duration,
+    ) -> std::io::Result<()> {
+        let mut w = hdrhistogram::serialization::interval_log::IntervalLogWriterBuilder::new()
+            .begin_log_with(&mut self.file, &mut self.serializer)
+            .map_err(|e| std::io::Error::other(format!("{e:?}")))?;
+        w.write_histogram(h, start, length, None)
+            .map_err(|e| std::io::Error::other(format!("{e:?}")))?;
+        self.file.flush()
+    }
+}
+
 /// A scenario's report being assembled.
 pub struct Report {
     pub dir: PathBuf,
@@ -272,6 +316,56 @@ mod tests {
         assert!((median.0 - 5000.0).abs() < 10.0, "{median:?}");
         assert!(text.contains("#[Buckets ="));
         assert!(text.contains("SubBuckets     =         2048]"));
+    }
+
+    #[test]
+    fn hlog_intervals_decode_back() {
+        use hdrhistogram::serialization::interval_log::{IntervalLogIterator, LogEntry};
+        let path = std::env::temp_dir().join(format!("rtik-hlog-{}.hlog", std::process::id()));
+        let mut log = Hlog::create(&path, "test").unwrap();
+        for k in 1..=2u64 {
+            let mut h = latency_histogram();
+            for v in 0..100 * k {
+                record(&mut h, 1000 + v);
+            }
+            log.write(
+                &h,
+                std::time::Duration::from_secs(k),
+                std::time::Duration::from_secs(1),
+            )
+            .unwrap();
+        }
+        drop(log);
+        let text = std::fs::read_to_string(&path).unwrap();
+        assert!(text.contains("#[StartTime:") && text.contains("\"StartTimestamp\""));
+        let mut counts = Vec::new();
+        for entry in IntervalLogIterator::new(text.as_bytes()) {
+            if let Ok(LogEntry::Interval(i)) = entry {
+                let bytes = base64_decode(i.encoded_histogram());
+                let h: Histogram<u64> = hdrhistogram::serialization::Deserializer::new()
+                    .deserialize(&mut bytes.as_slice())
+                    .unwrap();
+                counts.push(h.len());
+            }
+        }
+        assert_eq!(counts, vec![100, 200]);
+    }
+
+    fn base64_decode(s: &str) -> Vec<u8> {
+        const T: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+        let mut out = Vec::new();
+        let (mut buf, mut bits) = (0u32, 0);
+        for c in s.bytes().filter(|&c| c != b'=') {
+            let v = T.iter().position(|&t| t == c).unwrap() as u32;
+            buf = (buf << 6) | v;
+            bits += 6;
+            if bits >= 8 {
+                bits -= 8;
+                out.push((buf >> bits) as u8);
+                buf &= (1 << bits) - 1;
+            }
+        }
+        out
     }
 
     #[test]

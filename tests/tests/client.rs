@@ -158,6 +158,7 @@ fn demo_starts_a_controller_runs_and_stops_it() {
     assert_eq!(summary(&dir)["verdict"], "pass");
     assert_eq!(summary(&dir.join("table1"))["verdict"], "pass");
     assert_eq!(summary(&dir.join("latency"))["verdict"], "pass");
+    assert_eq!(summary(&dir.join("track"))["verdict"], "pass");
     let log = std::fs::read_to_string(dir.join("controller.log")).unwrap();
     assert!(
         log.contains("stopped after"),
@@ -259,4 +260,60 @@ fn a_streamed_trajectory_is_tracked_within_bounds_for_every_shape() {
     }
     let o = client(&["track", "--instance", &name, "--shape", "spiral"]);
     assert_eq!(o.status.code(), Some(2));
+}
+
+#[test]
+fn a_short_soak_passes_and_writes_an_interval_log() {
+    let name = instance("c-soak");
+    let _c = Controller::start(&name, &["--start", "ready", "--duration", "300"]);
+    let dir = out_dir("soak");
+    // Overruns depend on this shared machine; the bound here only keeps the
+    // verdict about correctness (ticks, NaN, limits, memory, allocations).
+    let o = client(&[
+        "soak",
+        "--instance",
+        &name,
+        "--duration",
+        "4",
+        "--max-overrun-fraction",
+        "1",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}\n{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let s = summary(&dir);
+    assert_eq!(s["values"]["missed_ticks"], 0);
+    assert_eq!(s["values"]["limit_violations"], 0);
+    assert_eq!(s["values"]["loop_allocations"], 0);
+    assert!(!s["values"]["rss_kib"].as_array().unwrap().is_empty());
+    let hlog = std::fs::read_to_string(dir.join("ipc_latency.hlog")).unwrap();
+    assert!(hlog.contains("\"StartTimestamp\""));
+    assert!(
+        hlog.lines()
+            .filter(|l| !l.starts_with('#') && l.contains(",HIST"))
+            .count()
+            >= 3,
+        "{hlog}"
+    );
+}
+
+#[test]
+fn monitor_shows_the_status_live() {
+    let name = instance("c-monitor");
+    let _c = Controller::start(&name, &["--duration", "300"]);
+    let o = client(&["monitor", "--instance", &name, "--duration", "1"]);
+    assert_eq!(o.status.code(), Some(0));
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        text.contains("rtik monitor: instance")
+            && text.contains("state holding")
+            && text.contains("lateness"),
+        "{text}"
+    );
 }

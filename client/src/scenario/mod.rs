@@ -641,3 +641,256 @@ pub fn track(
     r.histogram_in("tracking_error", error_h, "1e-9 length units");
     Ok(r)
 }
+
+/// Thresholds of the soak verdict.
+#[derive(Clone, Copy, Debug)]
+pub struct SoakLimits {
+    /// Largest allowed growth of the controller's resident memory, KiB.
+    pub rss_growth_kib: u64,
+    /// Largest allowed fraction of overrun ticks.
+    pub overrun_fraction: f64,
+}
+
+/// The controller's resident set size (KiB) from /proc.
+pub fn rss_kib(pid: u32) -> Option<u64> {
+    let text = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
+    text.lines()
+        .find(|l| l.starts_with("VmRSS:"))
+        .and_then(|l| l.split_whitespace().nth(1))
+        .and_then(|v| v.parse().ok())
+}
+
+/// A mix for as long as asked: a streamed circle, random jumps inside the
+/// workspace, and a bad target every few seconds; per-second interval
+/// histograms of IPC latency written to an `.hlog`; the controller's RSS
+/// sampled from /proc; a progress bar with ETA; a verdict against
+/// thresholds: no missed command tick, no NaN, no joint-limit violation, RSS
+/// growth and overruns under their bounds, no loop-thread allocation of the
+/// controller's own.
+pub fn soak(
+    conn: &mut Connection,
+    duration: Duration,
+    limits: SoakLimits,
+    out: &Path,
+) -> Result<Report, ClientError> {
+    let mut r = Report::new(out, "soak", &conn.instance);
+    let model = Model::seed_arm();
+    let status0 = conn.poll_status().unwrap_or_default();
+    let check_limits = status0.model() == model.name;
+    let pid = status0.pid;
+    let rss0 = rss_kib(pid);
+    let mut hlog = crate::report::Hlog::create(
+        &out.join("ipc_latency.hlog"),
+        "rtik-client soak: IPC latency (publish -> receive), ns; intervals of 1 s",
+    )
+    .map_err(|e| ClientError::Transport(format!("cannot write the .hlog: {e}")))?;
+    let bar = indicatif::ProgressBar::new(duration.as_secs().max(1));
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("soak [{bar:40}] {pos}/{len} s, ETA {eta} {msg}")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    let (mut total, mut interval) = (latency_histogram(), latency_histogram());
+    let start = monotonic_ns();
+    let end = start + duration.as_nanos() as u64;
+    let (mut next_target, mut next_interval) = (start, start + 1_000_000_000);
+    let (mut missed, mut non_finite, mut violations, mut commands) = (0u64, 0u64, 0u64, 0u64);
+    let mut last_tick = None::<u64>;
+    let mut rss = Vec::new();
+    let mut rng = rtik::rng::SplitMix64::new(7);
+    let mut k = 0u64;
+    while monotonic_ns() < end {
+        let now = monotonic_ns();
+        if now >= next_target {
+            let seq = conn.next_sequence();
+            let t = if k % 150 == 75 {
+                Target::position(seq, next_target, [f64::NAN, 0.0, 0.0]) // a fault
+            } else if k.is_multiple_of(150) {
+                let mut q = rtik::kinematics::JointVector::zeros();
+                for i in 0..model.dof() {
+                    let (lo, hi) = (model.lower_limits()[i], model.upper_limits()[i]);
+                    q[i] = lo + (hi - lo) * rng.next_f64();
+                }
+                let p = model.tip_position(&q);
+                Target::position(seq, next_target, [p.x, p.y, p.z]) // a jump
+            } else {
+                let a = k as f64 * 0.02;
+                Target::position(
+                    seq,
+                    next_target,
+                    [20.0 + 10.0 * a.cos(), 10.0 * a.sin(), 30.0],
+                )
+            };
+            conn.send(t)?;
+            k += 1;
+            next_target += 20_000_000; // 50 Hz
+        }
+        if now >= next_interval {
+            let _ = hlog.write(
+                &interval,
+                Duration::from_nanos(next_interval - 1_000_000_000 - start),
+                Duration::from_secs(1),
+            );
+            interval.reset();
+            next_interval += 1_000_000_000;
+            if let Some(v) = rss_kib(pid) {
+                rss.push(v);
+            }
+            bar.set_position((now - start) / 1_000_000_000);
+            bar.set_message(format!("{commands} commands, {missed} missed"));
+        }
+        let Some(rcv) = conn.poll_command()? else {
+            std::hint::spin_loop();
+            continue;
+        };
+        let c = rcv.command;
+        commands += 1;
+        let lat = rcv.receive_ns.saturating_sub(c.publish_ns);
+        record(&mut total, lat);
+        record(&mut interval, lat);
+        if let Some(t) = last_tick {
+            missed += c.tick.saturating_sub(t + 1);
+        }
+        last_tick = Some(c.tick);
+        let n = c.joint_count as usize;
+        if !c.q[..n]
+            .iter()
+            .chain(c.qdot[..n].iter())
+            .all(|x| x.is_finite())
+        {
+            non_finite += 1;
+        }
+        if check_limits
+            && (0..n).any(|i| c.q[i] < model.lower_limits()[i] || c.q[i] > model.upper_limits()[i])
+        {
+            violations += 1;
+        }
+    }
+    bar.finish_and_clear();
+    let status = conn.poll_status().unwrap_or_default();
+    let growth = match (rss0, rss.last()) {
+        (Some(a), Some(b)) => b.saturating_sub(a),
+        _ => 0,
+    };
+    let overrun_fraction = status.overruns as f64 / status.ticks.max(1) as f64;
+    r.line(format!(
+        "soak on instance `{}` for {duration:?}: {commands} commands",
+        conn.instance
+    ));
+    r.line(format!("  missed command ticks {missed}, non-finite commands {non_finite}, joint-limit violations {violations}"));
+    r.line(format!(
+        "  controller RSS {} KiB at start, {} KiB at the end (growth {growth} KiB); overruns {} of {} ticks ({:.3}%); loop-thread allocations {} own, {} in iceoryx2",
+        rss0.unwrap_or(0),
+        rss.last().copied().unwrap_or(0),
+        status.overruns,
+        status.ticks,
+        overrun_fraction * 100.0,
+        status.loop_allocations,
+        status.transport_allocations
+    ));
+    r.line(format!(
+        "  IPC latency p50 {:.2} p99 {:.2} p99.9 {:.2} max {:.2} us",
+        us(total.value_at_quantile(0.5)),
+        us(total.value_at_quantile(0.99)),
+        us(total.value_at_quantile(0.999)),
+        us(total.max())
+    ));
+    if missed > 0 {
+        r.fail(format!("{missed} command tick(s) missed"));
+    }
+    if non_finite > 0 {
+        r.fail(format!("{non_finite} command(s) with NaN or infinity"));
+    }
+    if violations > 0 {
+        r.fail(format!("{violations} joint-limit violation(s)"));
+    }
+    if growth > limits.rss_growth_kib {
+        r.fail(format!(
+            "controller RSS grew {growth} KiB (bound {} KiB)",
+            limits.rss_growth_kib
+        ));
+    }
+    if overrun_fraction > limits.overrun_fraction {
+        r.fail(format!(
+            "overruns {:.3}% above {:.3}%",
+            overrun_fraction * 100.0,
+            limits.overrun_fraction * 100.0
+        ));
+    }
+    if status.loop_allocations > 0 {
+        r.fail(format!(
+            "{} allocation(s) of the controller's own on its loop thread",
+            status.loop_allocations
+        ));
+    }
+    if commands == 0 {
+        r.fail("no command received");
+    }
+    r.value("commands", json!(commands));
+    r.value("missed_ticks", json!(missed));
+    r.value("non_finite", json!(non_finite));
+    r.value("limit_violations", json!(violations));
+    r.value("rss_kib", json!(rss));
+    r.value("rss_growth_kib", json!(growth));
+    r.value("overruns", json!(status.overruns));
+    r.value("ticks", json!(status.ticks));
+    r.value("loop_allocations", json!(status.loop_allocations));
+    r.value("transport_allocations", json!(status.transport_allocations));
+    r.svg(
+        "ipc_latency",
+        crate::plot::percentile_plot(
+            "soak: IPC latency by percentile",
+            &[("ipc (publish -> receive)", &total)],
+        ),
+    );
+    r.histogram("ipc_latency", total);
+    Ok(r)
+}
+
+/// A live view of Status, refreshed in place (ANSI), for `duration` or until
+/// the controller goes silent.
+pub fn monitor(conn: &mut Connection, duration: Option<Duration>) -> Result<(), ClientError> {
+    use std::io::Write;
+    let start = monotonic_ns();
+    let mut last_seq = u64::MAX;
+    let mut last_print = 0;
+    let mut out = std::io::stdout();
+    loop {
+        // keep the command stream drained (and the heartbeat checked)
+        while conn.poll_command()?.is_some() {}
+        let now = monotonic_ns();
+        if let Some(s) = conn.poll_status() {
+            if s.sequence != last_seq && now - last_print > 200_000_000 {
+                last_seq = s.sequence;
+                last_print = now;
+                let state = state_of(s.state).name();
+                let _ = write!(
+                    out,
+                    "\x1b[2J\x1b[Hrtik monitor: instance `{}`, controller pid {}, model {} ({} joints)\n\
+                     state {state:<12} rate {} Hz   ticks {}   overruns {}\n\
+                     target {}   age {}   stale {}\n\
+                     targets received {}   rejected {} (last: {})   superseded {}\n\
+                     lateness   p50 {:8.1}  p99 {:8.1}  p99.9 {:8.1}  max {:8.1} us (since start)\n\
+                     lateness   p50 {:8.1}  p99 {:8.1}  p99.9 {:8.1}  max {:8.1} us (last interval)\n\
+                     compute    p50 {:8.1}  p99 {:8.1}  p99.9 {:8.1}  max {:8.1} us (since start)\n\
+                     loop-thread allocations: {} own, {} in iceoryx2\n",
+                    conn.instance, s.pid, s.model(), s.joint_count, s.rate_hz, s.ticks, s.overruns,
+                    s.target_sequence,
+                    if s.target_age_ns == u64::MAX { "-".to_string() } else { format!("{:.1} s", s.target_age_ns as f64 * 1e-9) },
+                    if s.stale == 1 { "yes" } else { "no" },
+                    s.targets_received, s.targets_rejected,
+                    rtik_shared_types::RejectReason::from_u32(s.last_reject_reason).map(|r| r.name()).unwrap_or("?"),
+                    s.targets_superseded,
+                    us(s.lateness.p50_ns), us(s.lateness.p99_ns), us(s.lateness.p999_ns), us(s.lateness.max_ns),
+                    us(s.lateness_interval.p50_ns), us(s.lateness_interval.p99_ns), us(s.lateness_interval.p999_ns), us(s.lateness_interval.max_ns),
+                    us(s.compute.p50_ns), us(s.compute.p99_ns), us(s.compute.p999_ns), us(s.compute.max_ns),
+                    s.loop_allocations, s.transport_allocations,
+                );
+                let _ = out.flush();
+            }
+        }
+        if duration.is_some_and(|d| now - start > d.as_nanos() as u64) {
+            return Ok(());
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
