@@ -317,3 +317,26 @@ fn monitor_shows_the_status_live() {
         "{text}"
     );
 }
+
+#[test]
+fn a_service_of_another_payload_type_is_refused_with_a_clear_error() {
+    use iceoryx2::prelude::*;
+    let name = instance("c-mismatch");
+    let node = NodeBuilder::new()
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<ipc::Service>()
+        .unwrap();
+    let service_name: ServiceName = format!("{name}/target").as_str().try_into().unwrap();
+    let _foreign = node
+        .service_builder(&service_name)
+        .publish_subscribe::<u64>()
+        .open_or_create()
+        .unwrap();
+    let o = client(&["table1", "--instance", &name, "--heartbeat-ms", "300"]);
+    assert_eq!(o.status.code(), Some(2));
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        e.contains(&format!("{name}/target")) && e.contains("another payload type"),
+        "{e}"
+    );
+}
