@@ -118,8 +118,15 @@ impl Connection {
                         });
                     }
                     c.last_command_ns = monotonic_ns();
-                    // The newest status tells where the sequence numbers stand.
-                    if let Some(st) = c.poll_status() {
+                    // The last status (history 1) says who the controller is
+                    // and where the sequence numbers stand; it follows soon.
+                    let t1 = monotonic_ns();
+                    while c.poll_status().is_none() && monotonic_ns() - t1 < heartbeat.as_nanos() as u64 {
+                        while let Ok(Some(_)) = c.commands.receive() {}
+                        std::thread::sleep(Duration::from_micros(200));
+                    }
+                    c.last_command_ns = monotonic_ns();
+                    if let Some(st) = c.last_status {
                         c.next_sequence = st.target_sequence + 1;
                     }
                     return Ok(c);
@@ -175,6 +182,35 @@ impl Connection {
                 }
             }
             Err(e) => Err(ClientError::Transport(format!("receive: {e:?}"))),
+        }
+    }
+
+    /// After [`ClientError::ControllerGone`]: waits up to `timeout` for
+    /// commands to come again (a restarted controller's new publisher
+    /// connects to these same ports).
+    pub fn wait_return(&mut self, timeout: Duration) -> Result<Received, ClientError> {
+        let t0 = monotonic_ns();
+        loop {
+            match self.commands.receive() {
+                Ok(Some(s)) => {
+                    let receive_ns = monotonic_ns();
+                    self.last_command_ns = receive_ns;
+                    return Ok(Received {
+                        command: *s.payload(),
+                        receive_ns,
+                    });
+                }
+                Ok(None) => {}
+                Err(e) => return Err(ClientError::Transport(format!("receive: {e:?}"))),
+            }
+            let waited = monotonic_ns() - t0;
+            if waited > timeout.as_nanos() as u64 {
+                return Err(ClientError::ControllerGone {
+                    instance: self.instance.clone(),
+                    silent_for: Duration::from_nanos(waited),
+                });
+            }
+            std::thread::sleep(Duration::from_micros(200));
         }
     }
 

@@ -100,6 +100,9 @@ enum Cmd {
         /// Largest allowed fraction of overrun ticks.
         #[arg(long, default_value_t = 0.01)]
         max_overrun_fraction: f64,
+        /// Survive controller restarts: wait up to this many seconds for it to come back.
+        #[arg(long)]
+        tolerate_restarts: Option<f64>,
     },
     /// A live terminal view of the controller's Status.
     Monitor {
@@ -331,10 +334,12 @@ fn main() -> ExitCode {
             duration,
             max_rss_growth_kib,
             max_overrun_fraction,
+            tolerate_restarts,
         } => {
             let limits = scenario::SoakLimits {
                 rss_growth_kib: max_rss_growth_kib,
                 overrun_fraction: max_overrun_fraction,
+                tolerate_restarts: tolerate_restarts.map(Duration::from_secs_f64),
             };
             with_connection(&c, "soak", |conn, dir| {
                 scenario::soak(conn, Duration::from_secs_f64(duration), limits, dir)

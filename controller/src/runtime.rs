@@ -106,6 +106,17 @@ pub fn wait_until(deadline_ns: u64, strategy: WaitStrategy, spin_ns: u64) {
     }
 }
 
+fn dead_nodes() -> u64 {
+    let mut dead = 0;
+    let _ = Node::<ipc::Service>::list(Config::global_config(), |state| {
+        if matches!(state, NodeState::Dead(_)) {
+            dead += 1;
+        }
+        CallbackProgression::Continue
+    });
+    dead
+}
+
 fn node_name(instance: &str) -> String {
     format!("rtik-controller.{instance}")
 }
@@ -294,6 +305,9 @@ fn run_loop(
             ));
         }
     }
+    // Dead nodes (a crashed controller or client) are removed when a node is
+    // created; count them first so the operator sees what was cleaned.
+    let dead_before = dead_nodes();
     let node = match NodeBuilder::new()
         .name(&match node_name(&cfg.instance).as_str().try_into() {
             Ok(n) => n,
@@ -309,7 +323,7 @@ fn run_loop(
             ))
         }
     };
-    let cleaned = node.try_cleanup_dead_nodes();
+    let cleaned = node.try_cleanup_dead_nodes().cleanups + dead_before.saturating_sub(dead_nodes());
     let (target_svc, command_svc, status_svc) = match (
         open_target_service(&node, &cfg.instance),
         open_command_service(&node, &cfg.instance),
@@ -390,7 +404,7 @@ fn run_loop(
     let mut next_status_ns = t_start;
     let _ = started.send(Ok(Started {
         warnings,
-        cleaned_dead_nodes: cleaned.cleanups,
+        cleaned_dead_nodes: cleaned,
     }));
 
     // ---- the loop: no allocation, no lock, no blocking I/O of our own ----

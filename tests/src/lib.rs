@@ -19,6 +19,14 @@ use rtik_shared_types::{
     COMMAND_QOS, STATUS_QOS,
 };
 
+/// Tests that run busy-polling client processes take turns: on two cores,
+/// several at once would starve the controllers they measure. Poison is
+/// ignored (a failed test must not fail the next).
+pub fn serial() -> std::sync::MutexGuard<'static, ()> {
+    static LOCK: Mutex<()> = Mutex::new(());
+    LOCK.lock().unwrap_or_else(|e| e.into_inner())
+}
+
 /// A generous bound for anything to happen: only a hang guard.
 pub const PATIENCE: Duration = Duration::from_secs(60);
 
@@ -201,6 +209,15 @@ impl Client {
             );
             std::thread::sleep(Duration::from_micros(200));
         }
+    }
+
+    /// The newest command: drains what is buffered (waiting for one if none).
+    pub fn latest_command(&self) -> JointCommand {
+        let mut newest = self.command_until("at all", |_| true);
+        while let Ok(Some(s)) = self.commands.receive() {
+            newest = *s.payload();
+        }
+        newest
     }
 
     /// Receives status messages until one satisfies `pred`.

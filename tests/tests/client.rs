@@ -25,8 +25,12 @@ fn summary(dir: &std::path::Path) -> serde_json::Value {
 
 #[test]
 fn table1_over_ipc_passes_and_writes_its_report() {
+    let _turn = rtik_tests::serial();
     let name = instance("c-table1");
-    let _c = Controller::start(&name, &["--start", "home", "--duration", "300"]);
+    let _c = Controller::start(
+        &name,
+        &["--cpu", "1", "--start", "home", "--duration", "300"],
+    );
     let dir = out_dir("table1");
     let o = client(&[
         "table1",
@@ -57,8 +61,12 @@ fn table1_over_ipc_passes_and_writes_its_report() {
 
 #[test]
 fn latency_reports_ipc_reaction_settle_and_its_own_baseline() {
+    let _turn = rtik_tests::serial();
     let name = instance("c-latency");
-    let _c = Controller::start(&name, &["--start", "ready", "--duration", "300"]);
+    let _c = Controller::start(
+        &name,
+        &["--cpu", "1", "--start", "ready", "--duration", "300"],
+    );
     let dir = out_dir("latency");
     let o = client(&[
         "latency",
@@ -99,8 +107,12 @@ fn latency_reports_ipc_reaction_settle_and_its_own_baseline() {
 
 #[test]
 fn a_controller_that_dies_mid_run_ends_the_run_with_a_clear_error_not_a_hang() {
+    let _turn = rtik_tests::serial();
     let name = instance("c-gone");
-    let c = Controller::start(&name, &["--start", "ready", "--duration", "300"]);
+    let c = Controller::start(
+        &name,
+        &["--cpu", "1", "--start", "ready", "--duration", "300"],
+    );
     let dir = out_dir("gone");
     let mut run = Command::new(binary("rtik-client"))
         .args([
@@ -143,6 +155,7 @@ fn run_wait(child: &mut std::process::Child) -> (Option<i32>, String) {
 
 #[test]
 fn demo_starts_a_controller_runs_and_stops_it() {
+    let _turn = rtik_tests::serial();
     let name = instance("c-demo");
     let dir = out_dir("demo");
     let o = client(&["demo", "--instance", &name, "--out", dir.to_str().unwrap()]);
@@ -168,8 +181,12 @@ fn demo_starts_a_controller_runs_and_stops_it() {
 
 #[test]
 fn random_reachable_targets_all_converge() {
+    let _turn = rtik_tests::serial();
     let name = instance("c-random");
-    let _c = Controller::start(&name, &["--start", "ready", "--duration", "300"]);
+    let _c = Controller::start(
+        &name,
+        &["--cpu", "1", "--start", "ready", "--duration", "300"],
+    );
     let dir = out_dir("random");
     let o = client(&[
         "random",
@@ -197,8 +214,12 @@ fn random_reachable_targets_all_converge() {
 
 #[test]
 fn faults_get_their_rejections_while_commands_go_on() {
+    let _turn = rtik_tests::serial();
     let name = instance("c-faults");
-    let _c = Controller::start(&name, &["--start", "ready", "--duration", "300"]);
+    let _c = Controller::start(
+        &name,
+        &["--cpu", "1", "--start", "ready", "--duration", "300"],
+    );
     let dir = out_dir("faults");
     let o = client(&[
         "faults",
@@ -223,8 +244,12 @@ fn faults_get_their_rejections_while_commands_go_on() {
 
 #[test]
 fn a_streamed_trajectory_is_tracked_within_bounds_for_every_shape() {
+    let _turn = rtik_tests::serial();
     let name = instance("c-track");
-    let _c = Controller::start(&name, &["--start", "ready", "--duration", "300"]);
+    let _c = Controller::start(
+        &name,
+        &["--cpu", "1", "--start", "ready", "--duration", "300"],
+    );
     for shape in ["circle", "line", "figure8"] {
         let dir = out_dir(&format!("track-{shape}"));
         let o = client(&[
@@ -264,8 +289,12 @@ fn a_streamed_trajectory_is_tracked_within_bounds_for_every_shape() {
 
 #[test]
 fn a_short_soak_passes_and_writes_an_interval_log() {
+    let _turn = rtik_tests::serial();
     let name = instance("c-soak");
-    let _c = Controller::start(&name, &["--start", "ready", "--duration", "300"]);
+    let _c = Controller::start(
+        &name,
+        &["--cpu", "1", "--start", "ready", "--duration", "300"],
+    );
     let dir = out_dir("soak");
     // Overruns depend on this shared machine; the bound here only keeps the
     // verdict about correctness (ticks, NaN, limits, memory, allocations).
@@ -305,8 +334,9 @@ fn a_short_soak_passes_and_writes_an_interval_log() {
 
 #[test]
 fn monitor_shows_the_status_live() {
+    let _turn = rtik_tests::serial();
     let name = instance("c-monitor");
-    let _c = Controller::start(&name, &["--duration", "300"]);
+    let _c = Controller::start(&name, &["--cpu", "1", "--duration", "300"]);
     let o = client(&["monitor", "--instance", &name, "--duration", "1"]);
     assert_eq!(o.status.code(), Some(0));
     let text = String::from_utf8_lossy(&o.stdout);
@@ -320,6 +350,7 @@ fn monitor_shows_the_status_live() {
 
 #[test]
 fn a_service_of_another_payload_type_is_refused_with_a_clear_error() {
+    let _turn = rtik_tests::serial();
     use iceoryx2::prelude::*;
     let name = instance("c-mismatch");
     let node = NodeBuilder::new()

@@ -649,6 +649,9 @@ pub struct SoakLimits {
     pub rss_growth_kib: u64,
     /// Largest allowed fraction of overrun ticks.
     pub overrun_fraction: f64,
+    /// Survive a controller restart: report the outage, wait for the
+    /// controller to come back (up to this long), and go on.
+    pub tolerate_restarts: Option<Duration>,
 }
 
 /// The controller's resident set size (KiB) from /proc.
@@ -677,8 +680,9 @@ pub fn soak(
     let model = Model::seed_arm();
     let status0 = conn.poll_status().unwrap_or_default();
     let check_limits = status0.model() == model.name;
-    let pid = status0.pid;
-    let rss0 = rss_kib(pid);
+    let mut pid = status0.pid;
+    let mut rss0 = rss_kib(pid);
+    let mut outages = Vec::new();
     let mut hlog = crate::report::Hlog::create(
         &out.join("ipc_latency.hlog"),
         "rtik-client soak: IPC latency (publish -> receive), ns; intervals of 1 s",
@@ -738,7 +742,36 @@ pub fn soak(
             bar.set_position((now - start) / 1_000_000_000);
             bar.set_message(format!("{commands} commands, {missed} missed"));
         }
-        let Some(rcv) = conn.poll_command()? else {
+        let polled = match conn.poll_command() {
+            Err(ClientError::ControllerGone { silent_for, .. })
+                if limits.tolerate_restarts.is_some() =>
+            {
+                let t_gone = monotonic_ns();
+                r.line(format!(
+                    "controller on `{}` went silent ({silent_for:?} without a command) at {:.1} s; waiting for it to come back",
+                    conn.instance,
+                    (t_gone - start) as f64 * 1e-9
+                ));
+                let back = conn.wait_return(limits.tolerate_restarts.unwrap_or_default())?;
+                let st = conn.poll_status().unwrap_or_default();
+                r.line(format!(
+                    "controller back after {:.2} s (pid {}, was {pid})",
+                    (back.receive_ns - t_gone) as f64 * 1e-9,
+                    st.pid
+                ));
+                outages.push(json!({"at_s": (t_gone - start) as f64 * 1e-9, "down_s": (back.receive_ns - t_gone) as f64 * 1e-9, "old_pid": pid, "new_pid": st.pid}));
+                // A new process: its ticks start again, its memory is new.
+                if st.pid != pid {
+                    pid = st.pid;
+                    rss0 = rss_kib(pid);
+                    rss.clear();
+                }
+                last_tick = None;
+                Some(back)
+            }
+            other => other?,
+        };
+        let Some(rcv) = polled else {
             std::hint::spin_loop();
             continue;
         };
@@ -825,6 +858,10 @@ pub fn soak(
     if commands == 0 {
         r.fail("no command received");
     }
+    if !outages.is_empty() {
+        r.line(format!("  controller outages survived: {}", outages.len()));
+    }
+    r.value("outages", json!(outages));
     r.value("commands", json!(commands));
     r.value("missed_ticks", json!(missed));
     r.value("non_finite", json!(non_finite));

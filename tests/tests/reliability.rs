@@ -1,0 +1,410 @@
+//! What goes wrong, across real processes: clients killed mid-stream, a
+//! controller killed and restarted, a second controller, clean shutdown,
+//! foreign payload types, another Unix user, stale targets, and a short soak.
+//! Every test has its own instance; no test depends on wall-clock speed (the
+//! waits are hang guards); every process is killed if the test fails.
+
+use std::process::{Child, Command, Stdio};
+use std::time::Duration;
+
+use iceoryx2::prelude::*;
+use rtik_shared_types::{monotonic_ns, ControllerState, Target};
+use rtik_tests::{binary, instance, Client, Controller, PATIENCE};
+
+fn state(s: u32) -> ControllerState {
+    ControllerState::from_u32(s).expect("a known state")
+}
+
+/// A client process, killed on drop if still running.
+struct ClientProc(Child);
+
+impl ClientProc {
+    fn start(args: &[&str]) -> ClientProc {
+        ClientProc(
+            Command::new(binary("rtik-client"))
+                .args(args)
+                .stdout(Stdio::piped())
+                .stderr(Stdio::piped())
+                .spawn()
+                .expect("start rtik-client"),
+        )
+    }
+
+    /// Exit code and output, killing it after `extra` plus PATIENCE.
+    fn finish(self) -> (Option<i32>, String, String) {
+        self.finish_within(Duration::ZERO)
+    }
+
+    fn finish_within(mut self, extra: Duration) -> (Option<i32>, String, String) {
+        let t0 = std::time::Instant::now();
+        while self.0.try_wait().ok().flatten().is_none() {
+            if t0.elapsed() > PATIENCE + extra {
+                let _ = self.0.kill();
+                panic!("rtik-client hung; killed it");
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        let child = std::mem::replace(&mut self.0, Command::new("true").spawn().unwrap());
+        let out = child.wait_with_output().unwrap();
+        (
+            out.status.code(),
+            String::from_utf8_lossy(&out.stdout).into_owned(),
+            String::from_utf8_lossy(&out.stderr).into_owned(),
+        )
+    }
+}
+
+impl Drop for ClientProc {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+fn dead_nodes() -> usize {
+    let mut dead = 0;
+    let _ = Node::<ipc::Service>::list(Config::global_config(), |s| {
+        if matches!(s, NodeState::Dead(_)) {
+            dead += 1;
+        }
+        CallbackProgression::Continue
+    });
+    dead
+}
+
+#[test]
+fn clients_killed_mid_stream_twenty_times_leave_the_controller_serving() {
+    let _turn = rtik_tests::serial();
+    let name = instance("r-client-kill");
+    let _c = Controller::start(
+        &name,
+        &["--cpu", "1", "--start", "ready", "--duration", "600"],
+    );
+    let observer = Client::new(&name);
+    observer.command_until("at all", |_| true);
+    for round in 0..20 {
+        let streaming = ClientProc::start(&[
+            "track",
+            "--instance",
+            &name,
+            "--duration",
+            "60",
+            "--out",
+            "/tmp/rtik-r-kill",
+        ]);
+        // Wait until this client's targets are being served, then kill it.
+        let before = observer.status_until("a status", |_| true).targets_received;
+        observer.status_until("the client streaming", |s| s.targets_received > before + 5);
+        drop(streaming); // SIGKILL
+        let tick = observer.latest_command().tick;
+        let c = observer.command_until("still ticking", |c| c.tick > tick + 50);
+        assert!(
+            c.target_sequence > 0,
+            "round {round}: holds the last valid target"
+        );
+        assert!(matches!(
+            state(c.state),
+            ControllerState::Tracking | ControllerState::Converged
+        ));
+    }
+    // It keeps holding the last target, and says so once it goes stale.
+    let s = observer.status_until("stale", |s| s.stale == 1);
+    assert!(s.target_sequence > 0);
+    // A new client is served.
+    let dir = std::env::temp_dir().join(format!("rtik-r-kill-{}", std::process::id()));
+    let (code, out, err) = ClientProc::start(&[
+        "random",
+        "--instance",
+        &name,
+        "--n",
+        "3",
+        "--out",
+        dir.to_str().unwrap(),
+    ])
+    .finish();
+    assert_eq!(code, Some(0), "{out}\n{err}");
+    // The killed clients' nodes were cleaned (node creation removes dead ones).
+    let _fresh = NodeBuilder::new().create::<ipc::Service>().unwrap();
+    assert_eq!(dead_nodes(), 0, "stale resources of dead clients remain");
+}
+
+#[test]
+fn a_killed_controller_is_noticed_and_the_client_resumes_when_it_is_back() {
+    let _turn = rtik_tests::serial();
+    let name = instance("r-ctl-kill");
+    let a = Controller::start(
+        &name,
+        &["--cpu", "1", "--start", "ready", "--duration", "600"],
+    );
+    let dir = std::env::temp_dir().join(format!("rtik-r-restart-{}", std::process::id()));
+    let client = ClientProc::start(&[
+        "soak",
+        "--instance",
+        &name,
+        "--duration",
+        "10",
+        "--heartbeat-ms",
+        "300",
+        "--tolerate-restarts",
+        "30",
+        "--max-overrun-fraction",
+        "1",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    let observer = Client::new(&name);
+    observer.status_until("targets flowing", |s| s.targets_received > 10);
+    a.signal(libc::SIGKILL);
+    std::thread::sleep(Duration::from_millis(800));
+    let mut b = Controller::start(
+        &name,
+        &["--cpu", "1", "--start", "ready", "--duration", "600"],
+    );
+    let (code, out, err) = client.finish();
+    assert_eq!(code, Some(0), "{out}\n{err}");
+    let all = format!("{out}{err}");
+    assert!(
+        all.contains("went silent") && all.contains("controller back"),
+        "{all}"
+    );
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["values"]["outages"].as_array().unwrap().len(), 1);
+    assert_eq!(summary["values"]["missed_ticks"], 0);
+    b.signal(libc::SIGTERM);
+    assert_eq!(b.wait(), Some(0));
+    let log = b.stdout();
+    let cleaned: u64 = log
+        .split("(cleaned ")
+        .nth(1)
+        .and_then(|r| r.split(' ').next())
+        .and_then(|n| n.parse().ok())
+        .expect("the restarted controller reports its cleanup");
+    assert!(
+        cleaned >= 1,
+        "the restarted controller cleaned the dead one's node: {log}"
+    );
+}
+
+#[test]
+fn sigterm_leaves_nothing_of_the_instance_behind() {
+    let _turn = rtik_tests::serial();
+    let name = instance("r-clean");
+    let mut c = Controller::start(&name, &["--cpu", "1", "--duration", "600"]);
+    {
+        let client = Client::new(&name);
+        client.command_until("at all", |_| true);
+        c.signal(libc::SIGTERM);
+        client.status_until("stopped", |s| state(s.state) == ControllerState::Stopped);
+    }
+    assert_eq!(c.wait(), Some(0));
+    for leaf in ["target", "command", "status"] {
+        let service: ServiceName = format!("{name}/{leaf}").as_str().try_into().unwrap();
+        let exists = ipc::Service::does_exist(
+            &service,
+            Config::global_config(),
+            MessagingPattern::PublishSubscribe,
+        )
+        .unwrap();
+        assert!(
+            !exists,
+            "{name}/{leaf} still exists in /dev/shm or /tmp/iceoryx2"
+        );
+    }
+}
+
+#[test]
+fn a_publisher_of_another_payload_type_is_refused_and_the_controller_runs_on() {
+    let _turn = rtik_tests::serial();
+    let name = instance("r-foreign");
+    let _c = Controller::start(&name, &["--cpu", "1", "--duration", "600"]);
+    let client = Client::new(&name);
+    let tick = client.command_until("at all", |_| true).tick;
+    let node = NodeBuilder::new().create::<ipc::Service>().unwrap();
+    let service: ServiceName = format!("{name}/target").as_str().try_into().unwrap();
+    let foreign = node
+        .service_builder(&service)
+        .publish_subscribe::<[u64; 11]>()
+        .open_or_create();
+    let err = format!("{:?}", foreign.expect_err("refused"));
+    assert!(err.contains("IncompatibleTypes"), "{err}");
+    // Same size, another type name: refused too.
+    #[repr(C)]
+    #[derive(Debug, Clone, Copy, ZeroCopySend)]
+    #[type_name("rtik::TargetV0")]
+    struct Other([u8; 88]);
+    let other = node
+        .service_builder(&service)
+        .publish_subscribe::<Other>()
+        .open_or_create();
+    assert!(format!("{:?}", other.expect_err("refused")).contains("IncompatibleTypes"));
+    let later = client.command_until("still ticking", |c| c.tick > tick + 100);
+    assert_eq!(state(later.state), ControllerState::Holding);
+}
+
+#[test]
+fn another_unix_user_cannot_command_the_arm() {
+    let _turn = rtik_tests::serial();
+    // SAFETY: geteuid has no preconditions.
+    if unsafe { libc::geteuid() } != 0 {
+        println!(
+            "skipped: creating a second user needs root (running as uid {})",
+            unsafe { libc::geteuid() }
+        );
+        return;
+    }
+    let user = "rtik-other";
+    if !Command::new("id")
+        .arg(user)
+        .output()
+        .map(|o| o.status.success())
+        .unwrap_or(false)
+    {
+        let made = Command::new("useradd")
+            .args(["--no-create-home", "--shell", "/usr/sbin/nologin", user])
+            .status();
+        if !made.map(|s| s.success()).unwrap_or(false) {
+            println!("skipped: could not create user {user} (useradd failed)");
+            return;
+        }
+    }
+    let uid: u32 = String::from_utf8(
+        Command::new("id")
+            .args(["-u", user])
+            .output()
+            .unwrap()
+            .stdout,
+    )
+    .unwrap()
+    .trim()
+    .parse()
+    .unwrap();
+    let gid: u32 = String::from_utf8(
+        Command::new("id")
+            .args(["-g", user])
+            .output()
+            .unwrap()
+            .stdout,
+    )
+    .unwrap()
+    .trim()
+    .parse()
+    .unwrap();
+    let name = instance("r-uid");
+    let _c = Controller::start(&name, &["--cpu", "1", "--duration", "600"]);
+    let client = Client::new(&name);
+    client.command_until("at all", |_| true);
+    // A copy of the client the other user may execute.
+    let dir = std::env::temp_dir().join(format!("rtik-uid-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let exe = dir.join("rtik-client");
+    std::fs::copy(binary("rtik-client"), &exe).unwrap();
+    use std::os::unix::fs::PermissionsExt;
+    std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o755)).unwrap();
+    std::fs::set_permissions(&exe, std::fs::Permissions::from_mode(0o755)).unwrap();
+    use std::os::unix::process::CommandExt;
+    let out = Command::new(&exe)
+        .args([
+            "faults",
+            "--instance",
+            &name,
+            "--heartbeat-ms",
+            "500",
+            "--out",
+            "/tmp",
+        ])
+        .uid(uid)
+        .gid(gid)
+        .env("HOME", "/tmp")
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(
+        out.status.code(),
+        Some(2),
+        "the other user got through: {err}"
+    );
+    println!("as uid {uid}: {}", err.trim());
+    let s = client.status_until("a fresh status", |s| s.ticks > 100);
+    assert_eq!(
+        s.targets_received, 0,
+        "no target of the other user reached the controller"
+    );
+}
+
+#[test]
+fn without_targets_the_controller_holds_and_says_stale() {
+    let _turn = rtik_tests::serial();
+    let name = instance("r-stale");
+    let _c = Controller::start(
+        &name,
+        &[
+            "--cpu",
+            "1",
+            "--start",
+            "ready",
+            "--stale-after",
+            "0.3",
+            "--duration",
+            "600",
+        ],
+    );
+    let client = Client::new(&name);
+    client.command_until("at all", |_| true);
+    client.send(Target::position(1, monotonic_ns(), [20.0, 20.0, 20.0]));
+    let done = client.command_until("converged", |c| {
+        state(c.state) == ControllerState::Converged
+    });
+    let s = client.status_until("stale", |s| s.stale == 1);
+    assert_eq!(s.target_sequence, 1);
+    assert!(s.target_age_ns > 300_000_000);
+    let later = client.command_until("later", |c| c.tick > done.tick + 500);
+    assert_eq!(later.q, done.q, "it never moves on its own");
+    assert_eq!(state(later.state), ControllerState::Converged);
+}
+
+#[test]
+fn a_one_minute_soak_at_1khz_has_no_missed_command_no_nan_no_limit_violation_no_allocation() {
+    let _turn = rtik_tests::serial();
+    let name = instance("r-soak");
+    let _c = Controller::start(
+        &name,
+        &[
+            "--cpu",
+            "1",
+            "--start",
+            "ready",
+            "--rate",
+            "1000",
+            "--duration",
+            "600",
+        ],
+    );
+    let dir = std::env::temp_dir().join(format!("rtik-r-soak-{}", std::process::id()));
+    // Overruns are reported, not bounded here: they depend on this shared machine.
+    let (code, out, err) = ClientProc::start(&[
+        "soak",
+        "--instance",
+        &name,
+        "--duration",
+        "60",
+        "--max-overrun-fraction",
+        "1",
+        "--out",
+        dir.to_str().unwrap(),
+    ])
+    .finish_within(Duration::from_secs(60));
+    assert_eq!(code, Some(0), "{out}\n{err}");
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    let v = &s["values"];
+    assert_eq!(v["missed_ticks"], 0);
+    assert_eq!(v["non_finite"], 0);
+    assert_eq!(v["limit_violations"], 0);
+    assert_eq!(v["loop_allocations"], 0);
+    assert!(v["ticks"].as_u64().unwrap() > 0);
+    println!(
+        "soak: {} overruns in {} ticks, RSS growth {} KiB",
+        v["overruns"], v["ticks"], v["rss_growth_kib"]
+    );
+}
