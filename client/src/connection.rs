@@ -121,7 +121,9 @@ impl Connection {
                     // The last status (history 1) says who the controller is
                     // and where the sequence numbers stand; it follows soon.
                     let t1 = monotonic_ns();
-                    while c.poll_status().is_none() && monotonic_ns() - t1 < heartbeat.as_nanos() as u64 {
+                    while c.poll_status().is_none()
+                        && monotonic_ns() - t1 < heartbeat.as_nanos() as u64
+                    {
                         while let Ok(Some(_)) = c.commands.receive() {}
                         std::thread::sleep(Duration::from_micros(200));
                     }

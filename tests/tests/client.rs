@@ -12,6 +12,17 @@ fn client(args: &[&str]) -> Output {
         .expect("run rtik-client")
 }
 
+/// Exit 0, or fail showing what the client printed.
+fn assert_passed(o: &Output) {
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}\n{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
+
 fn out_dir(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("rtik-client-test-{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
@@ -39,13 +50,7 @@ fn table1_over_ipc_passes_and_writes_its_report() {
         "--out",
         dir.to_str().unwrap(),
     ]);
-    assert_eq!(
-        o.status.code(),
-        Some(0),
-        "{}\n{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    );
+    assert_passed(&o);
     let s = summary(&dir);
     assert_eq!(s["scenario"], "table1");
     assert_eq!(s["verdict"], "pass");
@@ -78,13 +83,7 @@ fn latency_reports_ipc_reaction_settle_and_its_own_baseline() {
         dir.to_str().unwrap(),
         "--json",
     ]);
-    assert_eq!(
-        o.status.code(),
-        Some(0),
-        "{}\n{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    );
+    assert_passed(&o);
     let s = summary(&dir);
     assert_eq!(s["verdict"], "pass");
     for h in [
@@ -159,13 +158,7 @@ fn demo_starts_a_controller_runs_and_stops_it() {
     let name = instance("c-demo");
     let dir = out_dir("demo");
     let o = client(&["demo", "--instance", &name, "--out", dir.to_str().unwrap()]);
-    assert_eq!(
-        o.status.code(),
-        Some(0),
-        "{}\n{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    );
+    assert_passed(&o);
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(stdout.contains("starting"), "{stdout}");
     assert_eq!(summary(&dir)["verdict"], "pass");
@@ -199,13 +192,7 @@ fn random_reachable_targets_all_converge() {
         "--out",
         dir.to_str().unwrap(),
     ]);
-    assert_eq!(
-        o.status.code(),
-        Some(0),
-        "{}\n{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    );
+    assert_passed(&o);
     let s = summary(&dir);
     assert_eq!(s["values"]["success_rate"], 1.0);
     assert_eq!(s["histograms"]["settle_time"]["count"], 20);
@@ -309,13 +296,7 @@ fn a_short_soak_passes_and_writes_an_interval_log() {
         "--out",
         dir.to_str().unwrap(),
     ]);
-    assert_eq!(
-        o.status.code(),
-        Some(0),
-        "{}\n{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    );
+    assert_passed(&o);
     let s = summary(&dir);
     assert_eq!(s["values"]["missed_ticks"], 0);
     assert_eq!(s["values"]["limit_violations"], 0);
