@@ -332,16 +332,19 @@ fn run_loop(
         (Ok(t), Ok(c), Ok(s)) => (t, c, s),
         (Err(e), _, _) | (_, Err(e), _) | (_, _, Err(e)) => return fail(e.to_string()),
     };
+    // The controller is the only publisher of commands and status: creating
+    // either fails when another controller holds the instance.
+    let sole_publisher = |what: &str, e: PublisherCreateError| {
+        let other = other_controller_pid(&node, &cfg.instance);
+        publisher_error(&cfg.instance, what, e, other)
+    };
     let commands = match command_svc
         .publisher_builder()
         .max_loaned_samples(2)
         .create()
     {
         Ok(p) => p,
-        Err(e) => {
-            let other = other_controller_pid(&node, &cfg.instance);
-            return fail(publisher_error(&cfg.instance, "command", e, other));
-        }
+        Err(e) => return fail(sole_publisher("command", e)),
     };
     let statuses = match status_svc
         .publisher_builder()
@@ -349,10 +352,7 @@ fn run_loop(
         .create()
     {
         Ok(p) => p,
-        Err(e) => {
-            let other = other_controller_pid(&node, &cfg.instance);
-            return fail(publisher_error(&cfg.instance, "status", e, other));
-        }
+        Err(e) => return fail(sole_publisher("status", e)),
     };
     let targets = match target_svc
         .subscriber_builder()
