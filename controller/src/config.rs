@@ -26,6 +26,10 @@ use serde::Deserialize;
 
 use crate::kinematics::{JointVector, Method, Model};
 
+/// The longest `duration_s` accepted (about 31 years): keeps deadline
+/// arithmetic in range.
+pub const MAX_DURATION_S: f64 = 1e9;
+
 /// How the loop thread waits for its next deadline.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum WaitStrategy {
@@ -261,16 +265,17 @@ impl RunConfig {
                 &format!("a readable file ({e})"),
             )
         })?;
-        let f: FileConfig = toml::from_str(&text).map_err(|e| ConfigError {
-            source: source.clone(),
-            field: "(syntax)".into(),
-            value: e.message().to_string(),
-            allowed: format!(
-                "valid TOML with the fields of `rtik-controller run --help`{}",
-                e.span()
-                    .map(|s| format!(" (at byte {})", s.start))
-                    .unwrap_or_default()
-            ),
+        let f: FileConfig = toml::from_str(&text).map_err(|e| {
+            // Name the line, so the operator sees which field is wrong.
+            let at = e.span().map(|s| s.start.min(text.len())).unwrap_or(0);
+            let line_no = text[..at].matches('\n').count() + 1;
+            let line = text.lines().nth(line_no - 1).unwrap_or("").trim();
+            ConfigError {
+                source: source.clone(),
+                field: format!("line {line_no} `{line}`"),
+                value: e.message().to_string(),
+                allowed: "valid TOML with the fields of `rtik-controller run --help`".into(),
+            }
         })?;
         macro_rules! take {
             ($field:ident) => {
@@ -459,17 +464,23 @@ impl RunConfig {
             "a velocity > 0 (deg/s)",
         )?;
         positive("stale_after_s", self.stale_after_s, "seconds > 0")?;
-        positive("status_hz", self.status_hz, "a rate > 0 Hz")?;
-        if self.status_hz > self.rate_hz {
+        if !(self.status_hz >= 0.1 && self.status_hz <= self.rate_hz) {
             return Err(err(
                 source,
                 "status_hz",
                 self.status_hz,
-                "at most the loop rate",
+                "0.1 Hz up to the loop rate",
             ));
         }
         if let Some(d) = self.duration_s {
-            positive("duration_s", d, "seconds > 0")?;
+            if !(d > 0.0 && d <= MAX_DURATION_S) {
+                return Err(err(
+                    source,
+                    "duration_s",
+                    d,
+                    "seconds > 0, at most 1e9 (leave it out to run until stopped)",
+                ));
+            }
         }
         if let Some(cpu) = self.cpu {
             let n = std::thread::available_parallelism()
@@ -643,10 +654,7 @@ mod tests {
         let e = file("rate = 10\n").unwrap_err().to_string();
         assert!(e.contains("unknown field") && e.contains("rate"), "{e}");
         let e = file("rate_hz = \"fast\"\n").unwrap_err().to_string();
-        assert!(
-            e.contains("c.toml") && e.contains("rate_hz") || e.contains("invalid type"),
-            "{e}"
-        );
+        assert!(e.contains("c.toml") && e.contains("rate_hz"), "{e}");
         let e = file("method = \"newton\"\n").unwrap_err().to_string();
         assert!(
             e.contains("method = newton") && e.contains("seed, dls or lm"),
@@ -660,6 +668,13 @@ mod tests {
         assert!(e.contains("cpu = 4096") && e.contains("core index"), "{e}");
         let e = file("instance = \"a/b\"\n").unwrap_err().to_string();
         assert!(e.contains("instance = a/b"), "{e}");
+        let e = file("status_hz = 0.01\n").unwrap_err().to_string();
+        assert!(
+            e.contains("status_hz = 0.01") && e.contains("0.1 Hz"),
+            "{e}"
+        );
+        let e = file("duration_s = 1e11\n").unwrap_err().to_string();
+        assert!(e.contains("duration_s") && e.contains("at most 1e9"), "{e}");
         let e = file("start = \"sideways\"\n").unwrap_err().to_string();
         assert!(e.contains("start") && e.contains("home"), "{e}");
     }

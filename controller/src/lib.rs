@@ -4,7 +4,7 @@
 //! parts, [`kinematics`] (models, FK, Jacobians, IK solvers), [`control`]
 //! (the per-tick control law) and [`table1`] (the seed paper's experiment);
 //! and the thin shell, [`runtime`] (the pinned loop thread over iceoryx2),
-//! [`config`] and [`alloc_count`].
+//! [`config`], [`alloc_count`] and [`iox_log`].
 
 // Kinematics reads best with explicit joint indices.
 #![allow(clippy::needless_range_loop)]
@@ -12,6 +12,7 @@
 pub mod alloc_count;
 pub mod config;
 pub mod control;
+pub mod iox_log;
 pub mod kinematics;
 pub mod rng;
 pub mod runtime;

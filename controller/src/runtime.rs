@@ -22,7 +22,7 @@ use rtik_shared_types::{
 use crate::alloc_count::{in_transport, own_allocations, transport_allocations, watch_this_thread};
 use crate::config::{RunConfig, WaitStrategy};
 use crate::control::{ControlCore, CoreConfig, LatencyStats, Schedule, Tick};
-use crate::kinematics::{Model, StepOptions};
+use crate::kinematics::{JointVector, Model, StepOptions};
 
 static STOP: AtomicBool = AtomicBool::new(false);
 
@@ -67,6 +67,8 @@ pub enum Event {
 pub struct Summary {
     pub ticks: u64,
     pub overruns: u64,
+    /// Deadlines passed over after overruns (no tick, no command).
+    pub skipped: u64,
     pub own_allocations: u64,
     pub transport_allocations: u64,
     pub status: Option<Status>,
@@ -115,6 +117,22 @@ fn dead_nodes() -> u64 {
         CallbackProgression::Continue
     });
     dead
+}
+
+/// Removes the resources of every dead node (a client or controller that
+/// died without cleaning up): off the loop thread, about once a second, so a
+/// crashed client leaves nothing behind for long. Returns how many it removed.
+fn remove_dead_nodes() -> u64 {
+    let mut removed = 0;
+    let _ = Node::<ipc::Service>::list(Config::global_config(), |state| {
+        if let NodeState::Dead(view) = state {
+            if view.try_remove_stale_resources().is_ok() {
+                removed += 1;
+            }
+        }
+        CallbackProgression::Continue
+    });
+    removed
 }
 
 fn node_name(instance: &str) -> String {
@@ -167,8 +185,16 @@ pub fn run(cfg: RunConfig, model: Model) -> Result<Summary, String> {
     if !cfg.quiet {
         println!("{}", cfg.dump(&model));
     }
-    // iceoryx2 talks only about errors unless asked (IOX2_LOG_LEVEL).
+    // iceoryx2 talks only about errors unless asked (IOX2_LOG_LEVEL), and
+    // through a queue: it logs on the loop thread too, which must not block.
+    crate::iox_log::install();
     set_log_level_from_env_or(LogLevel::Error);
+    let result = serve(cfg, model, start);
+    crate::iox_log::print_pending();
+    result
+}
+
+fn serve(cfg: RunConfig, model: Model, start: JointVector) -> Result<Summary, String> {
     install_signal_handlers();
     let (mut events_tx, mut events_rx) = rtrb::RingBuffer::<Event>::new(4096);
     let (started_tx, started_rx) = mpsc::channel::<Result<Started, String>>();
@@ -203,6 +229,7 @@ pub fn run(cfg: RunConfig, model: Model) -> Result<Summary, String> {
     let t0 = monotonic_ns();
     let period_s = 1.0 / cfg.rate_hz;
     let (mut overruns, mut last_overrun_report) = (0u64, monotonic_ns());
+    let mut last_housekeeping = monotonic_ns();
     loop {
         while let Ok(e) = events_rx.pop() {
             if cfg.quiet {
@@ -245,6 +272,17 @@ pub fn run(cfg: RunConfig, model: Model) -> Result<Summary, String> {
             overruns = 0;
             last_overrun_report = now;
         }
+        crate::iox_log::print_pending();
+        if now - last_housekeeping > 1_000_000_000 {
+            last_housekeeping = now;
+            let removed = remove_dead_nodes();
+            if removed > 0 && !cfg.quiet {
+                println!(
+                    "[{:9.3} s] removed the resources of {removed} dead node(s)",
+                    (now - t0) as f64 * 1e-9
+                );
+            }
+        }
         if handle.is_finished() {
             while let Ok(e) = events_rx.pop() {
                 if let Event::State {
@@ -272,7 +310,7 @@ pub fn run(cfg: RunConfig, model: Model) -> Result<Summary, String> {
 fn run_loop(
     cfg: RunConfig,
     model: Model,
-    start: crate::kinematics::JointVector,
+    start: JointVector,
     events: &mut rtrb::Producer<Event>,
     started: mpsc::Sender<Result<Started, String>>,
 ) -> Result<Summary, String> {
@@ -396,10 +434,13 @@ fn run_loop(
     status.set_model(&model.name);
     let mut core = ControlCore::new(model, core_cfg, start);
     let mut stats = LatencyStats::default();
-    let status_period_ns = (1e9 / cfg.status_hz) as u64;
+    // At least every 10 s, whatever a hand-built config says.
+    let status_period_ns = ((1e9 / cfg.status_hz) as u64).clamp(1, 10_000_000_000);
     let spin_ns = (cfg.spin_us * 1e3) as u64;
     let t_start = monotonic_ns() + period_ns;
-    let stop_at = cfg.duration_s.map(|d| t_start + (d * 1e9) as u64);
+    let stop_at = cfg
+        .duration_s
+        .map(|d| t_start.saturating_add((d * 1e9) as u64));
     let mut schedule = Schedule::new(t_start, period_ns);
     let mut next_status_ns = t_start;
     let _ = started.send(Ok(Started {
@@ -472,8 +513,10 @@ fn run_loop(
             let s = status;
             let _ = in_transport(|| statuses.loan_uninit().map(|l| l.write_payload(s).send()));
             status.sequence += 1;
-            while next_status_ns <= now {
-                next_status_ns += status_period_ns;
+            // The next multiple of the status period after now.
+            if next_status_ns <= now {
+                let behind = (now - next_status_ns) / status_period_ns + 1;
+                next_status_ns += behind * status_period_ns;
             }
         }
         stats.compute.record(monotonic_ns().saturating_sub(woke));
@@ -488,6 +531,7 @@ fn run_loop(
     Ok(Summary {
         ticks: schedule.ticks() + 1,
         overruns: schedule.overruns(),
+        skipped: schedule.skipped(),
         own_allocations: own_allocations(),
         transport_allocations: transport_allocations(),
         status: Some(status),

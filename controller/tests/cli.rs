@@ -50,7 +50,23 @@ fn solve_accepts_negative_coordinates_methods_and_starts() {
         let o = rtik(&[
             "solve", "--json", "--method", method, "--from", "ready", "-30", "22", "10",
         ]);
-        assert!(!json_lines(&o).is_empty(), "{method}: {}", stderr(&o));
+        let v = &json_lines(&o)[0];
+        // Exit 0 exactly when converged; the error is the tip's distance.
+        let converged = v["status"] == "converged";
+        assert_eq!(
+            o.status.code(),
+            Some(if converged { 0 } else { 1 }),
+            "{method}: {v}"
+        );
+        assert!(converged || v["status"] == "not_converged", "{method}: {v}");
+        let tip = floats(&v["tip"]);
+        let d =
+            ((tip[0] + 30.0).powi(2) + (tip[1] - 22.0).powi(2) + (tip[2] - 10.0).powi(2)).sqrt();
+        assert!(
+            (d - v["error"].as_f64().unwrap()).abs() < 1e-9,
+            "{method}: {v}"
+        );
+        assert_eq!(converged, d < 1e-6, "{method}: {v}");
     }
     let o = rtik(&[
         "solve",
@@ -139,6 +155,21 @@ fn shipped_model_file_gives_the_same_answer_as_the_builtin_arm() {
     ]));
     assert_eq!(a[0]["status"], "converged");
     assert_eq!(b[0]["status"], "converged");
+    // The same joint solution, to rounding: the two descriptions of the arm
+    // differ only in floating-point order of operations.
+    let (qa, qb) = (floats(&a[0]["q"]), floats(&b[0]["q"]));
+    assert_eq!(qa.len(), 8);
+    for (x, y) in qa.iter().zip(&qb) {
+        assert!((x - y).abs() < 1e-6, "{qa:?} vs {qb:?}");
+    }
+}
+
+fn floats(v: &serde_json::Value) -> Vec<f64> {
+    v.as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect()
 }
 
 #[test]

@@ -5,7 +5,7 @@
 
 use nalgebra::Vector3;
 use rtik::control::{ControlCore, CoreConfig, Tick};
-use rtik::kinematics::{JointVector, Model};
+use rtik::kinematics::{JointVector, Method, Model, StepOptions};
 use rtik_shared_types::{ControllerState, RejectReason, Status, Target, LAYOUT_VERSION};
 
 const PERIOD: u64 = 1_000_000; // 1 kHz
@@ -165,6 +165,8 @@ fn invalid_targets_are_rejected_with_a_reason_and_the_last_valid_one_is_kept() {
     bad_task.task = 7;
     let mut bad_speed = Target::position(4, 0, [1.0, 1.0, 1.0]);
     bad_speed.max_speed = -1.0;
+    let mut crawl = Target::position(10, 0, [1.0, 1.0, 1.0]);
+    crawl.max_speed = 1e-300;
     let cases = [
         (
             Target::position(5, 0, [f64::NAN, 0.0, 0.0]),
@@ -189,6 +191,7 @@ fn invalid_targets_are_rejected_with_a_reason_and_the_last_valid_one_is_kept() {
         (bad_version, RejectReason::LayoutVersion),
         (bad_task, RejectReason::UnknownTask),
         (bad_speed, RejectReason::BadSpeed),
+        (crawl, RejectReason::BadSpeed),
     ];
     for (i, (t, why)) in cases.iter().enumerate() {
         assert_eq!(core.offer(t, 0, 0), Err(*why));
@@ -294,4 +297,21 @@ fn a_new_target_while_tracking_starts_a_new_path_from_where_the_tip_is() {
     assert!(run(&mut core, 100, 30_000, Some(ControllerState::Converged)).is_some());
     assert_eq!(core.command().target_sequence, 2);
     assert!((Vector3::from(core.command().tip) - Vector3::new(-20.0, 10.0, 30.0)).norm() < 1e-6);
+}
+
+#[test]
+fn a_pose_target_is_refused_when_the_controller_runs_the_position_only_seed_method() {
+    let cfg = CoreConfig {
+        step: StepOptions::with_method(Method::Seed),
+        ..CoreConfig::default()
+    };
+    let mut core = ControlCore::new(Model::seed_arm(), cfg, Model::seed_ready());
+    let pose = Target::pose(1, 0, [20.0, 20.0, 20.0], [1.0, 0.0, 0.0, 0.0]);
+    assert_eq!(core.offer(&pose, 0, 0), Err(RejectReason::UnsupportedTask));
+    assert_eq!(core.command().target_sequence, 0);
+    // Position targets are what seed does.
+    core.offer(&Target::position(2, 0, [20.0, 20.0, 20.0]), 0, 0)
+        .unwrap();
+    run(&mut core, 0, 2, None);
+    assert_eq!(core.command().target_sequence, 2);
 }

@@ -267,10 +267,7 @@ fn zero_axis_is_refused() {
 #[test]
 fn unknown_axis_name_is_refused() {
     let msg = err(&CHAIN.replacen("axis = \"z\"", "axis = \"w\"", 1));
-    assert_mentions(
-        &msg,
-        &["joints[0].axis", "\"w\"".trim_matches('"'), "\"x\""],
-    );
+    assert_mentions(&msg, &["joints[0].axis = w", "\"x\""]);
 }
 
 #[test]
@@ -322,4 +319,14 @@ fn ready_posture_of_the_wrong_length_is_refused() {
         "convention = \"chain\"\nready = [0, 0]",
     ));
     assert_mentions(&msg, &["ready", "4 joint values"]);
+}
+
+#[test]
+fn a_chain_too_long_for_f64_arithmetic_is_refused() {
+    // Each number is finite; their sum is not (or is absurd): FK, Jacobians
+    // and the SVD of the seed method would see infinities.
+    let msg = err(&CHAIN.replace("{ tx = 5 }", "{ tx = 1e300 }, { tx = 1e300 }"));
+    assert_mentions(&msg, &["joints", "at most 1e6 length units"]);
+    let msg = err(&CHAIN.replace("tool = [{ tz = 2 }]", "tool = [{ tz = 2e6 }]"));
+    assert_mentions(&msg, &["at most 1e6 length units"]);
 }

@@ -128,3 +128,28 @@ fn a_whole_solve_does_not_allocate() {
     });
     assert_eq!(n, 0);
 }
+
+#[test]
+fn an_iceoryx2_log_line_is_queued_without_allocating() {
+    use iceoryx2_log::{Log, LogLevel};
+    use rtik::iox_log::QueueLogger;
+    let logger = QueueLogger::new(4);
+    let peer = 42u64;
+    let n = allocations_during(|| {
+        logger.log(
+            LogLevel::Error,
+            format_args!("Subscriber {{ id: {peer} }}"),
+            format_args!("connection to publisher {peer} failed: {:?}", "gone"),
+        );
+        // a full queue drops, also without allocating
+        for _ in 0..10 {
+            logger.log(LogLevel::Warn, format_args!("x"), format_args!("y"));
+        }
+    });
+    assert_eq!(n, 0);
+    assert_eq!(
+        logger.pop().unwrap().text(),
+        "Subscriber { id: 42 }: connection to publisher 42 failed: \"gone\""
+    );
+    assert_eq!(logger.dropped(), 7);
+}

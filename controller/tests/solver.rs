@@ -17,13 +17,16 @@ fn start_of(model: &Model, q: &JointVector) -> Vec<f64> {
 #[test]
 fn table1_default_method_reaches_every_target_inside_the_ball() {
     let arm = Model::seed_arm();
+    let mut inside = 0;
     for (run, sol) in run_all(&arm, &SolveOptions::default()) {
         if run.inside() {
+            inside += 1;
             assert_eq!(sol.status, Status::Converged, "run {}", run.number);
             assert!(sol.error < 1e-6, "run {}: error {}", run.number, sol.error);
             assert!((sol.tip.p - run.target_vector()).norm() < 1e-6);
         }
     }
+    assert_eq!(inside, 8, "13 runs, 5 of them outside the 56-ball");
 }
 
 #[test]
@@ -69,10 +72,10 @@ fn seed_method_shows_the_papers_residuals_on_its_good_runs() {
     // sub-step while the tip lags ~10 sub-steps behind (gamma = 0.1).
     let arm = Model::seed_arm();
     let rows = run_all(&arm, &SolveOptions::with_method(Method::Seed));
-    for n in [2, 3, 12] {
+    for n in [1, 2, 3, 12] {
         let sol = &rows[n - 1].1;
         assert!(
-            sol.error > 0.005 && sol.error < 0.1,
+            sol.error > 0.01 && sol.error < 0.08,
             "run {n}: {}",
             sol.error
         );

@@ -78,7 +78,8 @@ pub struct Target {
     /// Unit quaternion `(w, x, y, z)`; used for [`Task::Pose`].
     pub orientation: [f64; 4],
     /// Largest Cartesian tip speed toward this target, length units per
-    /// second; `0` means the controller's configured speed.
+    /// second; `0` means the controller's configured speed; otherwise at
+    /// least [`MIN_SPEED`].
     pub max_speed: f64,
 }
 
@@ -164,9 +165,15 @@ pub enum RejectReason {
     NonUnitQuaternion = 4,
     /// A coordinate beyond any sensible workspace (|x| > 1e9).
     OutOfRange = 5,
-    /// `max_speed` negative.
+    /// `max_speed` negative, or above 0 but below [`MIN_SPEED`].
     BadSpeed = 6,
+    /// A pose target while the controller runs the position-only `seed`
+    /// method.
+    UnsupportedTask = 7,
 }
+
+/// The smallest non-zero `max_speed` accepted, units/s.
+pub const MIN_SPEED: f64 = 1e-6;
 
 impl RejectReason {
     pub fn from_u32(v: u32) -> Option<RejectReason> {
@@ -178,6 +185,7 @@ impl RejectReason {
             4 => RejectReason::NonUnitQuaternion,
             5 => RejectReason::OutOfRange,
             6 => RejectReason::BadSpeed,
+            7 => RejectReason::UnsupportedTask,
             _ => return None,
         })
     }
@@ -191,6 +199,7 @@ impl RejectReason {
             RejectReason::NonUnitQuaternion => "non_unit_quaternion",
             RejectReason::OutOfRange => "out_of_range",
             RejectReason::BadSpeed => "bad_speed",
+            RejectReason::UnsupportedTask => "unsupported_task",
         }
     }
 }

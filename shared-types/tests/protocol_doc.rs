@@ -133,10 +133,11 @@ fn qos_version_and_enumerations_are_those_the_document_states() {
         assert!(d.contains(&format!("| {v} | {} |", s.name())), "state {v}");
     }
     assert!(ControllerState::from_u32(5).is_none());
-    for v in 0..7 {
+    for v in 0..8 {
         let r = RejectReason::from_u32(v).unwrap();
         assert!(d.contains(&format!("| {v} | {} |", r.name())), "reason {v}");
     }
+    assert!(RejectReason::from_u32(8).is_none());
     assert_eq!(target_service_name("rtik"), "rtik/target");
     assert_eq!(command_service_name("rtik"), "rtik/command");
     assert_eq!(status_service_name("rtik"), "rtik/status");

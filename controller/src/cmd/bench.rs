@@ -15,9 +15,10 @@ use super::{load_model, parse_method};
 
 #[derive(clap::Args)]
 pub struct Args {
-    /// Number of random targets.
-    #[arg(long, default_value_t = 10_000)]
-    n: usize,
+    /// Number of random targets (1 to 100,000,000).
+    #[arg(long, default_value_t = 10_000,
+          value_parser = clap::value_parser!(u64).range(1..=100_000_000))]
+    n: u64,
     /// Seed of the target generator.
     #[arg(long, default_value_t = 1)]
     seed: u64,
@@ -104,7 +105,7 @@ pub fn run(args: Args) -> Result<ExitCode, String> {
         return Err("the seed method solves position targets only; use --task position".into());
     }
     let opts = SolveOptions::with_method(args.method);
-    let res = bench(&model, args.n, args.seed, &opts, pose);
+    let res = bench(&model, args.n as usize, args.seed, &opts, pose);
     let mut sorted = res.times_us.clone();
     sorted.sort_by(f64::total_cmp);
     let mean = sorted.iter().sum::<f64>() / sorted.len() as f64;

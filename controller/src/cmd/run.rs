@@ -14,9 +14,10 @@ pub fn run(args: RunArgs) -> Result<ExitCode, String> {
         Ok(summary) => {
             let s = summary.status.unwrap_or_default();
             println!(
-                "stopped after {} ticks: {} overruns; wake-up lateness p50 {} us, p99 {} us, p99.9 {} us, max {} us; compute p50 {} us, p99 {} us, max {} us; loop-thread allocations: {} own, {} in iceoryx2",
+                "stopped after {} ticks: {} overruns, {} deadlines skipped after them; wake-up lateness p50 {} us, p99 {} us, p99.9 {} us, max {} us; compute p50 {} us, p99 {} us, max {} us; loop-thread allocations: {} own, {} in iceoryx2",
                 summary.ticks,
                 summary.overruns,
+                summary.skipped,
                 us(s.lateness.p50_ns),
                 us(s.lateness.p99_ns),
                 us(s.lateness.p999_ns),

@@ -3,7 +3,7 @@
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use rtik_shared_types::{
     ControllerState, JointCommand, RejectReason, Status, Target as WireTarget, Task,
-    LAYOUT_VERSION, MAX_JOINTS as WIRE_MAX_JOINTS,
+    LAYOUT_VERSION, MAX_JOINTS as WIRE_MAX_JOINTS, MIN_SPEED,
 };
 
 use super::path::Path;
@@ -115,7 +115,7 @@ pub fn validate_wire_target(t: &WireTarget) -> Result<(Target, f64), RejectReaso
     if !t.max_speed.is_finite() {
         return Err(RejectReason::NonFinite);
     }
-    if t.max_speed < 0.0 {
+    if t.max_speed < 0.0 || (t.max_speed > 0.0 && t.max_speed < MIN_SPEED) {
         return Err(RejectReason::BadSpeed);
     }
     let position = Vector3::from(t.position);
@@ -228,7 +228,14 @@ impl ControlCore {
     ) -> Result<(), RejectReason> {
         self.counters.received += 1 + superseded;
         self.counters.superseded += superseded;
-        match validate_wire_target(t) {
+        let checked = validate_wire_target(t).and_then(|(target, speed)| {
+            if self.cfg.step.method == Method::Seed && matches!(target, Target::Pose { .. }) {
+                Err(RejectReason::UnsupportedTask)
+            } else {
+                Ok((target, speed))
+            }
+        });
+        match checked {
             Ok((target, speed)) => {
                 if self.pending.is_some() {
                     self.counters.superseded += 1;

@@ -68,6 +68,11 @@ impl Schedule {
     pub fn overruns(&self) -> u64 {
         self.overruns
     }
+
+    /// Grid slots passed over after overruns: deadlines with no tick.
+    pub fn skipped(&self) -> u64 {
+        self.next_slot - self.ticks
+    }
 }
 
 #[cfg(test)]
@@ -93,10 +98,12 @@ mod tests {
     #[test]
     fn an_overrun_is_counted_and_skips_missed_deadlines_without_bursting() {
         let mut s = Schedule::new(0, 100);
-        assert!(!s.finish(10)); // tick 0 at 0
-                                // tick 1 (deadline 100) works until 350: deadlines 200 and 300 are gone
+        // tick 0 at 0
+        assert!(!s.finish(10));
+        // tick 1 (deadline 100) works until 350: deadlines 200 and 300 are gone
         assert!(s.finish(350));
         assert_eq!(s.overruns(), 1);
+        assert_eq!(s.skipped(), 2);
         assert_eq!(
             s.next(),
             WakeUp {
@@ -106,6 +113,7 @@ mod tests {
         );
         assert!(!s.finish(410));
         assert_eq!(s.next().deadline_ns, 500, "back on the grid");
+        assert_eq!(s.skipped(), 2);
     }
 
     #[test]

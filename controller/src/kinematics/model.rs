@@ -377,6 +377,13 @@ impl ModelBuilder {
                     allowed: "finite numbers".into(),
                 });
             }
+            if !frame_is_rigid(&s.origin) {
+                return Err(ModelError {
+                    field: field("origin"),
+                    value: format!("rotation {:?}", s.origin.r.as_slice()),
+                    allowed: "a rotation matrix (orthonormal, determinant 1)".into(),
+                });
+            }
             reach += s.origin.p.norm();
             if s.kind == JointKind::Prismatic {
                 reach += (s.lower + s.offset).abs().max((s.upper + s.offset).abs());
@@ -405,8 +412,27 @@ impl ModelBuilder {
                     allowed: "finite numbers".into(),
                 });
             }
+            if !frame_is_rigid(f) {
+                return Err(ModelError {
+                    field: name.into(),
+                    value: format!("rotation {:?}", f.r.as_slice()),
+                    allowed: "a rotation matrix (orthonormal, determinant 1)".into(),
+                });
+            }
         }
         reach += tool.p.norm();
+        // Sizes far from f64's range: FK, Jacobians and the solvers then
+        // cannot overflow, whatever the posture.
+        if !(reach <= MAX_REACH && base.p.norm() <= MAX_REACH) {
+            return Err(ModelError {
+                field: "joints".into(),
+                value: format!(
+                    "links, prismatic travel and tool adding up to {reach:e}, base at {:e}",
+                    base.p.norm()
+                ),
+                allowed: format!("a chain (and base offset) of at most {MAX_REACH:e} length units"),
+            });
+        }
         let mut home = JointVector::zeros();
         for i in 0..n {
             home[i] = 0f64.clamp(lower[i], upper[i]);
@@ -442,6 +468,17 @@ impl ModelBuilder {
             ready,
         })
     }
+}
+
+/// The longest chain a model may describe, in its length units.
+pub const MAX_REACH: f64 = 1e6;
+
+/// `f.r` is a proper rotation (within rounding of a parsed file).
+fn frame_is_rigid(f: &Frame) -> bool {
+    let off = (f.r.transpose() * f.r - nalgebra::Matrix3::identity())
+        .abs()
+        .max();
+    off < 1e-6 && f.r.determinant() > 0.0
 }
 
 fn frame_is_finite(f: &Frame) -> bool {
@@ -586,5 +623,45 @@ impl Model {
         let mut q = JointVector::zeros();
         q.as_mut_slice()[..values.len()].copy_from_slice(values);
         Some(q)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn one_joint(origin: Frame, tool: Frame) -> Result<Model, ModelError> {
+        ModelBuilder::new("one")
+            .tool(tool)
+            .joint(JointSpec {
+                name: "j".into(),
+                kind: JointKind::Revolute,
+                origin,
+                axis: Vector3::z(),
+                offset: 0.0,
+                lower: -1.0,
+                upper: 1.0,
+                max_velocity: None,
+            })
+            .build()
+    }
+
+    #[test]
+    fn origins_must_be_rigid_motions() {
+        let id = Frame::IDENTITY;
+        assert!(one_joint(Frame::rotation(&Vector3::x(), 0.3), id).is_ok());
+        let mut scaled = Frame::IDENTITY;
+        scaled.r *= 1e200;
+        let e = one_joint(scaled, id).unwrap_err().to_string();
+        assert!(
+            e.contains("joints[0].origin") && e.contains("rotation matrix"),
+            "{e}"
+        );
+        let mut mirrored = Frame::IDENTITY;
+        mirrored.r[(0, 0)] = -1.0;
+        let e = one_joint(mirrored, id).unwrap_err().to_string();
+        assert!(e.contains("determinant 1"), "{e}");
+        let e = one_joint(id, scaled).unwrap_err().to_string();
+        assert!(e.starts_with("tool = rotation"), "{e}");
     }
 }

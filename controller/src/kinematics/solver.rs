@@ -521,6 +521,11 @@ fn seed_step(
     e: &Vector3<f64>,
 ) -> JointVector {
     let v = e * opts.seed_gamma;
+    // nalgebra's SVD panics on NaN; a non-finite Jacobian or error means no
+    // step (model bounds make it unreachable from valid models and targets).
+    if !(jac.iter().all(|x| x.is_finite()) && v.iter().all(|x| x.is_finite())) {
+        return JointVector::zeros();
+    }
     let svd = jac.svd(true, true);
     let smax = svd.singular_values.max();
     let tol = dof.max(3) as f64 * f64::EPSILON * smax;
