@@ -20,6 +20,8 @@ pub enum ClientError {
         instance: String,
         silent_for: Duration,
     },
+    /// Commands come but no Status within the heartbeat timeout.
+    NoStatus { instance: String, waited: Duration },
     /// The controller speaks another layout version.
     LayoutMismatch { instance: String, theirs: u32 },
     /// A service could not be opened (type or version mismatch, permissions).
@@ -38,6 +40,10 @@ impl std::fmt::Display for ClientError {
             ClientError::ControllerGone { instance, silent_for } => write!(
                 f,
                 "the controller on instance `{instance}` went silent: no command for {silent_for:?} (heartbeat timeout); it crashed or was stopped"
+            ),
+            ClientError::NoStatus { instance, waited } => write!(
+                f,
+                "commands come on instance `{instance}` but no Status within {waited:?}: the publisher is not an rtik controller of this version"
             ),
             ClientError::LayoutMismatch { instance, theirs } => write!(
                 f,
@@ -128,9 +134,13 @@ impl Connection {
                         std::thread::sleep(Duration::from_micros(200));
                     }
                     c.last_command_ns = monotonic_ns();
-                    if let Some(st) = c.last_status {
-                        c.next_sequence = st.target_sequence + 1;
-                    }
+                    let Some(st) = c.last_status else {
+                        return Err(ClientError::NoStatus {
+                            instance: instance.to_string(),
+                            waited: heartbeat,
+                        });
+                    };
+                    c.next_sequence = st.target_sequence + 1;
                     return Ok(c);
                 }
                 Ok(None) => {}

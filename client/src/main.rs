@@ -340,6 +340,7 @@ fn main() -> ExitCode {
                 rss_growth_kib: max_rss_growth_kib,
                 overrun_fraction: max_overrun_fraction,
                 tolerate_restarts: tolerate_restarts.map(Duration::from_secs_f64),
+                controller_cpu: c.controller_cpu,
             };
             with_connection(&c, "soak", |conn, dir| {
                 scenario::soak(conn, Duration::from_secs_f64(duration), limits, dir)

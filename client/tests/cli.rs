@@ -20,7 +20,9 @@ fn without_a_controller_it_says_how_to_start_one() {
 
 #[test]
 fn every_scenario_has_help() {
-    for s in ["table1", "latency", "demo"] {
+    for s in [
+        "table1", "latency", "random", "track", "faults", "soak", "monitor", "demo",
+    ] {
         let o = Command::new(env!("CARGO_BIN_EXE_rtik-client"))
             .args([s, "--help"])
             .output()

@@ -400,6 +400,9 @@ pub fn faults(conn: &mut Connection, out: &Path) -> Result<Report, ClientError> 
     let mut t = mk(s(conn), [1.0, 1.0, 1.0]);
     t.max_speed = -5.0;
     cases.push(("negative speed", t, R::BadSpeed));
+    let mut t = mk(s(conn), [1.0, 1.0, 1.0]);
+    t.max_speed = 1e-300;
+    cases.push(("vanishing speed", t, R::BadSpeed));
     let mut checks = Vec::new();
     for (name, target, want) in cases {
         let before = conn.poll_status().map(|s| s.targets_rejected).unwrap_or(0);
@@ -412,7 +415,7 @@ pub fn faults(conn: &mut Connection, out: &Path) -> Result<Report, ClientError> 
                 break Some(st);
             }
             conn.poll_command()?;
-            if monotonic_ns() - t0 > 2_000_000_000 {
+            if monotonic_ns() - t0 > STATUS_WINDOW_NS {
                 break None;
             }
         };
@@ -454,7 +457,7 @@ pub fn faults(conn: &mut Connection, out: &Path) -> Result<Report, ClientError> 
             .map(|s| s.targets_superseded)
             .unwrap_or(0);
         conn.poll_command()?;
-        if s > before || monotonic_ns() - t0 > 2_000_000_000 {
+        if s > before || monotonic_ns() - t0 > STATUS_WINDOW_NS {
             break s;
         }
     };
@@ -487,6 +490,12 @@ pub fn faults(conn: &mut Connection, out: &Path) -> Result<Report, ClientError> 
     r.value("burst_superseded", json!(after - before));
     Ok(r)
 }
+
+/// How long `faults` waits for a Status that shows a reaction, while
+/// commands keep coming (the heartbeat catches a dead controller sooner):
+/// fifty status periods at the default 10 Hz, so only a controller that did
+/// not react fails it, not a slow machine.
+const STATUS_WINDOW_NS: u64 = 5_000_000_000;
 
 /// The shape of a streamed trajectory.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -652,6 +661,31 @@ pub struct SoakLimits {
     /// Survive a controller restart: report the outage, wait for the
     /// controller to come back (up to this long), and go on.
     pub tolerate_restarts: Option<Duration>,
+    /// The controller's core, whose hypervisor steal time is reported.
+    pub controller_cpu: usize,
+}
+
+/// (all time, steal time) of one CPU since boot, in clock ticks, from
+/// /proc/stat (user nice system idle iowait irq softirq steal).
+pub fn cpu_times(cpu: usize) -> Option<(u64, u64)> {
+    let stat = std::fs::read_to_string("/proc/stat").ok()?;
+    let name = format!("cpu{cpu}");
+    let line = stat
+        .lines()
+        .find(|l| l.split_whitespace().next() == Some(name.as_str()))?;
+    let v: Vec<u64> = line
+        .split_whitespace()
+        .skip(1)
+        .take(8)
+        .filter_map(|x| x.parse().ok())
+        .collect();
+    (v.len() == 8).then(|| (v.iter().sum(), v[7]))
+}
+
+/// The share of `cpu`'s time the hypervisor took between two samples.
+fn steal_fraction(a: Option<(u64, u64)>, b: Option<(u64, u64)>) -> Option<f64> {
+    let ((t0, s0), (t1, s1)) = (a?, b?);
+    (t1 > t0).then(|| (s1 - s0) as f64 / (t1 - t0) as f64)
 }
 
 /// The controller's resident set size (KiB) from /proc.
@@ -678,10 +712,13 @@ pub fn soak(
 ) -> Result<Report, ClientError> {
     let mut r = Report::new(out, "soak", &conn.instance);
     let model = Model::seed_arm();
+    // Connection::open waited for the first Status.
     let status0 = conn.poll_status().unwrap_or_default();
+    // The client knows the seed arm's limits only.
     let check_limits = status0.model() == model.name;
     let mut pid = status0.pid;
     let mut rss0 = rss_kib(pid);
+    let cpu_at_start = cpu_times(limits.controller_cpu);
     let mut outages = Vec::new();
     let mut hlog = crate::report::Hlog::create(
         &out.join("ipc_latency.hlog"),
@@ -699,6 +736,10 @@ pub fn soak(
     let (mut next_target, mut next_interval) = (start, start + 1_000_000_000);
     let (mut missed, mut non_finite, mut violations, mut commands) = (0u64, 0u64, 0u64, 0u64);
     let mut last_tick = None::<u64>;
+    // Deadlines with no command: the controller passes over the grid slots
+    // an overrun ran into (commands carry their deadline on that grid).
+    let period_ns = (1e9 / status0.rate_hz.max(1.0)).round() as u64;
+    let (mut last_deadline, mut skipped) = (None::<u64>, 0u64);
     let mut rss = Vec::new();
     let mut rng = rtik::rng::SplitMix64::new(7);
     let mut k = 0u64;
@@ -767,6 +808,7 @@ pub fn soak(
                     rss.clear();
                 }
                 last_tick = None;
+                last_deadline = None;
                 Some(back)
             }
             other => other?,
@@ -784,6 +826,11 @@ pub fn soak(
             missed += c.tick.saturating_sub(t + 1);
         }
         last_tick = Some(c.tick);
+        if let Some(d) = last_deadline {
+            skipped +=
+                ((c.deadline_ns.saturating_sub(d) + period_ns / 2) / period_ns).saturating_sub(1);
+        }
+        last_deadline = Some(c.deadline_ns);
         let n = c.joint_count as usize;
         if !c.q[..n]
             .iter()
@@ -799,6 +846,7 @@ pub fn soak(
         }
     }
     bar.finish_and_clear();
+    let steal = steal_fraction(cpu_at_start, cpu_times(limits.controller_cpu));
     let status = conn.poll_status().unwrap_or_default();
     let growth = match (rss0, rss.last()) {
         (Some(a), Some(b)) => b.saturating_sub(a),
@@ -809,7 +857,13 @@ pub fn soak(
         "soak on instance `{}` for {duration:?}: {commands} commands",
         conn.instance
     ));
-    r.line(format!("  missed command ticks {missed}, non-finite commands {non_finite}, joint-limit violations {violations}"));
+    let slots = commands + skipped;
+    r.line(format!(
+        "  deadlines with no command (passed over after overruns): {skipped} of {slots} ({:.3}%)",
+        100.0 * skipped as f64 / slots.max(1) as f64
+    ));
+    r.line(format!("  missed command ticks {missed}, non-finite commands {non_finite}, joint-limit violations {}",
+        if check_limits { violations.to_string() } else { format!("not checked (the controller runs `{}`, this client knows the seed arm's limits only)", status0.model()) }));
     r.line(format!(
         "  controller RSS {} KiB at start, {} KiB at the end (growth {growth} KiB); overruns {} of {} ticks ({:.3}%); loop-thread allocations {} own, {} in iceoryx2",
         rss0.unwrap_or(0),
@@ -827,6 +881,19 @@ pub fn soak(
         us(total.value_at_quantile(0.999)),
         us(total.max())
     ));
+    // On a virtual machine the hypervisor may run other guests on our core:
+    // the kernel counts that as steal time, and it shows up as overruns.
+    match steal {
+        Some(f) => r.line(format!(
+            "  hypervisor steal on cpu {} (the controller's core): {:.1}% of its time over the run (/proc/stat)",
+            limits.controller_cpu,
+            f * 100.0
+        )),
+        None => r.line(format!(
+            "  hypervisor steal on cpu {}: unknown (/proc/stat unreadable)",
+            limits.controller_cpu
+        )),
+    }
     if missed > 0 {
         r.fail(format!("{missed} command tick(s) missed"));
     }
@@ -866,10 +933,13 @@ pub fn soak(
     r.value("missed_ticks", json!(missed));
     r.value("non_finite", json!(non_finite));
     r.value("limit_violations", json!(violations));
+    r.value("limits_checked", json!(check_limits));
     r.value("rss_kib", json!(rss));
     r.value("rss_growth_kib", json!(growth));
     r.value("overruns", json!(status.overruns));
     r.value("ticks", json!(status.ticks));
+    r.value("controller_cpu_steal_fraction", json!(steal));
+    r.value("skipped_deadlines", json!(skipped));
     r.value("loop_allocations", json!(status.loop_allocations));
     r.value("transport_allocations", json!(status.transport_allocations));
     r.svg(
@@ -929,5 +999,24 @@ pub fn monitor(conn: &mut Connection, duration: Option<Duration>) -> Result<(), 
             return Ok(());
         }
         std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cpu_times_read_proc_stat() {
+        let (total, steal) = cpu_times(0).expect("cpu0 in /proc/stat");
+        assert!(total > 0 && steal <= total);
+        assert!(cpu_times(100_000).is_none());
+    }
+
+    #[test]
+    fn steal_is_a_share_of_the_interval() {
+        assert_eq!(steal_fraction(Some((100, 10)), Some((300, 60))), Some(0.25));
+        assert_eq!(steal_fraction(Some((100, 10)), Some((100, 10))), None);
+        assert_eq!(steal_fraction(None, Some((300, 60))), None);
     }
 }
