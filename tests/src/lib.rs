@@ -80,7 +80,13 @@ fn drain(stream: impl Read + Send + 'static, into: Arc<Mutex<String>>) {
 impl Controller {
     /// Starts `rtik-controller run --instance <instance> <args>`.
     pub fn start(instance: &str, args: &[&str]) -> Controller {
+        Controller::start_with_env(instance, args, &[])
+    }
+
+    /// [`Controller::start`] with extra environment variables.
+    pub fn start_with_env(instance: &str, args: &[&str], env: &[(&str, &str)]) -> Controller {
         let mut child = Command::new(binary("rtik-controller"))
+            .envs(env.iter().copied())
             .arg("run")
             .arg("--instance")
             .arg(instance)
@@ -107,6 +113,11 @@ impl Controller {
     pub fn signal(&self, sig: i32) {
         // SAFETY: kill(2) on our own child's pid.
         unsafe { libc::kill(self.pid(), sig) };
+    }
+
+    /// Whether the process has not exited.
+    pub fn is_running(&mut self) -> bool {
+        matches!(self.child.try_wait(), Ok(None))
     }
 
     pub fn stdout(&self) -> String {

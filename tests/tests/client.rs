@@ -99,7 +99,15 @@ fn latency_reports_ipc_reaction_settle_and_its_own_baseline() {
     assert!(std::fs::read_to_string(dir.join("latency.svg"))
         .unwrap()
         .contains("<polyline"));
-    assert!(s["values"]["ipc_over_baseline_p50"].as_f64().unwrap() > 0.0);
+    // The ratio reported is the ratio of the two histograms' medians.
+    let h = &s["histograms"];
+    let ratio =
+        h["ipc_latency"]["p50"].as_f64().unwrap() / h["baseline_pingpong"]["p50"].as_f64().unwrap();
+    let reported = s["values"]["ipc_over_baseline_p50"].as_f64().unwrap();
+    assert!(
+        (reported - ratio).abs() <= 1e-9 * ratio,
+        "{reported} vs {ratio}"
+    );
     // --json printed the same summary
     assert!(String::from_utf8_lossy(&o.stdout).contains("\"schema\": \"rtik-client-summary/1\""));
 }
@@ -224,7 +232,7 @@ fn faults_get_their_rejections_while_commands_go_on() {
     );
     let s = summary(&dir);
     let checks = s["values"]["checks"].as_array().unwrap();
-    assert_eq!(checks.len(), 9);
+    assert_eq!(checks.len(), 10);
     assert!(checks.iter().all(|c| c["ok"] == true), "{checks:?}");
     assert!(s["values"]["burst_superseded"].as_u64().unwrap() >= 1);
 }
@@ -300,6 +308,7 @@ fn a_short_soak_passes_and_writes_an_interval_log() {
     let s = summary(&dir);
     assert_eq!(s["values"]["missed_ticks"], 0);
     assert_eq!(s["values"]["limit_violations"], 0);
+    assert_eq!(s["values"]["limits_checked"], true);
     assert_eq!(s["values"]["loop_allocations"], 0);
     assert!(!s["values"]["rss_kib"].as_array().unwrap().is_empty());
     let hlog = std::fs::read_to_string(dir.join("ipc_latency.hlog")).unwrap();

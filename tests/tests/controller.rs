@@ -65,6 +65,7 @@ fn bad_targets_are_rejected_with_reasons_while_commands_keep_coming() {
             RejectReason::NonFinite,
         ),
     ];
+    let mut last_rejection_ns = 0;
     for (i, (t, why)) in cases.iter().enumerate() {
         client.send(*t);
         let s = client.status_until("counting the rejection", |s| {
@@ -72,11 +73,12 @@ fn bad_targets_are_rejected_with_reasons_while_commands_keep_coming() {
         });
         assert_eq!(RejectReason::from_u32(s.last_reject_reason), Some(*why));
         assert_eq!(s.target_sequence, 1, "still serving the last valid target");
+        last_rejection_ns = s.time_ns;
     }
-    // The loop kept running: fresh commands, still for target 1, reaching it.
-    let before = client.command_until("after the bad ones", |_| true).tick;
-    let c = client.command_until("converged", |c| {
-        state(c.state) == ControllerState::Converged && c.tick > before
+    // The loop kept running: commands published after the last rejection
+    // was reported, still for target 1, reaching it.
+    let c = client.command_until("converged after the bad ones", |c| {
+        state(c.state) == ControllerState::Converged && c.publish_ns > last_rejection_ns
     });
     assert_eq!(c.target_sequence, 1);
 }
@@ -103,15 +105,20 @@ fn sigint_stops_it_the_same_way() {
     let client = Client::new(&name);
     client.command_until("at all", |_| true);
     c.signal(libc::SIGINT);
+    let s = client.status_until("stopped", |s| state(s.state) == ControllerState::Stopped);
+    assert!(s.ticks > 0);
+    let cmd = client.command_until("stopped", |c| state(c.state) == ControllerState::Stopped);
+    assert!(cmd.qdot.iter().all(|&v| v == 0.0));
     assert_eq!(c.wait(), Some(0), "{}", c.stderr());
+    assert!(c.stdout().contains("stopped after"), "{}", c.stdout());
 }
 
 #[test]
 fn a_second_controller_on_the_same_instance_is_refused_and_the_first_runs_on() {
     let name = instance("second");
-    let first = Controller::start(&name, &["--duration", "120"]);
+    let mut first = Controller::start(&name, &["--duration", "120"]);
     let client = Client::new(&name);
-    let before = client.command_until("from the first", |_| true);
+    client.command_until("from the first", |_| true);
     let mut second = Controller::start(&name, &["--duration", "120"]);
     assert_eq!(second.wait(), Some(1));
     let err = second.stderr();
@@ -120,8 +127,20 @@ fn a_second_controller_on_the_same_instance_is_refused_and_the_first_runs_on() {
         "{err}"
     );
     assert!(err.contains(&format!("pid {}", first.pid())), "{err}");
-    let after = client.command_until("still coming", |c| c.tick > before.tick + 100);
+    // The first serves on after the refusal: commands published after the
+    // second exited, with consecutive ticks.
+    let refused_ns = monotonic_ns();
+    let start = client
+        .command_until("after the refusal", |c| c.publish_ns > refused_ns)
+        .tick;
+    let mut last = start;
+    let after = client.command_until("100 ticks on", |c| {
+        assert_eq!(c.tick, last + 1, "no tick missed");
+        last = c.tick;
+        c.tick >= start + 100
+    });
     assert_eq!(state(after.state), ControllerState::Holding);
+    assert!(first.is_running(), "the first controller is still running");
 }
 
 #[test]
@@ -165,4 +184,31 @@ fn an_unreachable_target_is_reported_and_held() {
         state(s.state) == ControllerState::Unreachable
     });
     assert_eq!(s.target_sequence, 1);
+}
+
+#[test]
+fn iceoryx2s_own_log_lines_leave_the_loop_thread_through_the_queue() {
+    // At trace level iceoryx2 logs from inside the loop thread's receive and
+    // loan calls; the controller prints those lines from its main thread.
+    let name = instance("iox-log");
+    let mut c = Controller::start_with_env(
+        &name,
+        &["--start", "ready", "--duration", "120"],
+        &[("IOX2_LOG_LEVEL", "trace")],
+    );
+    let client = Client::new(&name);
+    client.command_until("at all", |_| true);
+    client.send(Target::position(1, monotonic_ns(), [20.0, 20.0, 20.0]));
+    client.command_until("converged", |c| {
+        state(c.state) == ControllerState::Converged
+    });
+    let s = client.status_until("1000 ticks on", |s| s.ticks > 1000);
+    assert_eq!(s.loop_allocations, 0);
+    c.signal(libc::SIGTERM);
+    assert_eq!(c.wait(), Some(0), "{}", c.stderr());
+    let err = c.stderr();
+    assert!(
+        err.contains("iceoryx2 [Trace]") || err.contains("iceoryx2 [Debug]"),
+        "{err}"
+    );
 }

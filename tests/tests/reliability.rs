@@ -61,14 +61,16 @@ impl Drop for ClientProc {
     }
 }
 
+/// Dead nodes on this machine (listing creates no node, so cleans nothing).
 fn dead_nodes() -> usize {
     let mut dead = 0;
-    let _ = Node::<ipc::Service>::list(Config::global_config(), |s| {
+    Node::<ipc::Service>::list(Config::global_config(), |s| {
         if matches!(s, NodeState::Dead(_)) {
             dead += 1;
         }
         CallbackProgression::Continue
-    });
+    })
+    .expect("list iceoryx2 nodes");
     dead
 }
 
@@ -76,7 +78,7 @@ fn dead_nodes() -> usize {
 fn clients_killed_mid_stream_twenty_times_leave_the_controller_serving() {
     let _turn = rtik_tests::serial();
     let name = instance("r-client-kill");
-    let _c = Controller::start(
+    let c = Controller::start(
         &name,
         &["--cpu", "1", "--start", "ready", "--duration", "600"],
     );
@@ -110,6 +112,22 @@ fn clients_killed_mid_stream_twenty_times_leave_the_controller_serving() {
     // It keeps holding the last target, and says so once it goes stale.
     let s = observer.status_until("stale", |s| s.stale == 1);
     assert!(s.target_sequence > 0);
+    // No process made a node since the last kill (iceoryx2 cleans dead nodes
+    // when one is made): the controller itself removes what the killed
+    // client left, within about a second.
+    let t0 = std::time::Instant::now();
+    while dead_nodes() > 0 {
+        assert!(
+            t0.elapsed() < PATIENCE,
+            "stale resources of dead clients remain"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    assert!(
+        c.stdout().contains("removed the resources of"),
+        "{}",
+        c.stdout()
+    );
     // A new client is served.
     let dir = std::env::temp_dir().join(format!("rtik-r-kill-{}", std::process::id()));
     let (code, out, err) = ClientProc::start(&[
@@ -123,9 +141,6 @@ fn clients_killed_mid_stream_twenty_times_leave_the_controller_serving() {
     ])
     .finish();
     assert_eq!(code, Some(0), "{out}\n{err}");
-    // The killed clients' nodes were cleaned (node creation removes dead ones).
-    let _fresh = NodeBuilder::new().create::<ipc::Service>().unwrap();
-    assert_eq!(dead_nodes(), 0, "stale resources of dead clients remain");
 }
 
 #[test]
@@ -325,7 +340,9 @@ fn another_unix_user_cannot_command_the_arm() {
         "the other user got through: {err}"
     );
     println!("as uid {uid}: {}", err.trim());
-    let s = client.status_until("a fresh status", |s| s.ticks > 100);
+    // A Status written after the other user's attempt ended.
+    let attempted_ns = monotonic_ns();
+    let s = client.status_until("a fresh status", |s| s.time_ns > attempted_ns);
     assert_eq!(
         s.targets_received, 0,
         "no target of the other user reached the controller"
@@ -401,10 +418,20 @@ fn a_one_minute_soak_at_1khz_has_no_missed_command_no_nan_no_limit_violation_no_
     assert_eq!(v["missed_ticks"], 0);
     assert_eq!(v["non_finite"], 0);
     assert_eq!(v["limit_violations"], 0);
+    assert_eq!(v["limits_checked"], true);
     assert_eq!(v["loop_allocations"], 0);
     assert!(v["ticks"].as_u64().unwrap() > 0);
+    // RSS was sampled (about once a second), so its growth is measured.
+    assert!(
+        v["rss_kib"].as_array().unwrap().len() >= 30,
+        "{}",
+        v["rss_kib"]
+    );
+    // Deadlines passed over only follow overruns.
+    let skipped = v["skipped_deadlines"].as_u64().unwrap();
+    assert!(skipped == 0 || v["overruns"].as_u64().unwrap() > 0, "{v}");
     println!(
-        "soak: {} overruns in {} ticks, RSS growth {} KiB",
+        "soak: {} overruns in {} ticks, {skipped} deadlines skipped, RSS growth {} KiB",
         v["overruns"], v["ticks"], v["rss_growth_kib"]
     );
 }
