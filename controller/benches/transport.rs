@@ -10,7 +10,7 @@
 //! `rtik-client` has) appeared, and the first tick after it went. It also
 //! counts the allocations those ticks make inside iceoryx2.
 //!
-//! `cargo bench -p rtik-controller --bench transport` (pin it: `taskset -c 1`).
+//! `taskset -c 1 cargo bench -p rtik-controller --bench transport`
 
 use std::time::Instant;
 

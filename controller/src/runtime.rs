@@ -48,12 +48,15 @@ pub fn install_signal_handlers() {
 pub enum Event {
     State {
         tick: u64,
+        /// The tick's deadline, `CLOCK_MONOTONIC` ns.
+        deadline_ns: u64,
         state: ControllerState,
         target: u64,
         error: f64,
     },
     Rejected {
         tick: u64,
+        deadline_ns: u64,
         sequence: u64,
         reason: RejectReason,
     },
@@ -176,6 +179,8 @@ fn publisher_error(
 struct Started {
     warnings: Vec<String>,
     cleaned_dead_nodes: u64,
+    /// The first deadline: event times are printed from it.
+    start_ns: u64,
 }
 
 /// Runs the controller until SIGINT/SIGTERM (or the configured duration).
@@ -203,7 +208,7 @@ fn serve(cfg: RunConfig, model: Model, start: JointVector) -> Result<Summary, St
         .name("rtik-loop".into())
         .spawn(move || run_loop(loop_cfg, model, start, &mut events_tx, started_tx))
         .map_err(|e| format!("cannot start the loop thread: {e}"))?;
-    match started_rx.recv() {
+    let t0 = match started_rx.recv() {
         Ok(Ok(s)) => {
             for w in &s.warnings {
                 eprintln!("rtik-controller: warning: {w}");
@@ -214,6 +219,7 @@ fn serve(cfg: RunConfig, model: Model, start: JointVector) -> Result<Summary, St
                 cfg.instance, cfg.instance, cfg.instance, cfg.instance, s.cleaned_dead_nodes
                 );
             }
+            s.start_ns
         }
         Ok(Err(e)) => {
             let _ = handle.join();
@@ -223,11 +229,10 @@ fn serve(cfg: RunConfig, model: Model, start: JointVector) -> Result<Summary, St
             let _ = handle.join();
             return Err("the loop thread ended during start-up".into());
         }
-    }
+    };
     // Print what the loop says, with overruns summarised once a second so a
-    // struggling loop cannot flood the log.
-    let t0 = monotonic_ns();
-    let period_s = 1.0 / cfg.rate_hz;
+    // struggling loop cannot flood the log. Times are from the first
+    // deadline (tick numbers lag it when deadlines are passed over).
     let (mut overruns, mut last_overrun_report) = (0u64, monotonic_ns());
     let mut last_housekeeping = monotonic_ns();
     loop {
@@ -235,28 +240,30 @@ fn serve(cfg: RunConfig, model: Model, start: JointVector) -> Result<Summary, St
             if cfg.quiet {
                 continue;
             }
-            let at = |tick: u64| tick as f64 * period_s;
+            let at = |deadline_ns: u64| deadline_ns.saturating_sub(t0) as f64 * 1e-9;
             match e {
                 Event::State {
-                    tick,
+                    deadline_ns,
                     state,
                     target,
                     error,
+                    ..
                 } => {
                     println!(
                         "[{:9.3} s] state {} (target {target}, error {error:.3e})",
-                        at(tick),
+                        at(deadline_ns),
                         state.name()
                     )
                 }
                 Event::Rejected {
-                    tick,
+                    deadline_ns,
                     sequence,
                     reason,
+                    ..
                 } => {
                     println!(
                         "[{:9.3} s] target {sequence} rejected: {}",
-                        at(tick),
+                        at(deadline_ns),
                         reason.name()
                     )
                 }
@@ -267,7 +274,7 @@ fn serve(cfg: RunConfig, model: Model, start: JointVector) -> Result<Summary, St
         if overruns > 0 && now - last_overrun_report > 1_000_000_000 && !cfg.quiet {
             println!(
                 "[{:9.3} s] {overruns} overrun(s) in the last second",
-                (now - t0) as f64 * 1e-9
+                now.saturating_sub(t0) as f64 * 1e-9
             );
             overruns = 0;
             last_overrun_report = now;
@@ -279,7 +286,7 @@ fn serve(cfg: RunConfig, model: Model, start: JointVector) -> Result<Summary, St
             if removed > 0 && !cfg.quiet {
                 println!(
                     "[{:9.3} s] removed the resources of {removed} dead node(s)",
-                    (now - t0) as f64 * 1e-9
+                    now.saturating_sub(t0) as f64 * 1e-9
                 );
             }
         }
@@ -446,6 +453,7 @@ fn run_loop(
     let _ = started.send(Ok(Started {
         warnings,
         cleaned_dead_nodes: cleaned,
+        start_ns: t_start,
     }));
 
     // ---- the loop: no allocation, no lock, no blocking I/O of our own ----
@@ -467,6 +475,7 @@ fn run_loop(
             if let Err(reason) = core.offer(&t, taken - 1, woke) {
                 let _ = events.push(Event::Rejected {
                     tick: wake_up.tick,
+                    deadline_ns: wake_up.deadline_ns,
                     sequence: t.sequence,
                     reason,
                 });
@@ -492,6 +501,7 @@ fn run_loop(
         if changed || stopping {
             let _ = events.push(Event::State {
                 tick: wake_up.tick,
+                deadline_ns: wake_up.deadline_ns,
                 state: core.state(),
                 target: command.target_sequence,
                 error: command.task_error,
