@@ -20,6 +20,19 @@ fn header(w: f64, h: f64) -> String {
     )
 }
 
+/// The SVG header, a centred title and the plot area's frame
+/// (`left, top, width, height`).
+fn titled_frame(w: f64, h: f64, title: &str, (l, t, pw, ph): (f64, f64, f64, f64)) -> String {
+    let mut s = header(w, h);
+    s += &format!(
+        "<text x=\"{}\" y=\"24\" text-anchor=\"middle\" font-size=\"15\">{}</text>\n",
+        w / 2.0,
+        esc(title)
+    );
+    s += &format!("<rect x=\"{l}\" y=\"{t}\" width=\"{pw}\" height=\"{ph}\" fill=\"none\" stroke=\"#444\"/>\n");
+    s
+}
+
 /// Latency by percentile, as HdrHistogram's plotter draws it: x is
 /// `1/(1-percentile)` on a log axis (50%, 90%, 99%, ... at equal steps), y the
 /// latency in microseconds. Histograms hold nanoseconds.
@@ -48,13 +61,7 @@ pub fn percentile_plot(title: &str, series: &[(&str, &Histogram<u64>)]) -> Strin
     let ymax = if ymax > 0.0 { ymax * 1.05 } else { 1.0 };
     let sx = |x: f64| l + x / max_nines * pw;
     let sy = |y: f64| t + ph - y / ymax * ph;
-    let mut s = header(w, h);
-    s += &format!(
-        "<text x=\"{}\" y=\"24\" text-anchor=\"middle\" font-size=\"15\">{}</text>\n",
-        w / 2.0,
-        esc(title)
-    );
-    s += &format!("<rect x=\"{l}\" y=\"{t}\" width=\"{pw}\" height=\"{ph}\" fill=\"none\" stroke=\"#444\"/>\n");
+    let mut s = titled_frame(w, h, title, (l, t, pw, ph));
     for (i, label) in ["0%", "90%", "99%", "99.9%", "99.99%", "99.999%"]
         .iter()
         .enumerate()
@@ -119,13 +126,7 @@ pub fn time_plot(title: &str, y_label: &str, points: &[(f64, f64)]) -> String {
     let ymax = points.iter().map(|p| p.1).fold(0.0, f64::max).max(1e-12) * 1.05;
     let sx = |x: f64| l + x / xmax * pw;
     let sy = |y: f64| t + ph - y / ymax * ph;
-    let mut s = header(w, h);
-    s += &format!(
-        "<text x=\"{}\" y=\"24\" text-anchor=\"middle\" font-size=\"15\">{}</text>\n",
-        w / 2.0,
-        esc(title)
-    );
-    s += &format!("<rect x=\"{l}\" y=\"{t}\" width=\"{pw}\" height=\"{ph}\" fill=\"none\" stroke=\"#444\"/>\n");
+    let mut s = titled_frame(w, h, title, (l, t, pw, ph));
     for k in 0..=5 {
         let (xv, yv) = (xmax * k as f64 / 5.0, ymax * k as f64 / 5.0);
         s += &format!(

@@ -47,7 +47,6 @@ pub fn install_signal_handlers() {
 #[derive(Clone, Copy, Debug)]
 pub enum Event {
     State {
-        tick: u64,
         /// The tick's deadline, `CLOCK_MONOTONIC` ns.
         deadline_ns: u64,
         state: ControllerState,
@@ -55,14 +54,11 @@ pub enum Event {
         error: f64,
     },
     Rejected {
-        tick: u64,
         deadline_ns: u64,
         sequence: u64,
         reason: RejectReason,
     },
-    Overrun {
-        tick: u64,
-    },
+    Overrun,
 }
 
 /// The loop's final tally, returned when it stops.
@@ -111,20 +107,10 @@ pub fn wait_until(deadline_ns: u64, strategy: WaitStrategy, spin_ns: u64) {
     }
 }
 
-fn dead_nodes() -> u64 {
-    let mut dead = 0;
-    let _ = Node::<ipc::Service>::list(Config::global_config(), |state| {
-        if matches!(state, NodeState::Dead(_)) {
-            dead += 1;
-        }
-        CallbackProgression::Continue
-    });
-    dead
-}
-
 /// Removes the resources of every dead node (a client or controller that
-/// died without cleaning up): off the loop thread, about once a second, so a
-/// crashed client leaves nothing behind for long. Returns how many it removed.
+/// died without cleaning up): at start, and then from the main thread about
+/// once a second, so a crashed client leaves nothing behind for long.
+/// Returns how many it removed.
 fn remove_dead_nodes() -> u64 {
     let mut removed = 0;
     let _ = Node::<ipc::Service>::list(Config::global_config(), |state| {
@@ -247,7 +233,6 @@ fn serve(cfg: RunConfig, model: Model, start: JointVector) -> Result<Summary, St
                     state,
                     target,
                     error,
-                    ..
                 } => {
                     println!(
                         "[{:9.3} s] state {} (target {target}, error {error:.3e})",
@@ -259,7 +244,6 @@ fn serve(cfg: RunConfig, model: Model, start: JointVector) -> Result<Summary, St
                     deadline_ns,
                     sequence,
                     reason,
-                    ..
                 } => {
                     println!(
                         "[{:9.3} s] target {sequence} rejected: {}",
@@ -267,7 +251,7 @@ fn serve(cfg: RunConfig, model: Model, start: JointVector) -> Result<Summary, St
                         reason.name()
                     )
                 }
-                Event::Overrun { .. } => overruns += 1,
+                Event::Overrun => overruns += 1,
             }
         }
         let now = monotonic_ns();
@@ -350,9 +334,9 @@ fn run_loop(
             ));
         }
     }
-    // Dead nodes (a crashed controller or client) are removed when a node is
-    // created; count them first so the operator sees what was cleaned.
-    let dead_before = dead_nodes();
+    // Dead nodes (a crashed controller or client): removed before our node
+    // exists, so the operator sees how many were cleaned.
+    let cleaned = remove_dead_nodes();
     let node = match NodeBuilder::new()
         .name(&match node_name(&cfg.instance).as_str().try_into() {
             Ok(n) => n,
@@ -368,7 +352,6 @@ fn run_loop(
             ))
         }
     };
-    let cleaned = node.try_cleanup_dead_nodes().cleanups + dead_before.saturating_sub(dead_nodes());
     let (target_svc, command_svc, status_svc) = match (
         open_target_service(&node, &cfg.instance),
         open_command_service(&node, &cfg.instance),
@@ -474,7 +457,6 @@ fn run_loop(
         if let Some(t) = newest {
             if let Err(reason) = core.offer(&t, taken - 1, woke) {
                 let _ = events.push(Event::Rejected {
-                    tick: wake_up.tick,
                     deadline_ns: wake_up.deadline_ns,
                     sequence: t.sequence,
                     reason,
@@ -500,7 +482,6 @@ fn run_loop(
         let command = *core.command();
         if changed || stopping {
             let _ = events.push(Event::State {
-                tick: wake_up.tick,
                 deadline_ns: wake_up.deadline_ns,
                 state: core.state(),
                 target: command.target_sequence,
@@ -534,7 +515,7 @@ fn run_loop(
             break;
         }
         if schedule.finish(monotonic_ns()) {
-            let _ = events.push(Event::Overrun { tick: wake_up.tick });
+            let _ = events.push(Event::Overrun);
         }
     }
     // ---- end of the loop ----

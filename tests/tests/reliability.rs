@@ -257,6 +257,16 @@ fn a_publisher_of_another_payload_type_is_refused_and_the_controller_runs_on() {
     assert_eq!(state(later.state), ControllerState::Holding);
 }
 
+/// `id <flag> <user>` as a number (the user's uid with -u, gid with -g).
+fn id_of(user: &str, flag: &str) -> u32 {
+    let out = Command::new("id").args([flag, user]).output().unwrap();
+    String::from_utf8(out.stdout)
+        .unwrap()
+        .trim()
+        .parse()
+        .unwrap()
+}
+
 #[test]
 fn another_unix_user_cannot_command_the_arm() {
     let _turn = rtik_tests::serial();
@@ -283,28 +293,7 @@ fn another_unix_user_cannot_command_the_arm() {
             return;
         }
     }
-    let uid: u32 = String::from_utf8(
-        Command::new("id")
-            .args(["-u", user])
-            .output()
-            .unwrap()
-            .stdout,
-    )
-    .unwrap()
-    .trim()
-    .parse()
-    .unwrap();
-    let gid: u32 = String::from_utf8(
-        Command::new("id")
-            .args(["-g", user])
-            .output()
-            .unwrap()
-            .stdout,
-    )
-    .unwrap()
-    .trim()
-    .parse()
-    .unwrap();
+    let (uid, gid) = (id_of(user, "-u"), id_of(user, "-g"));
     let name = instance("r-uid");
     let _c = Controller::start(&name, &["--cpu", "1", "--duration", "600"]);
     let client = Client::new(&name);
