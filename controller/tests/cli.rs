@@ -40,7 +40,8 @@ fn solve_json_prints_the_documented_object() {
         .map(|x| x.as_f64().unwrap())
         .collect();
     assert!((tip[0] - 20.0).abs() < 1e-6 && (tip[2] - 20.0).abs() < 1e-6);
-    assert!(v["error"].as_f64().unwrap() < 1e-6);
+    assert!(v["position_error"].as_f64().unwrap() < 1e-6);
+    assert_eq!(v["orientation_error"].as_f64(), Some(0.0));
     assert!(v["iterations"].as_u64().unwrap() > 0);
 }
 
@@ -63,7 +64,7 @@ fn solve_accepts_negative_coordinates_methods_and_starts() {
         let d =
             ((tip[0] + 30.0).powi(2) + (tip[1] - 22.0).powi(2) + (tip[2] - 10.0).powi(2)).sqrt();
         assert!(
-            (d - v["error"].as_f64().unwrap()).abs() < 1e-9,
+            (d - v["position_error"].as_f64().unwrap()).abs() < 1e-9,
             "{method}: {v}"
         );
         assert_eq!(converged, d < 1e-6, "{method}: {v}");
@@ -333,4 +334,40 @@ fn the_controller_runs_a_urdf_model() {
     assert!(o.status.success(), "{}", stderr(&o));
     let out = stdout(&o);
     assert!(out.contains("ur5e") && out.contains("6 joints"), "{out}");
+}
+
+#[test]
+fn solve_bounds_position_and_orientation_errors_separately() {
+    // A pose in front of the Panda with its flange facing down (w, x, y, z
+    // = 0, 1, 0, 0: half a turn about x).
+    let o = rtik(&[
+        "solve",
+        "--json",
+        "--model",
+        "../models/panda.urdf",
+        "--tip-link",
+        "panda_link8",
+        "--orientation",
+        "0,1,0,0",
+        "--position-tolerance",
+        "1e-4",
+        "--orientation-tolerance",
+        "1e-3",
+        "0.4",
+        "0.1",
+        "0.5",
+    ]);
+    let v = &json_lines(&o)[0];
+    assert_eq!(v["status"], "converged", "{v}");
+    let (p, r) = (
+        v["position_error"].as_f64().unwrap(),
+        v["orientation_error"].as_f64().unwrap(),
+    );
+    assert!(p <= 1e-4 && r <= 1e-3, "{v}");
+    for flag in ["--position-tolerance", "--orientation-tolerance"] {
+        let o = rtik(&["solve", flag, "0", "20", "20", "20"]);
+        assert_eq!(o.status.code(), Some(2));
+        let e = stderr(&o);
+        assert!(e.contains(flag) && e.contains("above 0"), "{e}");
+    }
 }

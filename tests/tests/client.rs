@@ -430,10 +430,8 @@ fn scenarios_take_the_model_from_the_controller() {
             "300",
         ],
     );
-    // Random reachable targets from the Panda's own FK and limits: in metres,
-    // so most converge (targets in the seed arm's units, 20-56, never
-    // would). The in-the-loop success rate on real arms is not yet at the
-    // offline solver's (issue 10): this checks the model is the Panda's.
+    // Random reachable targets from the Panda's own FK and limits: in metres
+    // (targets in the seed arm's units, 20-56, never would converge).
     let dir = out_dir("panda-random");
     let o = client(&[
         "random",
@@ -442,14 +440,12 @@ fn scenarios_take_the_model_from_the_controller() {
         "--n",
         "20",
         "--min-success",
-        "0",
+        "1",
         "--out",
         dir.to_str().unwrap(),
     ]);
     assert_passed(&o);
-    let rate = summary(&dir)["values"]["success_rate"].as_f64().unwrap();
-    assert!(rate >= 0.5, "{}", o.stdout);
-    println!("panda, 20 random reachable targets through the controller: {rate}");
+    assert_eq!(summary(&dir)["values"]["success_rate"], 1.0, "{}", o.stdout);
     // A soak checks the Panda's joint limits.
     let dir = out_dir("panda-soak");
     let o = client(&[
@@ -481,4 +477,61 @@ fn scenarios_take_the_model_from_the_controller() {
         "{}",
         o.stderr
     );
+}
+
+/// Issue 10's in-the-loop bar: 200 random reachable poses (FK of
+/// configurations uniform within the limits) sent over shared memory to the
+/// real controller, one after another, on every shipped arm: all converge.
+/// The controller runs a dry run at 50 times the joint velocity limits and
+/// a tenfold Cartesian speed, so the 800 motions take about a minute; the
+/// client's verdict checks every command against the model's limits.
+#[test]
+fn two_hundred_random_reachable_poses_converge_through_the_controller_on_every_shipped_arm() {
+    let _turn = rtik_tests::serial();
+    let models = concat!(env!("CARGO_MANIFEST_DIR"), "/../models/");
+    for (label, model, tip) in [
+        ("seed", None, None),
+        ("panda", Some("panda.urdf"), Some("panda_link8")),
+        ("ur5e", Some("ur5e.urdf"), Some("tool0")),
+        ("iiwa14", Some("iiwa14.urdf"), Some("tool0")),
+    ] {
+        let name = instance(&format!("poses-{label}"));
+        let path = model.map(|m| format!("{models}{m}"));
+        let mut args = vec![
+            "--cpu",
+            "1",
+            "--velocity-scale",
+            "50",
+            "--cartesian-speed",
+            "1000",
+            "--duration",
+            "600",
+        ];
+        if let (Some(p), Some(t)) = (&path, tip) {
+            args.extend(["--model", p.as_str(), "--tip-link", t]);
+        }
+        let _c = Controller::start(&name, &args);
+        let dir = out_dir(&format!("poses-{label}"));
+        let o = client(&[
+            "random",
+            "--instance",
+            &name,
+            "--task",
+            "pose",
+            "--n",
+            "200",
+            "--seed",
+            "10",
+            "--min-success",
+            "1",
+            "--out",
+            dir.to_str().unwrap(),
+        ]);
+        let s = summary(&dir);
+        assert_eq!(s["values"]["success_rate"], 1.0, "{label}: {}", o.stdout);
+        assert_eq!(s["values"]["task"], "pose");
+        assert_eq!(s["values"]["limit_violations"], 0, "{label}: {}", o.stdout);
+        assert_passed_or_stalled(&o, &s);
+        println!("{label}: {}", o.stdout.lines().next().unwrap_or(""));
+    }
 }

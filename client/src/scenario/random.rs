@@ -3,10 +3,11 @@
 use std::path::Path;
 
 use rtik_kinematics::rng::SplitMix64;
+use rtik_kinematics::Goal;
 use rtik_shared_types::{monotonic_ns, ControllerState, Target};
 use serde_json::json;
 
-use super::{wait_finished, Common};
+use super::Common;
 use crate::connection::{ClientError, Connection};
 use crate::measure::{latency_histogram, ms, record};
 use crate::report::Report;
@@ -27,10 +28,15 @@ pub struct Args {
     /// Fail below this success rate.
     #[arg(long, default_value_t = 0.99)]
     pub min_success: f64,
+    /// position: the tip's position only; pose: its position and
+    /// orientation.
+    #[arg(long, default_value = "position", value_parser = ["position", "pose"])]
+    pub task: String,
 }
 
-/// FK of configurations uniform within the seed arm's limits, sent one
-/// after another: success rate and settle time.
+/// FK of configurations uniform within the controller's model's limits
+/// (its tip position, or its whole pose), sent one after another: success
+/// rate and settle time.
 pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, ClientError> {
     let &Args {
         n,
@@ -38,6 +44,7 @@ pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, Cli
         min_success,
         ..
     } = args;
+    let pose = args.task == "pose";
     let mut r = Report::new(out, NAME, &conn.instance);
     let mut stalls = StallLog::new(super::period_ns(conn));
     let steal = Steal::start(args.common.controller_cpu, args.common.cpu);
@@ -47,12 +54,41 @@ pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, Cli
     let mut rng = SplitMix64::new(seed);
     let mut settle = latency_histogram();
     let (mut converged, mut other) = (0usize, Vec::new());
+    // Every command is checked against the model's joint limits.
+    let dof = model.dof();
+    let (lo, hi) = (
+        model.lower_limits().clone_owned(),
+        model.upper_limits().clone_owned(),
+    );
+    let (lo, hi) = (&lo.as_slice()[..dof], &hi.as_slice()[..dof]);
+    let mut violations = 0u64;
     for _ in 0..n {
-        let p = model.tip_position(&model.random_configuration(&mut rng));
+        let tip = model.tip(&model.random_configuration(&mut rng));
+        let p = tip.p;
         let seq = conn.next_sequence();
         let sent = monotonic_ns();
-        conn.send(Target::position(seq, sent, [p.x, p.y, p.z]))?;
-        let done = wait_finished(conn, seq, &mut stalls)?;
+        let target = match Goal::pose_of(&tip) {
+            Goal::Pose { orientation: o, .. } if pose => {
+                Target::pose(seq, sent, [p.x, p.y, p.z], [o.w, o.i, o.j, o.k])
+            }
+            _ => Target::position(seq, sent, [p.x, p.y, p.z]),
+        };
+        conn.send(target)?;
+        let done = conn.wait_command(|c| {
+            stalls.command(c.command.deadline_ns, c.command.publish_ns);
+            let q = &c.command.q[..(c.command.joint_count as usize).min(dof)];
+            if q.iter()
+                .zip(lo.iter().zip(hi.iter()))
+                .any(|(x, (l, h))| !(x >= l && x <= h))
+            {
+                violations += 1;
+            }
+            c.command.target_sequence == seq
+                && matches!(
+                    c.state,
+                    ControllerState::Converged | ControllerState::Unreachable
+                )
+        })?;
         if done.state == ControllerState::Converged {
             converged += 1;
             record(&mut settle, done.receive_ns - sent);
@@ -66,7 +102,7 @@ pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, Cli
         }
     }
     let rate = converged as f64 / n.max(1) as f64;
-    r.line(format!("random on instance `{}`: {n} reachable targets (seed {seed}), {converged} converged ({:.2}%)", conn.instance, rate * 100.0));
+    r.line(format!("random on instance `{}`: {n} reachable {} targets (seed {seed}), {converged} converged ({:.2}%)", conn.instance, args.task, rate * 100.0));
     r.line(format!(
         "  settle time p50 {:.1} ms, p99 {:.1} ms, max {:.1} ms",
         ms(settle.value_at_quantile(0.5)),
@@ -78,6 +114,12 @@ pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, Cli
     let f = split_spans(&settles, stalls.stalls(), CatchUp::default());
     report_figure(&mut r, "settle", "ms", &f, None);
     report_machine(&mut r, &stalls, &steal);
+    r.line(format!("  joint-limit violations {violations}"));
+    if violations > 0 {
+        r.fail(format!(
+            "{violations} command(s) outside the model's joint limits"
+        ));
+    }
     if rate < min_success {
         r.fail(format!(
             "success {:.2}% below {:.2}%",
@@ -87,6 +129,8 @@ pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, Cli
     }
     r.value("n", json!(n));
     r.value("seed", json!(seed));
+    r.value("task", json!(args.task));
+    r.value("limit_violations", json!(violations));
     r.value("success_rate", json!(rate));
     r.value("not_converged", json!(other));
     r.histogram_plotted(

@@ -77,7 +77,7 @@ pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, Cli
             state.name(),
             ms(settle_ns),
             fmt(seed_tip),
-            seed.1.error
+            seed.1.position_error
         ));
         if run.inside() {
             if state != ControllerState::Converged || c.task_error >= 1e-6 {
@@ -124,7 +124,7 @@ pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, Cli
             "run": run.number, "desired": run.target, "achieved": c.tip, "paper": run.paper,
             "error": c.task_error, "state": state.name(), "settle_ns": settle_ns,
             "q": c.q[..c.joint_count as usize].to_vec(),
-            "seed_offline": {"tip": seed_tip, "error": seed.1.error, "status": seed.1.status.name()},
+            "seed_offline": {"tip": seed_tip, "error": seed.1.position_error, "status": seed.1.status.name()},
         }));
     }
     let same = (Vector3::from(tips[11]) - Vector3::from(tips[12])).norm();

@@ -9,8 +9,10 @@ use rtik_shared_types::{
 use super::path::Path;
 use rtik_kinematics::{
     evaluate_into, smallest_singular_value, step, Evaluation, Goal, JointVector, Method, Model,
-    NullSpace, Objective, StepOptions, MAX_JOINTS,
+    NullSpace, Objective, Search, StepOptions, Tolerance, MAX_JOINTS,
 };
+
+use super::motion::{self, Phase};
 
 const _: () = assert!(
     MAX_JOINTS == WIRE_MAX_JOINTS,
@@ -26,16 +28,23 @@ pub struct CoreConfig {
     pub step: StepOptions,
     /// IK iterations per tick at most.
     pub iterations_per_tick: usize,
-    /// Converged when the task error is below this.
-    pub tolerance: f64,
+    /// Converged when the position error (length units) and, for a pose
+    /// target, the orientation error (radians) are within these.
+    pub tolerance: Tolerance,
+    /// Iterations per tick of the search for a joint posture (see
+    /// [`crate::motion`]) once the Cartesian path cannot be followed.
+    pub search_iterations_per_tick: usize,
     /// Largest Cartesian tip speed toward a new target, length units / s.
     pub cartesian_speed: f64,
     /// Length units one radian of tip rotation counts as, when pacing a pose
-    /// path.
-    pub rotation_scale: f64,
+    /// path; `None`: the model's [`length_scale`](Model::length_scale) (half
+    /// its reach), so the pacing suits a model in any length unit.
+    pub rotation_scale: Option<f64>,
     /// Joint velocity limit, rad/s (or length/s), for joints whose model
     /// gives none; the model's own limit applies where it is lower.
     pub joint_velocity: f64,
+    /// Fraction of the joint velocity limits commanded (1: the limits).
+    pub velocity_scale: f64,
     /// Status says "stale" when no valid target came for this long, ns.
     pub stale_after_ns: u64,
     /// Ticks at the path's end without progress before the target is
@@ -53,9 +62,11 @@ impl Default for CoreConfig {
             period_ns: 1_000_000,
             step: StepOptions::with_method(Method::Lm),
             iterations_per_tick: 4,
-            tolerance: 1e-6,
+            tolerance: Tolerance::both(1e-6),
+            search_iterations_per_tick: 20,
+            velocity_scale: 1.0,
             cartesian_speed: 100.0,
-            rotation_scale: 20.0,
+            rotation_scale: None,
             joint_velocity: std::f64::consts::PI,
             stale_after_ns: 1_000_000_000,
             settle_ticks: 200,
@@ -116,6 +127,11 @@ pub struct Counters {
     pub rejected: u64,
     pub superseded: u64,
     pub last_reject_reason: Option<RejectReason>,
+    /// Targets whose Cartesian path got stuck, so a search ran (see
+    /// [`crate::motion`])...
+    pub searches: u64,
+    /// ...and of those, the ones reached by a joint move to its posture.
+    pub joint_moves: u64,
 }
 
 #[derive(Clone, Copy, Debug)]
@@ -136,6 +152,13 @@ struct Active {
     goal: Goal,
     beyond_reach: bool,
     path: Path,
+    /// The posture the motion began at (where a search starts).
+    start_q: JointVector,
+    phase: Phase,
+    /// The error (see [`motion::measure`]) at the start of the current
+    /// progress window, and that window's first tick.
+    window_error: f64,
+    window_tick: u64,
     best_error: f64,
     no_progress: u64,
 }
@@ -170,6 +193,9 @@ pub struct ControlCore {
     counters: Counters,
     last_valid_ns: Option<u64>,
     ev: Evaluation,
+    /// The current target's search for a joint posture, once started (in
+    /// the core, not in [`Active`], so a tick does not copy it).
+    search: Option<Search>,
     command: JointCommand,
     status: Status,
     status_sequence: u64,
@@ -183,7 +209,8 @@ impl ControlCore {
         let period_s = cfg.period_ns as f64 * 1e-9;
         let mut max_step = JointVector::zeros();
         for i in 0..model.dof() {
-            max_step[i] = model.velocity_limits()[i].min(cfg.joint_velocity) * period_s;
+            max_step[i] =
+                model.velocity_limits()[i].min(cfg.joint_velocity) * cfg.velocity_scale * period_s;
         }
         let rest = model.ready();
         let mut core = ControlCore {
@@ -199,6 +226,7 @@ impl ControlCore {
             counters: Counters::default(),
             last_valid_ns: None,
             ev: Evaluation::default(),
+            search: None,
             command: JointCommand::default(),
             status: Status::default(),
             status_sequence: 0,
@@ -322,7 +350,9 @@ impl ControlCore {
             current_rotation,
             to_rotation,
             speed,
-            self.cfg.rotation_scale,
+            self.cfg
+                .rotation_scale
+                .unwrap_or_else(|| self.model.length_scale()),
             now_ns,
         );
         self.active = Some(Active {
@@ -332,6 +362,10 @@ impl ControlCore {
             goal,
             beyond_reach,
             path,
+            start_q: self.q,
+            phase: Phase::Path,
+            window_error: f64::INFINITY,
+            window_tick: 0,
             best_error: f64::INFINITY,
             no_progress: 0,
         });
@@ -342,7 +376,32 @@ impl ControlCore {
         let Some(mut a) = self.active else {
             return;
         };
-        let s = a.path.progress(t.deadline_ns);
+        let s = match a.phase {
+            Phase::Path => {
+                let s = a.path.progress(t.deadline_ns);
+                self.follow_path(&a, s);
+                s
+            }
+            Phase::Joint(goal_q) => {
+                motion::toward(&self.model, &mut self.q, &goal_q, &self.max_step);
+                1.0
+            }
+            Phase::Search => {
+                if let Some(search) = &mut self.search {
+                    search.run(&self.model, self.cfg.search_iterations_per_tick);
+                }
+                1.0
+            }
+        };
+        if s >= 1.0 {
+            self.settle(&mut a, t);
+        }
+        self.active = Some(a);
+    }
+
+    /// One tick along the Cartesian path: a few IK steps toward the
+    /// waypoint at progress `s`, within the joint velocity limits.
+    fn follow_path(&mut self, a: &Active, s: f64) {
         let waypoint = match a.goal {
             Goal::Position(_) => Goal::Position(a.path.position_at(s)),
             Goal::Pose { .. } => Goal::Pose {
@@ -360,44 +419,84 @@ impl ControlCore {
             }),
             ..self.cfg.step
         };
+        let inner = Tolerance {
+            position: 0.5 * self.cfg.tolerance.position,
+            orientation: 0.5 * self.cfg.tolerance.orientation,
+        };
         let q0 = self.q;
         for _ in 0..self.cfg.iterations_per_tick {
             evaluate_into(&self.model, &waypoint, &self.q, &mut self.ev);
-            if self.ev.error <= 0.5 * self.cfg.tolerance {
+            if inner.met(&self.ev) {
                 break;
             }
             step(&self.model, &waypoint, &self.ev, &mut self.q, &opts);
         }
         // The velocity limit holds for the tick as a whole.
-        let mut ratio: f64 = 1.0;
-        for i in 0..self.model.dof() {
-            ratio = ratio.max((self.q[i] - q0[i]).abs() / self.max_step[i]);
-        }
-        if ratio > 1.0 {
-            for i in 0..self.model.dof() {
-                self.q[i] = q0[i] + (self.q[i] - q0[i]) / ratio;
-            }
-        }
-        if s >= 1.0 {
-            evaluate_into(&self.model, &a.goal, &self.q, &mut self.ev);
-            let error = self.ev.error;
-            if error <= self.cfg.tolerance {
-                self.state = if a.beyond_reach {
-                    ControllerState::Unreachable
-                } else {
-                    ControllerState::Converged
-                };
-            } else if error < a.best_error * (1.0 - 1e-9) {
-                a.best_error = error;
-                a.no_progress = 0;
+        motion::limit_step(&self.model, &q0, &mut self.q, &self.max_step);
+    }
+
+    /// At the path's end: converged, still settling, stuck (then a search
+    /// for a joint posture and a joint move to it), or unreachable.
+    fn settle(&mut self, a: &mut Active, t: &Tick) {
+        evaluate_into(&self.model, &a.goal, &self.q, &mut self.ev);
+        if self.cfg.tolerance.met(&self.ev) {
+            self.state = if a.beyond_reach {
+                ControllerState::Unreachable
             } else {
-                a.no_progress += 1;
-                if a.no_progress >= self.cfg.settle_ticks {
-                    self.state = ControllerState::Unreachable;
+                ControllerState::Converged
+            };
+            return;
+        }
+        let error = motion::measure(&self.model, &self.ev);
+        if error < a.best_error * (1.0 - 1e-9) {
+            a.best_error = error;
+            a.no_progress = 0;
+        } else {
+            a.no_progress += 1;
+        }
+        let stuck = match a.phase {
+            Phase::Path => {
+                let window =
+                    motion::progress_window(&mut a.window_error, &mut a.window_tick, t.tick, error);
+                window || a.no_progress >= self.cfg.settle_ticks
+            }
+            Phase::Joint(goal_q) => self.q == goal_q,
+            Phase::Search => false,
+        };
+        match a.phase {
+            Phase::Path if stuck => {
+                // The path cannot be followed (a joint limit, a local
+                // minimum): search from where the motion began.
+                self.search = Some(motion::start_search(
+                    &self.model,
+                    &a.goal,
+                    &a.start_q,
+                    &self.cfg.tolerance,
+                ));
+                a.phase = Phase::Search;
+                self.counters.searches += 1;
+            }
+            Phase::Search => {
+                if let Some(found) = self.search.as_ref().and_then(Search::solution) {
+                    let found_error = motion::solution_measure(&self.model, &a.goal, &found.q);
+                    if found_error < error * (1.0 - 1e-6) {
+                        a.phase = Phase::Joint(found.q);
+                        self.counters.joint_moves += 1;
+                        a.best_error = f64::INFINITY;
+                        a.no_progress = 0;
+                    } else {
+                        // The search from the same start found nothing
+                        // better: unreachable means what it says.
+                        self.state = ControllerState::Unreachable;
+                    }
                 }
             }
+            Phase::Joint(_) if stuck => {
+                // At the best posture the search found, short of the goal.
+                self.state = ControllerState::Unreachable;
+            }
+            _ => {}
         }
-        self.active = Some(a);
     }
 
     fn fill_command(&mut self, t: &Tick) {

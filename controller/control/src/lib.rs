@@ -25,6 +25,7 @@
 #![allow(clippy::needless_range_loop)]
 
 mod core;
+mod motion;
 mod path;
 mod schedule;
 mod stats;

@@ -31,7 +31,7 @@ pub use model_file::ModelFileError;
 pub use name::UnknownName;
 pub use solver::{
     evaluate, evaluate_into, smallest_singular_value, solve, step, validate, validate_target,
-    Evaluation, Goal, InvalidInput, Method, NullSpace, Objective, Solution, SolveOptions,
-    SolveStatus, StepOptions, StepReport, Weights,
+    Evaluation, Goal, InvalidInput, Method, NullSpace, Objective, Search, Solution, SolveOptions,
+    SolveStatus, StepOptions, StepReport, Tolerance, Weights,
 };
 pub use urdf::UrdfChain;

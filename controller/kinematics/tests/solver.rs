@@ -7,7 +7,7 @@ use rtik_kinematics::rng::SplitMix64;
 use rtik_kinematics::table1::{run_all, RUNS};
 use rtik_kinematics::{
     evaluate, solve, step, Goal, InvalidInput, JointVector, Method, Model, NullSpace, Objective,
-    SolveOptions, SolveStatus, StepOptions,
+    SolveOptions, SolveStatus, StepOptions, Tolerance,
 };
 
 fn start_of(model: &Model, q: &JointVector) -> Vec<f64> {
@@ -22,7 +22,12 @@ fn table1_default_method_reaches_every_target_inside_the_ball() {
         if run.inside() {
             inside += 1;
             assert_eq!(sol.status, SolveStatus::Converged, "run {}", run.number);
-            assert!(sol.error < 1e-6, "run {}: error {}", run.number, sol.error);
+            assert!(
+                sol.position_error < 1e-6,
+                "run {}: error {}",
+                run.number,
+                sol.position_error
+            );
             assert!((sol.tip.p - run.target_vector()).norm() < 1e-6);
         }
     }
@@ -46,7 +51,7 @@ fn table1_targets_outside_the_ball_end_at_the_nearest_point_reported_unreachable
                 nearest
             );
             let residual = run.target_vector().norm() - 56.0;
-            assert!((sol.error - residual).abs() < 1e-3);
+            assert!((sol.position_error - residual).abs() < 1e-3);
         }
     }
     assert_eq!(outside, 5, "runs 4, 5, 6, 8, 11 lie outside the 56-ball");
@@ -75,9 +80,9 @@ fn seed_method_shows_the_papers_residuals_on_its_good_runs() {
     for n in [1, 2, 3, 12] {
         let sol = &rows[n - 1].1;
         assert!(
-            sol.error > 0.01 && sol.error < 0.08,
+            sol.position_error > 0.01 && sol.position_error < 0.08,
             "run {n}: {}",
-            sol.error
+            sol.position_error
         );
         assert_eq!(sol.iterations, 10_000);
     }
@@ -140,9 +145,9 @@ fn random_reachable_targets_converge_from_ready_position_and_pose() {
             &ready,
             &SolveOptions::default(),
         );
-        ok_pos += (p.error < 1e-5) as usize;
+        ok_pos += (p.position_error < 1e-5) as usize;
         let s = solve(&arm, &Goal::pose_of(&tip), &ready, &SolveOptions::default());
-        ok_pose += (s.error < 1e-5) as usize;
+        ok_pose += (s.position_error < 1e-5 && s.orientation_error < 1e-5) as usize;
         if s.status == SolveStatus::Converged {
             let got = arm.tip(&s.q);
             assert!((got.p - tip.p).norm() < 1e-5 && (got.r - tip.r).norm() < 1e-5);
@@ -226,7 +231,10 @@ fn invalid_inputs_are_rejected_before_any_work() {
         SolveStatus::Invalid(InvalidInput::SeedNeedsPositionTarget)
     );
     let bad = SolveOptions {
-        tolerance: -1.0,
+        tolerance: Tolerance {
+            position: -1.0,
+            orientation: 1e-9,
+        },
         ..SolveOptions::default()
     };
     let sol = solve(
@@ -403,7 +411,7 @@ proptest! {
         opts.seed_substeps = 200;
         let sol = solve(&arm, &target, &start_of(&arm, &q0), &opts);
         prop_assert!(!matches!(sol.status, SolveStatus::Invalid(_)));
-        prop_assert!(sol.q.iter().all(|x| x.is_finite()) && sol.error.is_finite());
+        prop_assert!(sol.q.iter().all(|x| x.is_finite()) && sol.position_error.is_finite() && sol.orientation_error.is_finite());
         prop_assert!(arm.within_limits(&sol.q), "{:?}", sol.q);
         if t.norm() > 56.0 + 1e-9 {
             prop_assert!(sol.status != SolveStatus::Converged);
@@ -429,7 +437,8 @@ proptest! {
         let b = solve(&arm, &Goal::Position(t), &home, &opts);
         prop_assert_eq!(a.status, b.status);
         prop_assert_eq!(a.iterations, b.iterations);
-        prop_assert_eq!(a.error.to_bits(), b.error.to_bits());
+        prop_assert_eq!(a.position_error.to_bits(), b.position_error.to_bits());
+        prop_assert_eq!(a.orientation_error.to_bits(), b.orientation_error.to_bits());
         for i in 0..8 {
             prop_assert_eq!(a.q[i].to_bits(), b.q[i].to_bits());
         }

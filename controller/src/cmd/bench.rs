@@ -9,7 +9,9 @@ use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
 use rtik_kinematics::rng::SplitMix64;
-use rtik_kinematics::{solve, Goal, JointVector, Method, Model, SolveOptions};
+use rtik_kinematics::{
+    solve, Goal, JointVector, Method, Model, SolveOptions, SolveStatus, Tolerance,
+};
 
 use super::{load_model, parse_method};
 
@@ -55,10 +57,26 @@ fn start_posture(model: &Model, start: &str) -> JointVector {
     }
 }
 
-/// Success threshold of the protocol.
+/// Success threshold of the protocol, on position (length units) and on
+/// orientation (radians) alike.
 pub const SUCCESS_ERROR: f64 = 1e-5;
 /// Time budget of the protocol.
 pub const BUDGET: Duration = Duration::from_millis(5);
+
+/// The solve options of the protocol: its tolerance, and restarts until an
+/// iteration budget that takes longer than [`BUDGET`] on this machine
+/// (10,000 iterations at 0.5 to 1 us each), as TRAC-IK restarts until its
+/// time runs out; a solve that converges after the time budget still counts
+/// as a failure. An iteration budget rather than a clock keeps every solve
+/// a pure function of its inputs.
+pub fn protocol_options(method: Method) -> SolveOptions {
+    SolveOptions {
+        tolerance: Tolerance::both(SUCCESS_ERROR),
+        max_iterations: 10_000,
+        max_restarts: 10_000,
+        ..SolveOptions::with_method(method)
+    }
+}
 
 #[derive(Debug)]
 pub struct BenchResult {
@@ -95,7 +113,7 @@ pub fn bench(
         let t0 = Instant::now();
         let sol = solve(model, &target, start, opts);
         let dt = t0.elapsed();
-        if sol.error < SUCCESS_ERROR && dt <= BUDGET {
+        if sol.status == SolveStatus::Converged && dt <= BUDGET {
             res.successes += 1;
         }
         res.times_us.push(dt.as_secs_f64() * 1e6);
@@ -121,7 +139,7 @@ pub fn run(args: Args) -> Result<ExitCode, String> {
     if pose && args.method == Method::Seed {
         return Err("the seed method solves position targets only; use --task position".into());
     }
-    let opts = SolveOptions::with_method(args.method);
+    let opts = protocol_options(args.method);
     let start = start_posture(&model, &args.start);
     let res = bench(&model, args.n as usize, args.seed, &opts, pose, &start);
     let mut sorted = res.times_us.clone();

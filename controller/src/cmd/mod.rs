@@ -88,7 +88,8 @@ pub fn solution_json(model: &Model, target: [f64; 3], sol: &Solution) -> serde_j
         "status": sol.status.name(),
         "q": sol.q.as_slice()[..model.dof()].to_vec(),
         "tip": [sol.tip.p.x, sol.tip.p.y, sol.tip.p.z],
-        "error": finite_or_null(sol.error),
+        "position_error": finite_or_null(sol.position_error),
+        "orientation_error": finite_or_null(sol.orientation_error),
         "iterations": sol.iterations,
     });
     if let rtik_kinematics::SolveStatus::Invalid(reason) = sol.status {

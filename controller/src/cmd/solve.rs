@@ -4,7 +4,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use nalgebra::{Quaternion, Vector3};
-use rtik_kinematics::{solve, Goal, Method, SolveOptions, SolveStatus};
+use rtik_kinematics::{solve, Goal, Method, SolveOptions, SolveStatus, Tolerance};
 
 use super::{load_model, parse_method, parse_start, solution_json};
 
@@ -22,6 +22,14 @@ pub struct Args {
     model: Option<PathBuf>,
     #[command(flatten)]
     chain: super::ChainArgs,
+    /// Converged when the tip is within this distance of the target, in the
+    /// model's length unit.
+    #[arg(long, default_value_t = 1e-9, value_parser = positive)]
+    position_tolerance: f64,
+    /// Pose targets: converged when the tip's orientation is within this
+    /// angle of the target's, radians.
+    #[arg(long, default_value_t = 1e-9, value_parser = positive)]
+    orientation_tolerance: f64,
     /// One JSON object per target on stdout.
     #[arg(long)]
     json: bool,
@@ -64,6 +72,14 @@ pub fn read_targets(path: &Path) -> Result<Vec<[f64; 3]>, String> {
     Ok(out)
 }
 
+/// A tolerance: a finite number above zero.
+fn positive(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(x) if x.is_finite() && x > 0.0 => Ok(x),
+        _ => Err(format!("`{s}`: expected a number above 0, such as 1e-6")),
+    }
+}
+
 fn parse_quaternion(s: &str) -> Result<Quaternion<f64>, String> {
     let v: Result<Vec<f64>, _> = s.split(',').map(|x| x.trim().parse::<f64>()).collect();
     match v {
@@ -86,7 +102,13 @@ pub fn run(args: Args) -> Result<ExitCode, String> {
         .as_deref()
         .map(parse_quaternion)
         .transpose()?;
-    let opts = SolveOptions::with_method(args.method);
+    let opts = SolveOptions {
+        tolerance: Tolerance {
+            position: args.position_tolerance,
+            orientation: args.orientation_tolerance,
+        },
+        ..SolveOptions::with_method(args.method)
+    };
     let mut all_converged = true;
     for t in targets {
         let position = Vector3::from(t);
@@ -112,7 +134,7 @@ pub fn run(args: Args) -> Result<ExitCode, String> {
                     t[0], t[1], t[2]
                 ),
                 _ => println!(
-                    "target ({}, {}, {}): {} after {} iterations, tip ({:.6}, {:.6}, {:.6}), error {:.3e}\n  q (deg) = [{}]",
+                    "target ({}, {}, {}): {} after {} iterations, tip ({:.6}, {:.6}, {:.6}), position error {:.3e}, orientation error {:.3e} rad\n  q (deg) = [{}]",
                     t[0],
                     t[1],
                     t[2],
@@ -121,7 +143,8 @@ pub fn run(args: Args) -> Result<ExitCode, String> {
                     sol.tip.p.x,
                     sol.tip.p.y,
                     sol.tip.p.z,
-                    sol.error,
+                    sol.position_error,
+                    sol.orientation_error,
                     q_deg.join(", ")
                 ),
             }

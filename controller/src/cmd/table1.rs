@@ -80,11 +80,11 @@ pub fn run(args: Args) -> Result<ExitCode, String> {
             fmt3(run.target),
             fmt3(run.paper),
             fmt3(p(o)),
-            o.error,
+            o.position_error,
             o.status.name(),
             o.iterations,
             fmt3(p(s)),
-            s.error,
+            s.position_error,
             s.status.name()
         );
     }

@@ -26,9 +26,10 @@ impl RunConfig {
              \x20 wait                {}{}\n\
              \x20 scheduling          {}\n\
              \x20 memory lock         {}\n\
-             \x20 method              {} ({} iterations per tick, tolerance {:e})\n\
+             \x20 method              {} ({} iterations per tick)\n\
+             \x20 tolerance           {:e} length units, {:e} rad\n\
              \x20 cartesian speed     {} units/s\n\
-             \x20 joint velocity      {} deg/s where the model gives none\n\
+             \x20 joint velocity      {} deg/s where the model gives none; {} x the limits\n\
              \x20 start posture       {}\n\
              \x20 stale after         {} s\n\
              \x20 status              {} Hz and on every state change\n\
@@ -72,9 +73,11 @@ impl RunConfig {
             if self.lock_memory { "mlockall" } else { "off" },
             self.method,
             self.iterations_per_tick,
-            self.tolerance,
+            self.position_tolerance,
+            self.orientation_tolerance,
             self.cartesian_speed,
             self.joint_velocity_deg_s,
+            self.velocity_scale,
             start,
             self.stale_after_s,
             self.status_hz,

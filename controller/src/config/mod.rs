@@ -16,9 +16,11 @@
 //! lock_memory = true               # mlockall(MCL_CURRENT | MCL_FUTURE)
 //! method = "lm"                    # seed | dls | lm
 //! iterations_per_tick = 4
-//! tolerance = 1e-6
+//! position_tolerance = 1e-6        # length units
+//! orientation_tolerance = 1e-6     # radians (pose targets)
 //! cartesian_speed = 100.0          # length units / s toward a new target
 //! joint_velocity_deg_s = 180.0     # where the model gives no velocity limit
+//! velocity_scale = 1.0             # fraction of the joint velocity limits
 //! start = "home"                   # home | ready | [q1, ..., qn] in degrees
 //! stale_after_s = 1.0
 //! status_hz = 10.0
@@ -49,6 +51,10 @@ pub use validate::{ConfigError, Source, Sources};
 /// The longest `duration_s` accepted (about 31 years): keeps deadline
 /// arithmetic in range.
 pub const MAX_DURATION_S: f64 = 1e9;
+
+/// The largest `velocity_scale`: a dry run of the model (no robot) at up to
+/// 100 times its joint velocity limits.
+pub const MAX_VELOCITY_SCALE: f64 = 100.0;
 
 /// How the loop thread waits for its next deadline.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -212,9 +218,11 @@ pub struct RunConfig {
     #[serde(with = "method_by_name")]
     pub method: Method,
     pub iterations_per_tick: usize,
-    pub tolerance: f64,
+    pub position_tolerance: f64,
+    pub orientation_tolerance: f64,
     pub cartesian_speed: f64,
     pub joint_velocity_deg_s: f64,
+    pub velocity_scale: f64,
     pub start: StartPosture,
     pub stale_after_s: f64,
     pub status_hz: f64,
@@ -248,9 +256,11 @@ impl Default for RunConfig {
             lock_memory: true,
             method: core.step.method,
             iterations_per_tick: core.iterations_per_tick,
-            tolerance: core.tolerance,
+            position_tolerance: core.tolerance.position,
+            orientation_tolerance: core.tolerance.orientation,
             cartesian_speed: core.cartesian_speed,
             joint_velocity_deg_s: core.joint_velocity.to_degrees(),
+            velocity_scale: core.velocity_scale,
             start: StartPosture::Home,
             stale_after_s: core.stale_after_ns as f64 * 1e-9,
             status_hz: 10.0,

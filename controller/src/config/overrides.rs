@@ -62,15 +62,25 @@ pub struct Overrides {
     /// IK iterations per tick at most.
     #[cfg_attr(feature = "cli", arg(long, visible_alias = "iterations"))]
     pub iterations_per_tick: Option<usize>,
-    /// Converged below this task error.
+    /// Converged when the tip is within this distance of the target
+    /// (length units)...
     #[cfg_attr(feature = "cli", arg(long))]
-    pub tolerance: Option<f64>,
+    pub position_tolerance: Option<f64>,
+    /// ...and, for a pose target, within this angle of its orientation
+    /// (radians).
+    #[cfg_attr(feature = "cli", arg(long))]
+    pub orientation_tolerance: Option<f64>,
     /// Cartesian speed toward a new target, length units per second.
     #[cfg_attr(feature = "cli", arg(long, visible_alias = "speed"))]
     pub cartesian_speed: Option<f64>,
     /// Joint velocity limit (deg/s) where the model gives none.
     #[cfg_attr(feature = "cli", arg(long, visible_alias = "joint-velocity"))]
     pub joint_velocity_deg_s: Option<f64>,
+    /// Fraction of the joint velocity limits the controller commands; above
+    /// 1 (at most 100) only while no robot is attached: a dry run of the
+    /// model goes faster than the arm may.
+    #[cfg_attr(feature = "cli", arg(long))]
+    pub velocity_scale: Option<f64>,
     /// Start posture: home, ready, or Q1,...,Qn in degrees.
     #[cfg_attr(feature = "cli", arg(long, allow_hyphen_values = true))]
     pub start: Option<StartPosture>,
@@ -380,7 +390,7 @@ pub(super) mod tests {
         let overrides = parse(&args).unwrap().overrides;
         assert_eq!(
             table(&overrides).len(),
-            19,
+            21,
             "every field set: {overrides:?}"
         );
         let mut layers = Layers::default();

@@ -5,7 +5,7 @@ use std::collections::BTreeMap;
 use std::fmt;
 use std::path::PathBuf;
 
-use super::{RunConfig, MAX_DURATION_S};
+use super::{RunConfig, MAX_DURATION_S, MAX_VELOCITY_SCALE};
 
 /// Where a value came from.
 #[derive(Clone, Debug, PartialEq)]
@@ -172,7 +172,16 @@ impl RunConfig {
             let n = self.iterations_per_tick;
             return Err(self.out_of_range("iterations_per_tick", n, "1 to 1000"));
         }
-        positive("tolerance", self.tolerance, "")?;
+        positive(
+            "position_tolerance",
+            self.position_tolerance,
+            " length units",
+        )?;
+        positive("orientation_tolerance", self.orientation_tolerance, " rad")?;
+        if !(self.velocity_scale > 0.0 && self.velocity_scale <= MAX_VELOCITY_SCALE) {
+            let allowed = "> 0 and at most 100 (1: the model's joint velocity limits; above 1 exceeds them, for a dry run with no robot)";
+            return Err(self.out_of_range("velocity_scale", self.velocity_scale, allowed));
+        }
         positive("cartesian_speed", self.cartesian_speed, " length units / s")?;
         positive("joint_velocity_deg_s", self.joint_velocity_deg_s, " deg/s")?;
         positive("stale_after_s", self.stale_after_s, " s")?;
@@ -258,7 +267,9 @@ mod tests {
             ("spin_us = 5000", "spin_us = 5000 (from c.toml, line 1): must be 0 <= spin_us < the period, 1000 us at rate_hz = 1000 from the default"),
             ("priority = 120", "priority = 120 (from c.toml, line 1): must be 0 (normal scheduling) or a SCHED_FIFO priority 1 to 99"),
             ("iterations_per_tick = 0", "iterations_per_tick = 0 (from c.toml, line 1): must be 1 to 1000"),
-            ("tolerance = -1", "tolerance = -1 (from c.toml, line 1): must be > 0"),
+            ("position_tolerance = -1", "position_tolerance = -1 (from c.toml, line 1): must be > 0 length units"),
+            ("orientation_tolerance = 0", "orientation_tolerance = 0 (from c.toml, line 1): must be > 0 rad"),
+            ("velocity_scale = 101", "velocity_scale = 101 (from c.toml, line 1): must be > 0 and at most 100 (1: the model's joint velocity limits; above 1 exceeds them, for a dry run with no robot)"),
             ("cartesian_speed = 0", "cartesian_speed = 0 (from c.toml, line 1): must be > 0 length units / s"),
             ("joint_velocity_deg_s = nan", "joint_velocity_deg_s = NaN (from c.toml, line 1): must be > 0 deg/s"),
             ("stale_after_s = 0", "stale_after_s = 0 (from c.toml, line 1): must be > 0 s"),

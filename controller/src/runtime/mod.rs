@@ -24,7 +24,7 @@ use std::sync::mpsc;
 
 use iceoryx2::prelude::*;
 use rtik_control::{ControlCore, CoreConfig};
-use rtik_kinematics::{JointVector, Model, StepOptions};
+use rtik_kinematics::{JointVector, Model, StepOptions, Tolerance};
 use rtik_shared_types::{
     controller_node_name, monotonic_ns, node, remove_dead_nodes, ControllerPorts, Status,
 };
@@ -189,7 +189,11 @@ fn set_up(
         period_ns,
         step: StepOptions::with_method(cfg.method),
         iterations_per_tick: cfg.iterations_per_tick,
-        tolerance: cfg.tolerance,
+        tolerance: Tolerance {
+            position: cfg.position_tolerance,
+            orientation: cfg.orientation_tolerance,
+        },
+        velocity_scale: cfg.velocity_scale,
         cartesian_speed: cfg.cartesian_speed,
         joint_velocity: cfg.joint_velocity_deg_s.to_radians(),
         stale_after_ns: (cfg.stale_after_s * 1e9) as u64,

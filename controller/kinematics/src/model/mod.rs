@@ -109,6 +109,14 @@ impl Model {
         self.reach
     }
 
+    /// The length one radian of tip rotation counts as when a pose error
+    /// mixes the two: half the reach bound (at least 1e-9), so the solver
+    /// behaves alike on an arm described in metres and one in the paper's
+    /// units.
+    pub fn length_scale(&self) -> f64 {
+        (0.5 * self.reach).max(1e-9)
+    }
+
     /// `p` if it lies within the reach bound of the base origin, else its
     /// projection on the reach sphere; and whether it was projected (then
     /// `p` is certainly out of reach).

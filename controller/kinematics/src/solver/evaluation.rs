@@ -32,6 +32,19 @@ impl Default for Evaluation {
     }
 }
 
+impl Evaluation {
+    /// The task error as the solver weighs it: the position error in units
+    /// of `length_scale` (a model's [`length_scale`](Model::length_scale))
+    /// combined with the orientation error in radians. Dimensionless; for a
+    /// position goal, the position error over `length_scale`.
+    #[inline]
+    pub fn scaled_error(&self, length_scale: f64) -> f64 {
+        ((self.position_error / length_scale).norm_squared()
+            + self.orientation_error.norm_squared())
+        .sqrt()
+    }
+}
+
 /// FK at `q` and the task error against a goal whose orientation (if any)
 /// is given as a rotation matrix, written in place (an evaluation is ~900
 /// bytes; the solve loop reuses two).

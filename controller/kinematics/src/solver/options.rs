@@ -1,11 +1,14 @@
 //! The knobs of a step and of a solve, with defaults that work on the seed
 //! arm and on models of a similar scale.
 
-use super::{Method, NullSpace};
+use super::{Evaluation, Method, NullSpace};
 use crate::model::JointVector;
 
-/// Weights of the task error: position (per length unit) and orientation
-/// (per radian).
+/// Weights of the task error: position and orientation. For a pose goal
+/// the position error is first measured in units of the model's
+/// [`length_scale`](crate::Model::length_scale) (half its reach), so the
+/// weights are relative and the defaults suit an arm in metres as well as
+/// one in the paper's units.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Weights {
     pub position: f64,
@@ -70,16 +73,52 @@ impl StepOptions {
     }
 }
 
+/// When a goal counts as reached: the position error and the orientation
+/// error are bounded separately (a pose goal meets both; a position goal
+/// has no orientation error).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Tolerance {
+    /// Largest distance from the tip to the goal position, length units.
+    pub position: f64,
+    /// Largest angle of the rotation from the tip's orientation to the
+    /// goal's, radians.
+    pub orientation: f64,
+}
+
+impl Tolerance {
+    /// The same bound on position (length units) and orientation (radians).
+    pub const fn both(value: f64) -> Tolerance {
+        Tolerance {
+            position: value,
+            orientation: value,
+        }
+    }
+
+    /// Whether an evaluation meets both bounds.
+    #[inline]
+    pub fn met(&self, ev: &Evaluation) -> bool {
+        ev.position_error.norm() <= self.position && ev.orientation_error.norm() <= self.orientation
+    }
+
+    /// Both bounds finite and above zero.
+    pub fn is_valid(&self) -> bool {
+        [self.position, self.orientation]
+            .iter()
+            .all(|x| x.is_finite() && *x > 0.0)
+    }
+}
+
 /// Options of a solve.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SolveOptions {
     pub step: StepOptions,
-    /// Converged when the task error norm is below this (length units for
-    /// position; position and radians combined for pose).
-    pub tolerance: f64,
+    /// Converged when the position error and the orientation error are
+    /// within these.
+    pub tolerance: Tolerance,
     /// Total iteration budget across restarts.
     pub max_iterations: usize,
-    /// Seeded restarts after a stall (from a singular start, a local minimum).
+    /// Seeded restarts after a stalled attempt (a singular start, a local
+    /// minimum at a joint limit).
     pub max_restarts: usize,
     /// Iterations one attempt may take before a restart.
     pub attempt_iterations: usize,
@@ -94,9 +133,9 @@ impl Default for SolveOptions {
     fn default() -> Self {
         SolveOptions {
             step: StepOptions::default(),
-            tolerance: 1e-9,
+            tolerance: Tolerance::both(1e-9),
             max_iterations: 2000,
-            max_restarts: 12,
+            max_restarts: 100,
             attempt_iterations: 300,
             seed_substeps: 10_000,
             rng_seed: 0x5EED_A12E_2010,

@@ -57,9 +57,9 @@ pub(super) fn solve_seed(
         step(model, &waypoint, &ev, &mut q, &opts.step);
     }
     let ev = evaluate(model, goal, &q);
-    let status = if ev.error <= opts.tolerance {
+    let status = if opts.tolerance.met(&ev) {
         SolveStatus::Converged
-    } else if distance_lower_bound(model, goal) > opts.tolerance {
+    } else if distance_lower_bound(model, goal) > opts.tolerance.position {
         SolveStatus::Unreachable
     } else {
         SolveStatus::NotConverged
@@ -67,7 +67,8 @@ pub(super) fn solve_seed(
     Solution {
         q,
         tip: ev.chain.tip,
-        error: ev.error,
+        position_error: ev.position_error.norm(),
+        orientation_error: 0.0,
         iterations: k_total,
         restarts: 0,
         status,

@@ -82,6 +82,9 @@ pub fn step_with_caution(
         }
         (Goal::Pose { .. }, _) => {
             let jac: PoseJacobian = ev.chain.pose_jacobian();
+            // Position in units of the model's length scale, so lengths and
+            // radians weigh alike whatever the model's unit.
+            let wp = wp / model.length_scale();
             let wr = opts.weights.orientation.sqrt();
             let e = SVector::<f64, 6>::from_fn(|k, _| {
                 if k < 3 {

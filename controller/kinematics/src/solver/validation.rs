@@ -102,7 +102,8 @@ pub fn validate(
     }
     let s = &opts.step;
     let positive = [
-        opts.tolerance,
+        opts.tolerance.position,
+        opts.tolerance.orientation,
         s.weights.position,
         s.weights.orientation,
         s.lm_bias,

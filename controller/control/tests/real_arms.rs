@@ -1,0 +1,119 @@
+//! The shipped URDF arms through the pure control core: random reachable
+//! poses (FK of configurations uniform within the limits) all converge,
+//! within the joint limits and velocity limits at every tick. The same
+//! through the real controller over shared memory is
+//! `tests/tests/controller.rs`.
+
+use rtik_control::{ControlCore, CoreConfig, Tick};
+use rtik_kinematics::rng::SplitMix64;
+use rtik_kinematics::{Goal, Model, UrdfChain};
+use rtik_shared_types::{ControllerState, Target};
+
+const PERIOD: u64 = 1_000_000;
+
+fn arm(file: &str, tip: Option<&str>) -> Model {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../models")
+        .join(file);
+    let chain = UrdfChain {
+        base_link: None,
+        tip_link: tip.map(String::from),
+    };
+    Model::from_file(&path, &chain).unwrap()
+}
+
+/// Sends `n` random reachable poses one after another, each from where the
+/// last ended; returns the core for its counters.
+fn random_poses(model: Model, n: usize, seed: u64) -> ControlCore {
+    let cfg = CoreConfig {
+        // Faster than the arm may go (a dry run), so the test is quick; the
+        // limits checked below are the scaled ones.
+        velocity_scale: 10.0,
+        cartesian_speed: std::env::var("CS")
+            .map(|s| s.parse().unwrap())
+            .unwrap_or(100.0),
+        ..CoreConfig::default()
+    };
+    let dof = model.dof();
+    let mut vmax = model.velocity_limits().clone_owned();
+    for i in 0..dof {
+        vmax[i] = vmax[i].min(cfg.joint_velocity) * cfg.velocity_scale;
+    }
+    let (lo, hi) = (*model.lower_limits(), *model.upper_limits());
+    let mut rng = SplitMix64::new(seed);
+    let mut core = ControlCore::new(model.clone(), cfg, model.ready());
+    let mut k = 0;
+    for n_target in 0..n {
+        let q = model.random_configuration(&mut rng);
+        let goal = Goal::pose_of(&model.tip(&q));
+        let Goal::Pose {
+            position,
+            orientation,
+        } = goal
+        else {
+            unreachable!()
+        };
+        let target = Target::pose(
+            n_target as u64 + 1,
+            0,
+            [position.x, position.y, position.z],
+            [orientation.w, orientation.i, orientation.j, orientation.k],
+        );
+        core.offer(&target, 0, k * PERIOD).unwrap();
+        let first = k;
+        loop {
+            core.tick(&Tick::at(k, k * PERIOD));
+            k += 1;
+            let c = core.command();
+            for i in 0..dof {
+                assert!(
+                    c.q[i] >= lo[i] && c.q[i] <= hi[i],
+                    "{}: joint {i} out of limits",
+                    model.name
+                );
+                assert!(
+                    c.qdot[i].abs() <= vmax[i] * (1.0 + 1e-9),
+                    "{}: joint {i} too fast",
+                    model.name
+                );
+            }
+            let state = c.state().unwrap();
+            if state != ControllerState::Tracking {
+                assert_eq!(
+                    state,
+                    ControllerState::Converged,
+                    "{}: target {n_target} (FK of {:?}) ended {state:?} after {} ticks, error {}",
+                    model.name,
+                    &q.as_slice()[..dof],
+                    k - first,
+                    c.task_error
+                );
+                break;
+            }
+            assert!(
+                k - first < 60_000,
+                "{}: target {n_target} still tracking after 60 s",
+                model.name
+            );
+        }
+    }
+    eprintln!("{}: {n} targets in {k} ticks", model.name);
+    core
+}
+
+#[test]
+fn two_hundred_random_reachable_poses_converge_on_every_shipped_arm() {
+    for (file, tip) in [
+        ("seed-arm.toml", None),
+        ("panda.urdf", Some("panda_link8")),
+        ("ur5e.urdf", Some("tool0")),
+        ("iiwa14.urdf", Some("tool0")),
+    ] {
+        let core = random_poses(arm(file, tip), 200, 7);
+        let c = core.counters();
+        eprintln!(
+            "{file}: 200 converged; {} searches, {} joint moves",
+            c.searches, c.joint_moves
+        );
+    }
+}
