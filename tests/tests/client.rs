@@ -484,7 +484,8 @@ fn scenarios_take_the_model_from_the_controller() {
 /// real controller, one after another, on every shipped arm: all converge.
 /// The controller runs a dry run at 50 times the joint velocity limits and
 /// a tenfold Cartesian speed, so the 800 motions take about a minute; the
-/// client's verdict checks every command against the model's limits.
+/// client's verdict checks every command against the model's joint limits,
+/// and the loop thread allocates nothing meanwhile.
 #[test]
 fn two_hundred_random_reachable_poses_converge_through_the_controller_on_every_shipped_arm() {
     let _turn = rtik_tests::serial();
@@ -532,6 +533,10 @@ fn two_hundred_random_reachable_poses_converge_through_the_controller_on_every_s
         assert_eq!(s["values"]["task"], "pose");
         assert_eq!(s["values"]["limit_violations"], 0, "{label}: {}", o.stdout);
         assert_passed_or_stalled(&o, &s);
+        // The searches and joint moves ran inside the tick: still nothing
+        // allocated there.
+        let st = rtik_tests::Client::new(&name).status_until("a status", |_| true);
+        assert_eq!((st.loop_allocations, st.system_allocations), (0, 0), "{label}");
         println!("{label}: {}", o.stdout.lines().next().unwrap_or(""));
     }
 }
