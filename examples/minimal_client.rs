@@ -64,13 +64,16 @@ fn run(instance: &str, goal: [f64; 3]) -> Result<(), Box<dyn std::error::Error>>
             }
             match c.state()? {
                 ControllerState::Converged => {
-                    println!("converged at {:?}, error {:.1e}", c.tip, c.task_error);
+                    println!(
+                        "converged at {:?}, position error {:.1e}",
+                        c.tip, c.position_error
+                    );
                     return Ok(());
                 }
                 ControllerState::Unreachable => {
                     return Err(format!(
                         "unreachable: holding at {:?}, {:.3} from the target",
-                        c.tip, c.task_error
+                        c.tip, c.position_error
                     )
                     .into())
                 }

@@ -44,7 +44,7 @@ pub use services::*;
 
 /// Version of the byte layout of every payload below. A receiver refuses a
 /// payload whose version differs.
-pub const LAYOUT_VERSION: u32 = 3;
+pub const LAYOUT_VERSION: u32 = 4;
 
 /// Joint slots in [`JointCommand`]: the controller's model has at most this
 /// many joints; `joint_count` says how many are used.
@@ -364,8 +364,13 @@ pub struct JointCommand {
     pub q: [f64; MAX_JOINTS],
     /// Joint velocities over the last tick, per second.
     pub qdot: [f64; MAX_JOINTS],
-    /// Error to the current target (position, or position and radians).
-    pub task_error: f64,
+    /// Distance from the tip to the served target's position, length
+    /// units (0 before the first target).
+    pub position_error: f64,
+    /// Angle of the rotation from the tip's orientation to the served
+    /// target's, radians, in `[0, pi]` (0 for a position target and before
+    /// the first target).
+    pub orientation_error: f64,
     /// Smallest singular value of the task Jacobian at `q`.
     pub sigma_min: f64,
     /// Tip position at `q`.
@@ -393,7 +398,8 @@ impl Default for JointCommand {
             reserved: 0,
             q: [0.0; MAX_JOINTS],
             qdot: [0.0; MAX_JOINTS],
-            task_error: 0.0,
+            position_error: 0.0,
+            orientation_error: 0.0,
             sigma_min: 0.0,
             tip: [0.0; 3],
         }

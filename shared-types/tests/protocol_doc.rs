@@ -70,6 +70,33 @@ fn check<T: ZeroCopySend>(docs: &BTreeMap<String, Table>, name: &str, actual: Ve
     assert_eq!(size_of::<T>(), *size, "{name}: size");
     assert_eq!(align_of::<T>(), *align, "{name}: alignment");
     assert_eq!(rows, &actual, "{name}: fields, types and offsets");
+    // No implicit padding: every field starts where the one before it ends,
+    // and the last one ends at the payload's size.
+    let mut end = 0;
+    for (field, ty, offset) in rows {
+        assert_eq!(*offset, end, "{name}: padding before `{field}`");
+        end = offset + type_size(docs, ty);
+    }
+    assert_eq!(end, *size, "{name}: padding after the last field");
+}
+
+/// The size in bytes of a type as the document writes it: `u32`, `f64`,
+/// `[T; N]` (nested too), or a payload with its own table.
+fn type_size(docs: &BTreeMap<String, Table>, ty: &str) -> usize {
+    if let Some(inner) = ty.strip_prefix('[').and_then(|t| t.strip_suffix(']')) {
+        let (elem, n) = inner.rsplit_once("; ").expect("an array type `[T; N]`");
+        return type_size(docs, elem) * n.parse::<usize>().expect("an array length");
+    }
+    match ty {
+        "u8" => 1,
+        "u32" => 4,
+        "u64" | "f64" => 8,
+        other => {
+            docs.get(other)
+                .unwrap_or_else(|| panic!("unknown type `{other}`"))
+                .1
+        }
+    }
 }
 
 #[test]
@@ -88,7 +115,8 @@ fn payload_sizes_alignments_and_offsets_are_those_the_document_states() {
         fields!(JointCommand:
         layout_version: "u32", state: "u32", tick: "u64", deadline_ns: "u64", publish_ns: "u64",
         target_sequence: "u64", target_send_ns: "u64", joint_count: "u32", reserved: "u32",
-        q: "[f64; 16]", qdot: "[f64; 16]", task_error: "f64", sigma_min: "f64", tip: "[f64; 3]"),
+        q: "[f64; 16]", qdot: "[f64; 16]", position_error: "f64", orientation_error: "f64",
+        sigma_min: "f64", tip: "[f64; 3]"),
     );
     check::<Percentiles>(
         &d,

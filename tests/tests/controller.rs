@@ -28,7 +28,8 @@ fn targets_sent_over_shared_memory_converge_and_every_tick_is_published() {
         cmd.target_sequence == 1 && state(cmd.state) == ControllerState::Converged
     });
     assert_eq!(missed, 0, "command ticks are consecutive");
-    assert!(done.task_error < 1e-6);
+    assert!(done.position_error < 1e-6, "{}", done.position_error);
+    assert_eq!(done.orientation_error, 0.0, "a position target");
     let tip = nalgebra_free_norm([done.tip[0] - 20.0, done.tip[1] - 20.0, done.tip[2] - 20.0]);
     assert!(tip < 1e-6, "tip {:?}", done.tip);
     assert!(done.publish_ns >= done.deadline_ns);

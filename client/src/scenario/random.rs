@@ -62,7 +62,12 @@ pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, Cli
                 (done.receive_ns - sent) as f64 * 1e-6,
             ));
         } else {
-            other.push(json!({"target": [p.x, p.y, p.z], "error": done.command.task_error}));
+            let c = &done.command;
+            other.push(json!({
+                "target": [p.x, p.y, p.z],
+                "position_error": c.position_error,
+                "orientation_error": c.orientation_error,
+            }));
         }
     }
     let rate = converged as f64 / n.max(1) as f64;

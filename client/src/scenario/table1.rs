@@ -49,7 +49,14 @@ pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, Cli
     r.line(format!("table1 over IPC on instance `{}`", conn.instance));
     r.line(format!(
         "{:>3}  {:<24} {:<24} {:<24} {:>9} {:<12} {:>10} | {:<24}",
-        "run", "desired", "achieved", "paper", "error", "state", "settle ms", "seed offline (home)"
+        "run",
+        "desired",
+        "achieved",
+        "paper",
+        "pos error",
+        "state",
+        "settle ms",
+        "seed offline (home)"
     ));
     let fmt = |v: [f64; 3]| format!("({:6.2}, {:6.2}, {:6.2})", v[0], v[1], v[2]);
     let mut tips = Vec::new();
@@ -73,19 +80,19 @@ pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, Cli
             fmt(run.target),
             fmt(c.tip),
             fmt(run.paper),
-            c.task_error,
+            c.position_error,
             state.name(),
             ms(settle_ns),
             fmt(seed_tip),
             seed.1.error
         ));
         if run.inside() {
-            if state != ControllerState::Converged || c.task_error >= 1e-6 {
+            if state != ControllerState::Converged || c.position_error >= 1e-6 {
                 r.fail(format!(
-                    "run {}: inside the ball but {} (error {:e})",
+                    "run {}: inside the ball but {} (position error {:e})",
                     run.number,
                     state.name(),
-                    c.task_error
+                    c.position_error
                 ));
             }
         } else {
@@ -113,7 +120,7 @@ pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, Cli
                         "run {}: {} ({:.2e})",
                         run.number,
                         state.name(),
-                        c.task_error
+                        c.position_error
                     ),
                     points,
                     target: run.target,
@@ -122,7 +129,8 @@ pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, Cli
         }
         rows.push(json!({
             "run": run.number, "desired": run.target, "achieved": c.tip, "paper": run.paper,
-            "error": c.task_error, "state": state.name(), "settle_ns": settle_ns,
+            "position_error": c.position_error, "orientation_error": c.orientation_error,
+            "state": state.name(), "settle_ns": settle_ns,
             "q": c.q[..c.joint_count as usize].to_vec(),
             "seed_offline": {"tip": seed_tip, "error": seed.1.error, "status": seed.1.status.name()},
         }));

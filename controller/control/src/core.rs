@@ -425,10 +425,14 @@ impl ControlCore {
             None => Goal::Position(self.model.tip_position(&self.q)),
         };
         evaluate_into(&self.model, &target, &self.q, &mut self.ev);
-        c.task_error = if self.active.is_some() {
-            self.ev.error
+        // Length units and radians apart: one norm of both mixes units.
+        (c.position_error, c.orientation_error) = if self.active.is_some() {
+            (
+                self.ev.position_error.norm(),
+                self.ev.orientation_error.norm(),
+            )
         } else {
-            0.0
+            (0.0, 0.0)
         };
         c.sigma_min = smallest_singular_value(&self.ev, &target);
         let tip = self.ev.chain.tip.p;

@@ -68,7 +68,8 @@ fn a_reachable_target_converges_and_then_the_arm_holds_still() {
     let at = run(&mut core, 0, 20_000, Some(ControllerState::Converged)).expect("converges");
     let c = *core.command();
     assert_eq!(c.target_sequence, 5);
-    assert!(c.task_error < 1e-6, "{}", c.task_error);
+    assert!(c.position_error < 1e-6, "{}", c.position_error);
+    assert_eq!(c.orientation_error, 0.0, "a position target");
     assert!((Vector3::from(c.tip) - Vector3::new(20.0, 20.0, 20.0)).norm() < 1e-6);
     // It never moves on its own: thousands of ticks later, bit-identical q.
     let q = *core.q();
@@ -120,9 +121,9 @@ fn from_the_singular_home_posture_targets_still_converge() {
         core.offer(&Target::position(1, 0, t), 0, 0).unwrap();
         assert!(
             run(&mut core, 0, 60_000, Some(ControllerState::Converged)).is_some(),
-            "target {t:?}: {:?}, error {}",
+            "target {t:?}: {:?}, position error {}",
             state(&core),
-            core.command().task_error
+            core.command().position_error
         );
     }
 }
@@ -141,7 +142,8 @@ fn an_unreachable_target_ends_at_the_nearest_point_and_holds() {
         "{:?}",
         c.tip
     );
-    assert!((c.task_error - (t.norm() - 56.0)).abs() < 1e-3);
+    assert!((c.position_error - (t.norm() - 56.0)).abs() < 1e-3);
+    assert_eq!(c.orientation_error, 0.0);
     let q = *core.q();
     run(&mut core, at + 1, at + 1000, None);
     assert_eq!(core.q(), &q, "holds");
@@ -231,6 +233,45 @@ fn a_pose_target_converges_in_position_and_orientation() {
     assert!(run(&mut core, 0, 60_000, Some(ControllerState::Converged)).is_some());
     let got = arm.tip(core.q());
     assert!((got.p - want.p).norm() < 1e-6 && (got.r - want.r).norm() < 1e-6);
+    let c = core.command();
+    assert!(c.position_error < 1e-6, "{}", c.position_error);
+    assert!(c.orientation_error < 1e-6, "{}", c.orientation_error);
+}
+
+#[test]
+fn position_and_orientation_errors_are_reported_apart_in_their_own_units() {
+    let arm = Model::seed_arm();
+    let ready = arm.ready();
+    let tip = arm.tip(&ready);
+    let mut core = core_at(ready);
+    assert_eq!(
+        (
+            core.command().position_error,
+            core.command().orientation_error
+        ),
+        (0.0, 0.0),
+        "before the first target"
+    );
+    // 3 length units away and turned 0.5 rad about z (in the base frame).
+    let turn = nalgebra::UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 0.5);
+    let goal = turn * nalgebra::UnitQuaternion::from_matrix(&tip.r);
+    let position = tip.p + Vector3::new(3.0, 0.0, 0.0);
+    let t = Target::pose(1, 0, position.into(), [goal.w, goal.i, goal.j, goal.k]);
+    core.offer(&t, 0, 0).unwrap();
+    // The first tick is at the path's start: the arm has not moved yet.
+    core.tick(&Tick::at(0, 0));
+    assert_eq!(core.q(), &ready);
+    let c = core.command();
+    assert!(
+        (c.position_error - 3.0).abs() < 1e-9,
+        "{}",
+        c.position_error
+    );
+    assert!(
+        (c.orientation_error - 0.5).abs() < 1e-9,
+        "{}",
+        c.orientation_error
+    );
 }
 
 #[test]

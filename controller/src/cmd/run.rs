@@ -41,6 +41,11 @@ pub fn run(args: RunArgs) -> Result<ExitCode, String> {
     }
 }
 
+/// A state report's errors: length units, then radians.
+fn errors(position: f64, orientation: f64) -> String {
+    format!("position error {position:.3e}, orientation error {orientation:.3e} rad")
+}
+
 fn us(ns: u64) -> String {
     format!("{:.1}", ns as f64 / 1000.0)
 }
@@ -65,8 +70,13 @@ impl Output for Printer {
                 at_s: None,
                 state,
                 target,
-                error,
-            } => println!("state {} (target {target}, error {error:.3e})", state.name()),
+                position_error,
+                orientation_error,
+            } => println!(
+                "state {} (target {target}, {})",
+                state.name(),
+                errors(position_error, orientation_error)
+            ),
             _ if self.quiet => {}
             Report::Config(dump) => println!("{dump}"),
             Report::Serving {
@@ -79,10 +89,12 @@ impl Output for Printer {
                 at_s: Some(at),
                 state,
                 target,
-                error,
+                position_error,
+                orientation_error,
             } => println!(
-                "[{at:9.3} s] state {} (target {target}, error {error:.3e})",
-                state.name()
+                "[{at:9.3} s] state {} (target {target}, {})",
+                state.name(),
+                errors(position_error, orientation_error)
             ),
             Report::Rejected {
                 at_s,

@@ -29,12 +29,14 @@ pub fn while_running(
                     deadline_ns,
                     state,
                     target,
-                    error,
+                    position_error,
+                    orientation_error,
                 } => out.report(Report::State {
                     at_s: Some(at(deadline_ns)),
                     state,
                     target,
-                    error,
+                    position_error,
+                    orientation_error,
                 }),
                 Event::Rejected {
                     deadline_ns,
@@ -74,7 +76,8 @@ pub fn while_running(
                 if let Event::State {
                     state,
                     target,
-                    error,
+                    position_error,
+                    orientation_error,
                     ..
                 } = e
                 {
@@ -82,7 +85,8 @@ pub fn while_running(
                         at_s: None,
                         state,
                         target,
-                        error,
+                        position_error,
+                        orientation_error,
                     });
                 }
             }

@@ -21,7 +21,10 @@ pub enum Report<'a> {
         at_s: Option<f64>,
         state: ControllerState,
         target: u64,
-        error: f64,
+        /// Length units.
+        position_error: f64,
+        /// Radians.
+        orientation_error: f64,
     },
     Rejected {
         at_s: f64,

@@ -33,7 +33,9 @@ pub enum Event {
         deadline_ns: u64,
         state: ControllerState,
         target: u64,
-        error: f64,
+        /// The command's errors to its target: length units, radians.
+        position_error: f64,
+        orientation_error: f64,
     },
     Rejected {
         deadline_ns: u64,
@@ -214,7 +216,8 @@ impl LoopThread {
                 deadline_ns: done.wake_up.deadline_ns,
                 state: self.core.state(),
                 target: command.target_sequence,
-                error: command.task_error,
+                position_error: command.position_error,
+                orientation_error: command.orientation_error,
             });
         }
         let now = monotonic_ns();
