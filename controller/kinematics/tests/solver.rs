@@ -220,11 +220,24 @@ fn invalid_inputs_are_rejected_before_any_work() {
         position: Vector3::new(1.0, 2.0, 3.0),
         orientation: Quaternion::identity(),
     };
-    let sol = solve(&arm, &pose, &home, &SolveOptions::with_method(Method::Seed));
-    assert_eq!(
-        sol.status,
-        SolveStatus::Invalid(InvalidInput::SeedNeedsPositionTarget)
-    );
+    // Position-only methods refuse a pose, saying which method solves one.
+    for method in [Method::Seed, Method::Dls] {
+        let sol = solve(&arm, &pose, &home, &SolveOptions::with_method(method));
+        assert_eq!(
+            sol.status,
+            SolveStatus::Invalid(InvalidInput::PositionOnlyMethod { method })
+        );
+        assert_eq!(sol.iterations, 0);
+        let SolveStatus::Invalid(why) = sol.status else {
+            unreachable!()
+        };
+        assert_eq!(
+            why.to_string(),
+            format!("the {method} method solves position targets only; pose targets need lm")
+        );
+    }
+    let sol = solve(&arm, &pose, &home, &SolveOptions::with_method(Method::Lm));
+    assert!(!matches!(sol.status, SolveStatus::Invalid(_)), "{sol:?}");
     let bad = SolveOptions {
         tolerance: -1.0,
         ..SolveOptions::default()
@@ -356,6 +369,12 @@ fn joint_step_bound_holds_on_every_step() {
 }
 
 #[test]
+fn only_lm_solves_poses() {
+    assert_eq!(Method::ALL.map(Method::solves_pose), [false, false, true]);
+    assert_eq!(Method::pose_methods().to_string(), "lm");
+}
+
+#[test]
 fn method_names_round_trip_and_unknown_names_say_what_is_allowed() {
     for m in Method::ALL {
         assert_eq!(m.name().parse::<Method>().unwrap(), m);
@@ -394,7 +413,7 @@ proptest! {
         for i in 0..8 {
             q0[i] = start[i] * arm.upper_limits()[i];
         }
-        let target = if pose && method != Method::Seed {
+        let target = if pose && method.solves_pose() {
             Goal::Pose { position: t, orientation: Quaternion::new(qa[0], qa[1], qa[2], qa[3] + 1.5).normalize() }
         } else {
             Goal::Position(t)

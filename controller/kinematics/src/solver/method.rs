@@ -11,7 +11,9 @@ use crate::name::{parse_name, UnknownName};
 pub enum Method {
     /// The seed paper's method as published (position goals only).
     Seed,
-    /// Damped least squares with singular-value-dependent damping.
+    /// Damped least squares with singular-value-dependent damping
+    /// (position goals only: on poses one damping threshold serves rows in
+    /// length units and in radians, and it reaches too few).
     Dls,
     /// Levenberg-Marquardt with error-dependent damping.
     #[default]
@@ -28,6 +30,32 @@ impl Method {
             Method::Dls => "dls",
             Method::Lm => "lm",
         }
+    }
+
+    /// Whether the method takes pose goals (position and orientation). The
+    /// one rule for every place that refuses a pose: `solve`, the
+    /// controller's target check, the CLI.
+    pub fn solves_pose(self) -> bool {
+        match self {
+            Method::Lm => true,
+            Method::Seed | Method::Dls => false,
+        }
+    }
+
+    /// The names of the methods that solve pose goals, for messages:
+    /// `lm`, or `a, b` when there are more.
+    pub fn pose_methods() -> impl std::fmt::Display {
+        struct Names;
+        impl std::fmt::Display for Names {
+            fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                let mut names = Method::ALL.iter().filter(|m| m.solves_pose());
+                if let Some(first) = names.next() {
+                    f.write_str(first.name())?;
+                }
+                names.try_for_each(|m| write!(f, ", {m}"))
+            }
+        }
+        Names
     }
 }
 

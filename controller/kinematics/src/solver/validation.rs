@@ -25,8 +25,11 @@ pub enum InvalidInput {
     StartOutsideLimits {
         joint: usize,
     },
-    /// The `seed` method handles position goals only.
-    SeedNeedsPositionTarget,
+    /// A pose goal for a method that solves position goals only (`seed`,
+    /// `dls`; see [`Method::solves_pose`]).
+    PositionOnlyMethod {
+        method: Method,
+    },
     /// A solver option is out of range (non-positive tolerance, and so on).
     BadOption,
 }
@@ -46,9 +49,11 @@ impl std::fmt::Display for InvalidInput {
             InvalidInput::StartOutsideLimits { joint } => {
                 write!(f, "start posture joint {} is outside its limits", joint + 1)
             }
-            InvalidInput::SeedNeedsPositionTarget => {
-                write!(f, "the seed method solves position targets only")
-            }
+            InvalidInput::PositionOnlyMethod { method } => write!(
+                f,
+                "the {method} method solves position targets only; pose targets need {}",
+                Method::pose_methods()
+            ),
             InvalidInput::BadOption => write!(f, "a solver option is out of range"),
         }
     }
@@ -83,8 +88,10 @@ pub fn validate(
     opts: &SolveOptions,
 ) -> Result<JointVector, InvalidInput> {
     validate_target(goal)?;
-    if opts.step.method == Method::Seed && !matches!(goal, Goal::Position(_)) {
-        return Err(InvalidInput::SeedNeedsPositionTarget);
+    if !opts.step.method.solves_pose() && !matches!(goal, Goal::Position(_)) {
+        return Err(InvalidInput::PositionOnlyMethod {
+            method: opts.step.method,
+        });
     }
     let q = model
         .joint_vector(start)
