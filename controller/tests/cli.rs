@@ -196,10 +196,53 @@ fn ik_bench_json_has_the_documented_keys() {
     let p50 = v["p50_us"].as_f64().unwrap();
     let p99 = v["p99_us"].as_f64().unwrap();
     assert!(p50 > 0.0 && p50 <= p99 && p99 <= v["max_us"].as_f64().unwrap());
-    let o = rtik(&[
-        "ik-bench", "--n", "50", "--json", "--task", "pose", "--method", "dls",
-    ]);
+    let o = rtik(&["ik-bench", "--n", "50", "--json", "--task", "pose"]);
+    assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(json_lines(&o)[0]["task"], "pose");
+}
+
+#[test]
+fn position_only_methods_refuse_pose_targets_and_say_what_to_use() {
+    for method in ["dls", "seed"] {
+        let o = rtik(&[
+            "ik-bench", "--n", "50", "--task", "pose", "--method", method,
+        ]);
+        assert_eq!(o.status.code(), Some(2), "{method}");
+        assert!(stdout(&o).is_empty(), "{method}: {}", stdout(&o));
+        let want = format!(
+            "the {method} method solves position targets only; use --method lm for pose targets, or --task position"
+        );
+        assert!(stderr(&o).contains(&want), "{method}: {}", stderr(&o));
+        let o = rtik(&[
+            "solve",
+            "--method",
+            method,
+            "--orientation",
+            "1,0,0,0",
+            "20",
+            "20",
+            "20",
+        ]);
+        assert_eq!(o.status.code(), Some(2), "{method}");
+        let want = format!(
+            "the {method} method solves position targets only; use --method lm for pose targets, or leave out --orientation"
+        );
+        assert!(stderr(&o).contains(&want), "{method}: {}", stderr(&o));
+    }
+    // The same pose under lm is solved.
+    let o = rtik(&[
+        "solve",
+        "--json",
+        "--from",
+        "ready",
+        "--orientation",
+        "1,0,0,0",
+        "20",
+        "20",
+        "20",
+    ]);
+    let v = &json_lines(&o)[0];
+    assert!(v["status"] != "invalid", "{v}");
 }
 
 #[test]

@@ -268,8 +268,8 @@ pub enum RejectReason {
     OutOfRange = 5,
     /// `max_speed` negative, or above 0 but below [`MIN_SPEED`].
     BadSpeed = 6,
-    /// A pose target while the controller runs the position-only `seed`
-    /// method.
+    /// A pose target while the controller runs a position-only method
+    /// (`seed` or `dls`).
     UnsupportedTask = 7,
 }
 

@@ -247,7 +247,7 @@ impl ControlCore {
         self.counters.received += 1 + superseded;
         self.counters.superseded += superseded;
         let checked = validate_wire_target(t).and_then(|(target, speed)| {
-            if self.cfg.step.method == Method::Seed && matches!(target, Goal::Pose { .. }) {
+            if !self.cfg.step.method.solves_pose() && matches!(target, Goal::Pose { .. }) {
                 Err(RejectReason::UnsupportedTask)
             } else {
                 Ok((target, speed))

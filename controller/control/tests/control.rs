@@ -328,18 +328,35 @@ fn a_new_target_while_tracking_starts_a_new_path_from_where_the_tip_is() {
 }
 
 #[test]
-fn a_pose_target_is_refused_when_the_controller_runs_the_position_only_seed_method() {
-    let cfg = CoreConfig {
-        step: StepOptions::with_method(Method::Seed),
-        ..CoreConfig::default()
-    };
-    let mut core = ControlCore::new(Model::seed_arm(), cfg, Model::seed_ready());
-    let pose = Target::pose(1, 0, [20.0, 20.0, 20.0], [1.0, 0.0, 0.0, 0.0]);
-    assert_eq!(core.offer(&pose, 0, 0), Err(RejectReason::UnsupportedTask));
-    assert_eq!(core.command().target_sequence, 0);
-    // Position targets are what seed does.
-    core.offer(&Target::position(2, 0, [20.0, 20.0, 20.0]), 0, 0)
-        .unwrap();
-    run(&mut core, 0, 2, None);
-    assert_eq!(core.command().target_sequence, 2);
+fn a_pose_target_is_refused_when_the_controller_runs_a_position_only_method() {
+    for method in [Method::Seed, Method::Dls] {
+        let cfg = CoreConfig {
+            step: StepOptions::with_method(method),
+            ..CoreConfig::default()
+        };
+        let mut core = ControlCore::new(Model::seed_arm(), cfg, Model::seed_ready());
+        let pose = Target::pose(1, 0, [20.0, 20.0, 20.0], [1.0, 0.0, 0.0, 0.0]);
+        assert_eq!(
+            core.offer(&pose, 0, 0),
+            Err(RejectReason::UnsupportedTask),
+            "{method}"
+        );
+        run(&mut core, 0, 2, None);
+        assert_eq!(core.command().target_sequence, 0, "{method}");
+        assert_eq!(state(&core), ControllerState::Holding, "{method}");
+        assert_eq!(
+            core.counters().last_reject_reason,
+            Some(RejectReason::UnsupportedTask)
+        );
+        // Position targets are what these methods do.
+        core.offer(&Target::position(2, 0, [20.0, 20.0, 20.0]), 0, 0)
+            .unwrap();
+        run(&mut core, 2, 4, None);
+        assert_eq!(core.command().target_sequence, 2, "{method}");
+    }
+    // The default method, lm, takes the same pose.
+    let mut core = core_at(Model::seed_ready());
+    let pose = Target::pose(3, 0, [20.0, 20.0, 20.0], [1.0, 0.0, 0.0, 0.0]);
+    assert_eq!(core.config().step.method, Method::Lm);
+    assert_eq!(core.offer(&pose, 0, 0), Ok(()));
 }

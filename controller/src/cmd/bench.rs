@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 use rtik_kinematics::rng::SplitMix64;
 use rtik_kinematics::{solve, Goal, JointVector, Method, Model, SolveOptions};
 
-use super::{load_model, parse_method};
+use super::{check_pose_method, load_model, parse_method};
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -118,8 +118,8 @@ pub fn run(args: Args) -> Result<ExitCode, String> {
     }
     let model = load_model(args.model.as_deref(), &args.chain.chain())?;
     let pose = args.task == "pose";
-    if pose && args.method == Method::Seed {
-        return Err("the seed method solves position targets only; use --task position".into());
+    if pose {
+        check_pose_method(args.method, "--task position")?;
     }
     let opts = SolveOptions::with_method(args.method);
     let start = start_posture(&model, &args.start);

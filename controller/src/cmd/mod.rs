@@ -74,6 +74,19 @@ pub fn parse_method(s: &str) -> Result<Method, String> {
         .map_err(|e: rtik_kinematics::UnknownName| e.to_string())
 }
 
+/// A pose task under `--method`: refused up front when the method solves
+/// position targets only, saying what to use instead (`or_else`: the
+/// command's way to a position task).
+pub fn check_pose_method(method: Method, or_else: &str) -> Result<(), String> {
+    if method.solves_pose() {
+        return Ok(());
+    }
+    Err(format!(
+        "the {method} method solves position targets only; use --method {} for pose targets, or {or_else}",
+        Method::pose_methods()
+    ))
+}
+
 /// A solution as the JSON object of `solve --json`.
 pub fn solution_json(model: &Model, target: [f64; 3], sol: &Solution) -> serde_json::Value {
     let finite_or_null = |x: f64| {

@@ -6,7 +6,7 @@ use std::process::ExitCode;
 use nalgebra::{Quaternion, Vector3};
 use rtik_kinematics::{solve, Goal, Method, SolveOptions, SolveStatus};
 
-use super::{load_model, parse_method, parse_start, solution_json};
+use super::{check_pose_method, load_model, parse_method, parse_start, solution_json};
 
 #[derive(clap::Args)]
 #[command(allow_negative_numbers = true)]
@@ -86,6 +86,9 @@ pub fn run(args: Args) -> Result<ExitCode, String> {
         .as_deref()
         .map(parse_quaternion)
         .transpose()?;
+    if orientation.is_some() {
+        check_pose_method(args.method, "leave out --orientation")?;
+    }
     let opts = SolveOptions::with_method(args.method);
     let mut all_converged = true;
     for t in targets {

@@ -26,7 +26,7 @@ impl RunConfig {
              \x20 wait                {}{}\n\
              \x20 scheduling          {}\n\
              \x20 memory lock         {}\n\
-             \x20 method              {} ({} iterations per tick, tolerance {:e})\n\
+             \x20 method              {} ({} iterations per tick, tolerance {:e}{})\n\
              \x20 cartesian speed     {} units/s\n\
              \x20 joint velocity      {} deg/s where the model gives none\n\
              \x20 start posture       {}\n\
@@ -73,6 +73,11 @@ impl RunConfig {
             self.method,
             self.iterations_per_tick,
             self.tolerance,
+            if self.method.solves_pose() {
+                ""
+            } else {
+                "; position targets only: pose targets are rejected"
+            },
             self.cartesian_speed,
             self.joint_velocity_deg_s,
             start,
@@ -120,5 +125,19 @@ mod tests {
             path.display()
         );
         assert!(d.contains(&want), "{want} missing from\n{d}");
+    }
+
+    #[test]
+    fn the_dump_says_a_position_only_method_rejects_pose_targets() {
+        let note = "position targets only: pose targets are rejected";
+        assert!(!RunConfig::default().dump(&Model::seed_arm()).contains(note));
+        let (_, cfg) = file("method = \"dls\"\n");
+        let d = cfg.unwrap().dump(&Model::seed_arm());
+        assert!(
+            d.contains(&format!(
+                "dls (4 iterations per tick, tolerance 1e-6; {note})"
+            )),
+            "{d}"
+        );
     }
 }
