@@ -536,7 +536,11 @@ fn two_hundred_random_reachable_poses_converge_through_the_controller_on_every_s
         // The searches and joint moves ran inside the tick: still nothing
         // allocated there.
         let st = rtik_tests::Client::new(&name).status_until("a status", |_| true);
-        assert_eq!((st.loop_allocations, st.system_allocations), (0, 0), "{label}");
+        assert_eq!(
+            (st.loop_allocations, st.system_allocations),
+            (0, 0),
+            "{label}"
+        );
         println!("{label}: {}", o.stdout.lines().next().unwrap_or(""));
     }
 }

@@ -275,7 +275,7 @@ impl ControlCore {
         self.counters.received += 1 + superseded;
         self.counters.superseded += superseded;
         let checked = validate_wire_target(t).and_then(|(target, speed)| {
-            if self.cfg.step.method == Method::Seed && matches!(target, Goal::Pose { .. }) {
+            if !self.cfg.step.method.solves_pose() && matches!(target, Goal::Pose { .. }) {
                 Err(RejectReason::UnsupportedTask)
             } else {
                 Ok((target, speed))
@@ -524,10 +524,14 @@ impl ControlCore {
             None => Goal::Position(self.model.tip_position(&self.q)),
         };
         evaluate_into(&self.model, &target, &self.q, &mut self.ev);
-        c.task_error = if self.active.is_some() {
-            self.ev.error
+        // Length units and radians apart: one norm of both mixes units.
+        (c.position_error, c.orientation_error) = if self.active.is_some() {
+            (
+                self.ev.position_error.norm(),
+                self.ev.orientation_error.norm(),
+            )
         } else {
-            0.0
+            (0.0, 0.0)
         };
         c.sigma_min = smallest_singular_value(&self.ev, &target);
         let tip = self.ev.chain.tip.p;

@@ -82,11 +82,12 @@ fn random_poses(model: Model, n: usize, seed: u64) -> ControlCore {
                 assert_eq!(
                     state,
                     ControllerState::Converged,
-                    "{}: target {n_target} (FK of {:?}) ended {state:?} after {} ticks, error {}",
+                    "{}: target {n_target} (FK of {:?}) ended {state:?} after {} ticks, errors {} and {} rad",
                     model.name,
                     &q.as_slice()[..dof],
                     k - first,
-                    c.task_error
+                    c.position_error,
+                    c.orientation_error
                 );
                 break;
             }

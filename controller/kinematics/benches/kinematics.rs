@@ -1,12 +1,14 @@
 //! Criterion benches of the kinematics hot paths on the seed arm: FK, the
 //! Jacobians, one step of each method, one full iteration of the default
-//! method (FK + Jacobian + step), and whole solves.
+//! method (FK + Jacobian + step), and whole solves; and one iteration,
+//! position and pose, on every shipped arm (6, 7 and 8 joints).
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::Vector3;
+use rtik_kinematics::rng::SplitMix64;
 use rtik_kinematics::{
     evaluate, evaluate_into, solve, step, ChainState, Evaluation, Goal, Method, Model,
-    SolveOptions, StepOptions,
+    SolveOptions, StepOptions, UrdfChain,
 };
 use std::hint::black_box;
 
@@ -88,9 +90,49 @@ fn benches(c: &mut Criterion) {
     });
 }
 
+/// One `lm` iteration (FK + error + Jacobian + step) on each shipped arm,
+/// position and pose, from the middle of the limits toward the FK of a
+/// random posture.
+fn per_arm(c: &mut Criterion) {
+    let models = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models");
+    for (file, tip) in [
+        ("ur5e.urdf", Some("tool0")),
+        ("panda.urdf", Some("panda_link8")),
+        ("iiwa14.urdf", Some("tool0")),
+        ("seed-arm.toml", None),
+    ] {
+        let chain = UrdfChain {
+            base_link: None,
+            tip_link: tip.map(String::from),
+        };
+        let arm = Model::from_file(&models.join(file), &chain).expect("a shipped model");
+        let mut q = arm.home();
+        for i in 0..arm.dof() {
+            q[i] = 0.5 * (arm.lower_limits()[i] + arm.upper_limits()[i]);
+        }
+        let tip = arm.tip(&arm.random_configuration(&mut SplitMix64::new(3)));
+        let opts = StepOptions::default();
+        let mut ev = Evaluation::default();
+        for (task, goal) in [
+            ("position", Goal::Position(tip.p)),
+            ("pose", Goal::pose_of(&tip)),
+        ] {
+            let name = format!("iteration_lm_{task}_{}_{}joints", arm.name, arm.dof());
+            c.bench_function(&name, |b| {
+                b.iter(|| {
+                    let mut qq = q;
+                    evaluate_into(&arm, black_box(&goal), &qq, &mut ev);
+                    step(&arm, &goal, &ev, &mut qq, &opts);
+                    qq
+                })
+            });
+        }
+    }
+}
+
 criterion_group! {
     name = kinematics;
     config = Criterion::default().warm_up_time(std::time::Duration::from_millis(500)).measurement_time(std::time::Duration::from_secs(2));
-    targets = benches
+    targets = benches, per_arm
 }
 criterion_main!(kinematics);

@@ -13,7 +13,7 @@ use rtik_kinematics::{
     solve, Goal, JointVector, Method, Model, SolveOptions, SolveStatus, Tolerance,
 };
 
-use super::{load_model, parse_method};
+use super::{check_pose_method, load_model, parse_method};
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -136,8 +136,8 @@ pub fn run(args: Args) -> Result<ExitCode, String> {
     }
     let model = load_model(args.model.as_deref(), &args.chain.chain())?;
     let pose = args.task == "pose";
-    if pose && args.method == Method::Seed {
-        return Err("the seed method solves position targets only; use --task position".into());
+    if pose {
+        check_pose_method(args.method, "--task position")?;
     }
     let opts = protocol_options(args.method);
     let start = start_posture(&model, &args.start);
