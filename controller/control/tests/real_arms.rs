@@ -118,3 +118,56 @@ fn two_hundred_random_reachable_poses_converge_on_every_shipped_arm() {
         );
     }
 }
+
+/// `unreachable` means what it says: for a pose the Panda cannot reach
+/// (inside its reach bound, but beyond the arm's true reach), the core ends
+/// `unreachable`, and the offline solver from the posture the motion began
+/// at finds nothing nearer than where the arm stopped.
+#[test]
+fn unreachable_means_the_offline_solver_from_the_same_start_finds_nothing_better() {
+    use rtik_kinematics::{evaluate, solve, SolveOptions, SolveStatus, Tolerance};
+    let model = arm("panda.urdf", Some("panda_link8"));
+    let position = [0.0, 0.95 * model.reach(), 0.2];
+    assert!(
+        nalgebra::Vector3::from(position).norm() < model.reach(),
+        "inside the reach bound"
+    );
+    let target = Target::pose(1, 0, position, [0.0, 1.0, 0.0, 0.0]);
+    let cfg = CoreConfig {
+        velocity_scale: 10.0,
+        ..CoreConfig::default()
+    };
+    let start = model.ready();
+    let mut core = ControlCore::new(model.clone(), cfg, start);
+    core.offer(&target, 0, 0).unwrap();
+    let mut k = 0;
+    while core.state() == ControllerState::Tracking || k == 0 {
+        core.tick(&Tick::at(k, k * PERIOD));
+        k += 1;
+        assert!(k < 60_000, "still tracking after 60 s");
+    }
+    assert_eq!(core.state(), ControllerState::Unreachable);
+    assert_eq!(core.counters().searches, 1, "the stuck path ran a search");
+    let goal = Goal::Pose {
+        position: position.into(),
+        orientation: nalgebra::Quaternion::new(0.0, 1.0, 0.0, 0.0),
+    };
+    let scaled = |q: &rtik_kinematics::JointVector| {
+        evaluate(&model, &goal, q).scaled_error(model.length_scale())
+    };
+    let opts = SolveOptions {
+        tolerance: Tolerance::both(5e-7),
+        ..SolveOptions::default()
+    };
+    let offline = solve(&model, &goal, &start.as_slice()[..model.dof()], &opts);
+    assert_ne!(offline.status, SolveStatus::Converged);
+    let (at_core, at_offline) = (scaled(core.q()), scaled(&offline.q));
+    assert!(
+        at_offline >= at_core * (1.0 - 1e-6),
+        "offline found {at_offline}, nearer than the core's {at_core}"
+    );
+    eprintln!(
+        "unreachable pose: core error {at_core:.4}, offline {at_offline:.4} ({:?})",
+        offline.status
+    );
+}
