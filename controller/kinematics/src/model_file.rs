@@ -16,6 +16,8 @@
 //! theta = 90
 //! limits = [-180, 180]
 //! max_velocity = 180              # optional, per second
+//! max_acceleration = 600          # optional, per second squared
+//! max_jerk = 30000                # optional, per second cubed
 //! ```
 //!
 //! A `chain` joint takes `origin` (a list of elementary transforms applied
@@ -98,6 +100,10 @@ struct FileJoint {
     limits: [f64; 2],
     #[serde(default)]
     max_velocity: Option<f64>,
+    #[serde(default)]
+    max_acceleration: Option<f64>,
+    #[serde(default)]
+    max_jerk: Option<f64>,
     // DH conventions
     #[serde(default)]
     alpha: Option<f64>,
@@ -215,6 +221,8 @@ fn build(file: FileModel) -> Result<Model, ModelError> {
         let lower = finite(f("limits"), j.limits[0])? * unit;
         let upper = finite(f("limits"), j.limits[1])? * unit;
         let max_velocity = j.max_velocity.map(|v| v * unit);
+        let max_acceleration = j.max_acceleration.map(|v| v * unit);
+        let max_jerk = j.max_jerk.map(|v| v * unit);
         let name = j.name.clone().unwrap_or_else(|| format!("joint{}", i + 1));
         if dh {
             for (present, key) in [
@@ -253,6 +261,8 @@ fn build(file: FileModel) -> Result<Model, ModelError> {
                 lower,
                 upper,
                 max_velocity,
+                max_acceleration,
+                max_jerk,
             };
             if file.convention == "modified_dh" {
                 b = b.modified_dh(joint);
@@ -310,6 +320,8 @@ fn build(file: FileModel) -> Result<Model, ModelError> {
                 lower,
                 upper,
                 max_velocity,
+                max_acceleration,
+                max_jerk,
             });
         }
     }

@@ -317,6 +317,10 @@ fn build(robot: &urdf_rs::Robot, chain: &UrdfChain) -> Result<Model, ModelError>
             lower,
             upper,
             max_velocity: (velocity.is_finite() && velocity > 0.0).then_some(velocity),
+            // URDF has no acceleration or jerk limits: the model file or the
+            // controller's configuration gives them.
+            max_acceleration: None,
+            max_jerk: None,
         });
         pending = Frame::IDENTITY;
     }

@@ -118,6 +118,8 @@ impl Model {
                 lower: w.lower[i],
                 upper: w.upper[i],
                 max_velocity: v.is_finite().then_some(v),
+                max_acceleration: None,
+                max_jerk: None,
             });
         }
         b.build()

@@ -289,6 +289,34 @@ fn non_positive_velocity_limit_is_refused() {
 }
 
 #[test]
+fn non_positive_acceleration_and_jerk_limits_are_refused() {
+    for (key, what) in [("max_acceleration", "acceleration"), ("max_jerk", "jerk")] {
+        for bad in ["0", "-5", "nan"] {
+            let msg = err(&CHAIN.replacen(
+                "limits = [-170, 170]",
+                &format!("limits = [-170, 170]\n{key} = {bad}"),
+                1,
+            ));
+            assert_mentions(&msg, &[&format!("joints[0].{key}"), what, "> 0"]);
+        }
+    }
+}
+
+#[test]
+fn acceleration_and_jerk_limits_are_read_in_the_files_angle_unit() {
+    let text = CHAIN.replacen(
+        "limits = [-170, 170]",
+        "limits = [-170, 170]\nmax_acceleration = 600\nmax_jerk = 30000",
+        1,
+    );
+    let m = parse(&text);
+    assert!((m.acceleration_limits()[0] - 600f64.to_radians()).abs() < 1e-12);
+    assert!((m.jerk_limits()[0] - 30000f64.to_radians()).abs() < 1e-9);
+    // Not given: infinite, for the controller's default to apply.
+    assert!(m.acceleration_limits()[1].is_infinite() && m.jerk_limits()[1].is_infinite());
+}
+
+#[test]
 fn too_many_and_too_few_joints_are_refused() {
     let joint = "[[joints]]\naxis = \"z\"\nlimits = [-1, 1]\n";
     let msg = err(&format!(

@@ -40,6 +40,8 @@ fn dh(name: &str, rows: &[(f64, f64, f64)], model: &Model) -> Vec<DhJoint> {
             lower: model.lower_limits()[i],
             upper: model.upper_limits()[i],
             max_velocity: None,
+            max_acceleration: None,
+            max_jerk: None,
         })
         .collect()
 }

@@ -14,6 +14,8 @@
 //!         lower: -1.0,
 //!         upper: 1.0,
 //!         max_velocity: None,
+//!         max_acceleration: None,
+//!         max_jerk: None,
 //!     })
 //!     .tool(Frame::translation(Vector3::new(1.0, 0.0, 0.0)))
 //!     .build()
@@ -82,6 +84,8 @@ impl ModelBuilder {
         let mut lower = JointVector::zeros();
         let mut upper = JointVector::zeros();
         let mut max_velocity = JointVector::zeros();
+        let mut max_acceleration = JointVector::zeros();
+        let mut max_jerk = JointVector::zeros();
         let mut reach = 0.0;
         for (i, s) in self.joints.into_iter().enumerate() {
             let field = |f: &str| format!("joints[{i}].{f}");
@@ -106,14 +110,21 @@ impl ModelBuilder {
                     allowed: "revolute limits within [-720, 720] degrees".into(),
                 });
             }
-            let vel = s.max_velocity.unwrap_or(f64::INFINITY);
-            if vel.is_nan() || vel <= 0.0 {
-                return Err(ModelError {
-                    field: field("max_velocity"),
-                    value: format!("{vel}"),
-                    allowed: "a velocity limit > 0".into(),
-                });
-            }
+            let rate = |value: Option<f64>, key: &str, what: &str| {
+                let v = value.unwrap_or(f64::INFINITY);
+                if v.is_nan() || v <= 0.0 {
+                    Err(ModelError {
+                        field: field(key),
+                        value: format!("{v}"),
+                        allowed: format!("{what} limit > 0"),
+                    })
+                } else {
+                    Ok(v)
+                }
+            };
+            let vel = rate(s.max_velocity, "max_velocity", "a velocity")?;
+            let acc = rate(s.max_acceleration, "max_acceleration", "an acceleration")?;
+            let jerk = rate(s.max_jerk, "max_jerk", "a jerk")?;
             if !frame_is_finite(&s.origin) || !s.offset.is_finite() {
                 return Err(ModelError {
                     field: field("origin"),
@@ -135,6 +146,8 @@ impl ModelBuilder {
             lower[i] = s.lower;
             upper[i] = s.upper;
             max_velocity[i] = vel;
+            max_acceleration[i] = acc;
+            max_jerk[i] = jerk;
             joints.push(Joint {
                 name: s.name,
                 kind: s.kind,
@@ -144,6 +157,8 @@ impl ModelBuilder {
                 lower: s.lower,
                 upper: s.upper,
                 max_velocity: vel,
+                max_acceleration: acc,
+                max_jerk: jerk,
             });
         }
         let tool = self.tool.unwrap_or(Frame::IDENTITY);
@@ -209,6 +224,8 @@ impl ModelBuilder {
             lower,
             upper,
             max_velocity,
+            max_acceleration,
+            max_jerk,
             ready,
         })
     }
@@ -246,6 +263,8 @@ mod tests {
                 lower: -1.0,
                 upper: 1.0,
                 max_velocity: None,
+                max_acceleration: None,
+                max_jerk: None,
             })
             .build()
     }

@@ -28,6 +28,8 @@ pub struct DhJoint {
     pub lower: f64,
     pub upper: f64,
     pub max_velocity: Option<f64>,
+    pub max_acceleration: Option<f64>,
+    pub max_jerk: Option<f64>,
 }
 
 impl DhRow {
@@ -55,6 +57,8 @@ impl ModelBuilder {
             lower,
             upper,
             max_velocity,
+            max_acceleration,
+            max_jerk,
         } = joint;
         let (fixed_z, offset) = row.split(kind);
         let origin = compose(&[Elementary::Rx(row.alpha), Elementary::Tx(row.a), fixed_z]);
@@ -67,6 +71,8 @@ impl ModelBuilder {
             lower,
             upper,
             max_velocity,
+            max_acceleration,
+            max_jerk,
         })
     }
 
@@ -92,6 +98,8 @@ impl ModelBuilder {
                 lower: joint.lower,
                 upper: joint.upper,
                 max_velocity: joint.max_velocity,
+                max_acceleration: joint.max_acceleration,
+                max_jerk: joint.max_jerk,
             });
             carry = after;
         }

@@ -121,6 +121,11 @@ pub struct Joint {
     pub upper: f64,
     /// Per second, in the joint's unit. `f64::INFINITY` when not given.
     pub max_velocity: f64,
+    /// Per second squared, in the joint's unit. `f64::INFINITY` when not
+    /// given (the controller then applies its configured default).
+    pub max_acceleration: f64,
+    /// Per second cubed, in the joint's unit. `f64::INFINITY` when not given.
+    pub max_jerk: f64,
 }
 
 impl Joint {
@@ -141,4 +146,6 @@ pub struct JointSpec {
     pub lower: f64,
     pub upper: f64,
     pub max_velocity: Option<f64>,
+    pub max_acceleration: Option<f64>,
+    pub max_jerk: Option<f64>,
 }

@@ -59,6 +59,8 @@ pub struct Model {
     pub(crate) lower: JointVector,
     pub(crate) upper: JointVector,
     pub(crate) max_velocity: JointVector,
+    pub(crate) max_acceleration: JointVector,
+    pub(crate) max_jerk: JointVector,
     pub(crate) ready: JointVector,
 }
 
@@ -102,6 +104,18 @@ impl Model {
     /// Per-joint velocity limits; infinite where the model gives none.
     pub fn velocity_limits(&self) -> &JointVector {
         &self.max_velocity
+    }
+
+    /// Per-joint acceleration limits, per second squared; infinite where the
+    /// model gives none.
+    pub fn acceleration_limits(&self) -> &JointVector {
+        &self.max_acceleration
+    }
+
+    /// Per-joint jerk limits, per second cubed; infinite where the model
+    /// gives none.
+    pub fn jerk_limits(&self) -> &JointVector {
+        &self.max_jerk
     }
 
     /// An upper bound on how far the tip can be from the base origin.

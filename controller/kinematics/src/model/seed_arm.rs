@@ -35,6 +35,8 @@ impl Model {
                     lower: -cone,
                     upper: cone,
                     max_velocity: None,
+                    max_acceleration: None,
+                    max_jerk: None,
                 })
                 .joint(JointSpec {
                     name: format!("sphere{}", module + 1),
@@ -45,6 +47,8 @@ impl Model {
                     lower: -sphere,
                     upper: sphere,
                     max_velocity: None,
+                    max_acceleration: None,
+                    max_jerk: None,
                 });
         }
         let mut ready = [0.0; 8];
