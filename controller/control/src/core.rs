@@ -155,6 +155,8 @@ struct Active {
     /// The posture the motion began at (where a search starts).
     start_q: JointVector,
     phase: Phase,
+    /// A search from the arm's own posture ran (after one from `start_q`).
+    searched_here: bool,
     /// The error (see [`motion::measure`]) at the start of the current
     /// progress window, and that window's first tick.
     window_error: f64,
@@ -364,6 +366,7 @@ impl ControlCore {
             path,
             start_q: self.q,
             phase: Phase::Path,
+            searched_here: false,
             window_error: f64::INFINITY,
             window_tick: 0,
             best_error: f64::INFINITY,
@@ -397,6 +400,31 @@ impl ControlCore {
             self.settle(&mut a, t);
         }
         self.active = Some(a);
+    }
+
+    fn begin_search(&mut self, goal: &Goal, from: &JointVector) {
+        self.search = Some(motion::start_search(
+            &self.model,
+            goal,
+            from,
+            &self.cfg.tolerance,
+        ));
+        self.counters.searches += 1;
+    }
+
+    /// The search from the motion's start found nothing nearer, or its
+    /// posture fell short: a second search from where the arm stands (a
+    /// start the first may not have tried), then `unreachable`: no search
+    /// from either posture found anything nearer.
+    fn search_here_or_give_up(&mut self, a: &mut Active) {
+        if a.searched_here {
+            self.state = ControllerState::Unreachable;
+        } else {
+            a.searched_here = true;
+            let here = self.q;
+            self.begin_search(&a.goal, &here);
+            a.phase = Phase::Search;
+        }
     }
 
     /// One tick along the Cartesian path: a few IK steps toward the
@@ -467,14 +495,8 @@ impl ControlCore {
             Phase::Path if stuck => {
                 // The path cannot be followed (a joint limit, a local
                 // minimum): search from where the motion began.
-                self.search = Some(motion::start_search(
-                    &self.model,
-                    &a.goal,
-                    &a.start_q,
-                    &self.cfg.tolerance,
-                ));
+                self.begin_search(&a.goal, &a.start_q);
                 a.phase = Phase::Search;
-                self.counters.searches += 1;
             }
             Phase::Search => {
                 if let Some(found) = self.search.as_ref().and_then(Search::solution) {
@@ -485,15 +507,13 @@ impl ControlCore {
                         a.best_error = f64::INFINITY;
                         a.no_progress = 0;
                     } else {
-                        // The search from the same start found nothing
-                        // better: unreachable means what it says.
-                        self.state = ControllerState::Unreachable;
+                        self.search_here_or_give_up(a);
                     }
                 }
             }
             Phase::Joint(_) if stuck => {
-                // At the best posture the search found, short of the goal.
-                self.state = ControllerState::Unreachable;
+                // At the posture the search found, short of the goal.
+                self.search_here_or_give_up(a);
             }
             _ => {}
         }

@@ -147,7 +147,9 @@ fn unreachable_means_the_offline_solver_from_the_same_start_finds_nothing_better
         assert!(k < 60_000, "still tracking after 60 s");
     }
     assert_eq!(core.state(), ControllerState::Unreachable);
-    assert_eq!(core.counters().searches, 1, "the stuck path ran a search");
+    // The stuck path ran a search from the start, then one from where the
+    // arm stood.
+    assert_eq!(core.counters().searches, 2);
     let goal = Goal::Pose {
         position: position.into(),
         orientation: nalgebra::Quaternion::new(0.0, 1.0, 0.0, 0.0),
