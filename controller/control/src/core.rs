@@ -6,13 +6,20 @@ use rtik_shared_types::{
     MAX_JOINTS as WIRE_MAX_JOINTS,
 };
 
-use super::path::Path;
+use super::path::{Path, PathBounds};
+
+/// The path's acceleration bound per unit of its speed bound (1/s): full
+/// speed in a quarter of a second or more.
+const CARTESIAN_ACCELERATION_PER_SPEED: f64 = 4.0;
+/// The path's jerk bound per unit of its speed bound (1/s^2).
+const CARTESIAN_JERK_PER_SPEED: f64 = 40.0;
 use rtik_kinematics::{
     evaluate_into, smallest_singular_value, step, Evaluation, Goal, JointVector, Method, Model,
     NullSpace, Objective, Search, StepOptions, Tolerance, MAX_JOINTS,
 };
 
 use super::motion::{self, Phase};
+use super::smoother::{JointSmoother, MotionLimits};
 
 const _: () = assert!(
     MAX_JOINTS == WIRE_MAX_JOINTS,
@@ -43,7 +50,18 @@ pub struct CoreConfig {
     /// Joint velocity limit, rad/s (or length/s), for joints whose model
     /// gives none; the model's own limit applies where it is lower.
     pub joint_velocity: f64,
-    /// Fraction of the joint velocity limits commanded (1: the limits).
+    /// Joint acceleration limit, rad/s^2 (or length/s^2), for joints whose
+    /// model gives none; the model's own limit applies where it is lower.
+    pub joint_acceleration: f64,
+    /// Joint jerk limit, rad/s^3 (or length/s^3), likewise.
+    pub joint_jerk: f64,
+    /// Every command within each joint's acceleration and jerk limits too
+    /// (the jerk-limited output stage and a path that starts and ends at
+    /// rest), not only its velocity limit. Off by default while issue 11's
+    /// streaming modes are adapted to it (see docs/controller.md).
+    pub jerk_limited: bool,
+    /// Multiplies every joint limit of the motion (velocity, acceleration,
+    /// jerk; 1: the limits).
     pub velocity_scale: f64,
     /// Status says "stale" when no valid target came for this long, ns.
     pub stale_after_ns: u64,
@@ -64,6 +82,9 @@ impl Default for CoreConfig {
             iterations_per_tick: 4,
             tolerance: Tolerance::both(1e-6),
             search_iterations_per_tick: 20,
+            joint_acceleration: 600f64.to_radians(),
+            joint_jerk: 30_000f64.to_radians(),
+            jerk_limited: false,
             velocity_scale: 1.0,
             cartesian_speed: 100.0,
             rotation_scale: None,
@@ -157,6 +178,9 @@ struct Active {
     phase: Phase,
     /// A search from the arm's own posture ran (after one from `start_q`).
     searched_here: bool,
+    /// The reference met the tolerances and stays put while the arm
+    /// settles on it.
+    at_goal: bool,
     /// The error (see [`motion::measure`]) at the start of the current
     /// progress window, and that window's first tick.
     window_error: f64,
@@ -187,8 +211,12 @@ pub struct ControlCore {
     cfg: CoreConfig,
     rest: JointVector,
     max_step: JointVector,
+    /// The IK's reference posture; the arm follows it through `smoother`.
     q: JointVector,
+    /// The reference one tick ago (its velocity feeds the smoother).
     q_prev: JointVector,
+    /// The commanded joint state, within every joint limit.
+    smoother: JointSmoother,
     state: ControllerState,
     pending: Option<Pending>,
     active: Option<Active>,
@@ -209,11 +237,15 @@ impl ControlCore {
         let mut q = start;
         model.clamp(&mut q);
         let period_s = cfg.period_ns as f64 * 1e-9;
-        let mut max_step = JointVector::zeros();
-        for i in 0..model.dof() {
-            max_step[i] =
-                model.velocity_limits()[i].min(cfg.joint_velocity) * cfg.velocity_scale * period_s;
-        }
+        let limits = MotionLimits::of(
+            &model,
+            cfg.joint_velocity,
+            cfg.joint_acceleration,
+            cfg.joint_jerk,
+            cfg.velocity_scale,
+        );
+        let max_step = limits.velocity * period_s;
+        let smoother = JointSmoother::new(&model, limits, period_s, &q);
         let rest = model.ready();
         let mut core = ControlCore {
             model,
@@ -222,6 +254,7 @@ impl ControlCore {
             max_step,
             q,
             q_prev: q,
+            smoother,
             state: ControllerState::Holding,
             pending: None,
             active: None,
@@ -250,8 +283,20 @@ impl ControlCore {
         self.state
     }
 
+    /// The commanded joint positions (what the arm is told).
     pub fn q(&self) -> &JointVector {
+        self.smoother.q()
+    }
+
+    /// The IK's reference posture, which the command follows within the
+    /// joint limits.
+    pub fn reference(&self) -> &JointVector {
         &self.q
+    }
+
+    /// The commanded joint state and the limits it keeps.
+    pub fn smoother(&self) -> &JointSmoother {
+        &self.smoother
     }
 
     pub fn counters(&self) -> Counters {
@@ -305,8 +350,10 @@ impl ControlCore {
         }
     }
 
-    /// Runs one tick. A stopping tick still moves (its command is the
-    /// motion of this period) but says `stopped`, with zero velocity.
+    /// Runs one tick: the reference moves (toward the target), then the
+    /// commanded state one period toward it within every joint limit. A
+    /// stopping tick still moves (its command is the motion of this period)
+    /// and says `stopped`.
     pub fn tick(&mut self, t: &Tick) -> TickOutput {
         let before = self.state;
         self.q_prev = self.q;
@@ -316,9 +363,15 @@ impl ControlCore {
         if self.state == ControllerState::Tracking {
             self.advance(t);
         }
+        let period_s = self.cfg.period_ns as f64 * 1e-9;
+        let velocity = (self.q - self.q_prev) / period_s;
+        if self.cfg.jerk_limited {
+            self.smoother.step(&self.q, &velocity);
+        } else {
+            self.smoother.pass_through(&self.q, &velocity);
+        }
         if t.stop {
             self.state = ControllerState::Stopped;
-            self.q_prev = self.q;
         }
         self.fill_command(t);
         TickOutput {
@@ -351,7 +404,12 @@ impl ControlCore {
             goal_position,
             current_rotation,
             to_rotation,
-            speed,
+            PathBounds {
+                speed,
+                acceleration: CARTESIAN_ACCELERATION_PER_SPEED * speed,
+                jerk: CARTESIAN_JERK_PER_SPEED * speed,
+                smooth: self.cfg.jerk_limited,
+            },
             self.cfg
                 .rotation_scale
                 .unwrap_or_else(|| self.model.length_scale()),
@@ -367,6 +425,7 @@ impl ControlCore {
             start_q: self.q,
             phase: Phase::Path,
             searched_here: false,
+            at_goal: false,
             window_error: f64::INFINITY,
             window_tick: 0,
             best_error: f64::INFINITY,
@@ -380,6 +439,7 @@ impl ControlCore {
             return;
         };
         let s = match a.phase {
+            _ if a.at_goal => 1.0,
             Phase::Path => {
                 let s = a.path.progress(t.deadline_ns);
                 self.follow_path(&a, s);
@@ -418,7 +478,11 @@ impl ControlCore {
     /// from either posture found anything nearer.
     fn search_here_or_give_up(&mut self, a: &mut Active) {
         if a.searched_here {
-            self.state = ControllerState::Unreachable;
+            // Declared once the arm is at rest there (until then the next
+            // tick asks again).
+            if self.smoother.settled_at(&self.q) {
+                self.state = ControllerState::Unreachable;
+            }
         } else {
             a.searched_here = true;
             let here = self.q;
@@ -468,6 +532,14 @@ impl ControlCore {
     fn settle(&mut self, a: &mut Active, t: &Tick) {
         evaluate_into(&self.model, &a.goal, &self.q, &mut self.ev);
         if self.cfg.tolerance.met(&self.ev) {
+            // The reference is there and stays; the arm settles on it, and
+            // the tick after it has (the reference still), this tick's
+            // output step lands the arm on the reference exactly.
+            let held = a.at_goal;
+            a.at_goal = true;
+            if !held || !self.smoother.settled_at(&self.q) {
+                return;
+            }
             self.state = if a.beyond_reach {
                 ControllerState::Unreachable
             } else {
@@ -521,19 +593,15 @@ impl ControlCore {
 
     fn fill_command(&mut self, t: &Tick) {
         let n = self.model.dof();
-        let period_s = self.cfg.period_ns as f64 * 1e-9;
         let c = &mut self.command;
         c.state = self.state as u32;
         c.tick = t.tick;
         c.deadline_ns = t.deadline_ns;
         c.joint_count = n as u32;
+        let (q, qd) = (self.smoother.q(), self.smoother.qd());
         for i in 0..MAX_JOINTS {
-            c.q[i] = if i < n { self.q[i] } else { 0.0 };
-            c.qdot[i] = if i < n {
-                (self.q[i] - self.q_prev[i]) / period_s
-            } else {
-                0.0
-            };
+            c.q[i] = if i < n { q[i] } else { 0.0 };
+            c.qdot[i] = if i < n { qd[i] } else { 0.0 };
         }
         let target = match &self.active {
             Some(a) => {
@@ -541,9 +609,9 @@ impl ControlCore {
                 c.target_send_ns = a.send_ns;
                 a.target
             }
-            None => Goal::Position(self.model.tip_position(&self.q)),
+            None => Goal::Position(self.model.tip_position(self.smoother.q())),
         };
-        evaluate_into(&self.model, &target, &self.q, &mut self.ev);
+        evaluate_into(&self.model, &target, self.smoother.q(), &mut self.ev);
         // Length units and radians apart: one norm of both mixes units.
         (c.position_error, c.orientation_error) = if self.active.is_some() {
             (

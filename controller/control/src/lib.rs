@@ -28,11 +28,13 @@ mod core;
 mod motion;
 mod path;
 mod schedule;
+mod smoother;
 mod stats;
 
 pub use self::core::{
     validate_wire_target, ControlCore, CoreConfig, Counters, ShellFigures, Tick, TickOutput,
 };
-pub use path::Path;
+pub use path::{quintic, Path, PathBounds};
 pub use schedule::{Schedule, WakeUp};
+pub use smoother::{JointSmoother, MotionLimits};
 pub use stats::{LatencyStats, Recorder};

@@ -80,33 +80,63 @@ fn a_reachable_target_converges_and_then_the_arm_holds_still() {
 }
 
 #[test]
-fn the_tip_follows_the_straight_path_at_the_configured_speed() {
+fn the_tip_follows_the_straight_path_within_the_configured_speed() {
     let arm = Model::seed_arm();
     let ready = arm.ready();
     let from = arm.tip_position(&ready);
     let to = Vector3::new(10.0, -30.0, 25.0);
+    let speed = 20.0;
     let cfg = CoreConfig {
-        cartesian_speed: 20.0,
+        jerk_limited: true,
+        cartesian_speed: speed,
         ..CoreConfig::default()
     };
     let mut core = ControlCore::new(arm, cfg, ready);
     core.offer(&Target::position(1, 0, to.into()), 0, 0)
         .unwrap();
     let length = (to - from).norm();
-    let duration_ticks = (length / 20.0 * 1000.0) as u64;
     let dir = (to - from) / length;
-    for k in 0..duration_ticks {
+    // The path is time-scaled (a quintic in time, starting and ending at
+    // rest) so its peak speed is `speed`: it takes 1.875 L / speed.
+    let duration_ticks = (1.875 * length / speed * 1000.0) as u64;
+    let (mut last, mut worst_off, mut top_speed, mut back) = (0.0, 0.0f64, 0.0f64, 0.0f64);
+    let mut k = 0;
+    while state(&core) != ControllerState::Converged {
         core.tick(&Tick::at(k, k * PERIOD));
         let tip = Vector3::from(core.command().tip);
         let along = (tip - from).dot(&dir);
-        let off_line = ((tip - from) - dir * along).norm();
-        let expected = 20.0 * k as f64 / 1000.0;
-        assert!(off_line < 0.05, "tick {k}: {off_line} off the line");
-        assert!(
-            (along - expected).abs() < 0.1,
-            "tick {k}: {along} along, expected {expected}"
-        );
+        let off = ((tip - from) - dir * along).norm();
+        worst_off = worst_off.max(off);
+        top_speed = top_speed.max((along - last) * 1000.0);
+        // The output re-plans toward the moving reference every tick and
+        // may dither by a fraction of a millimetre-equivalent, no more.
+        back = back.max(last - along);
+        if k == duration_ticks / 2 {
+            // Half way in time is half way along, less the output's lag.
+            assert!(
+                (along - length / 2.0).abs() < 0.05 * length,
+                "tick {k}: {along} of {length}"
+            );
+        }
+        last = along;
+        k += 1;
+        assert!(k < 20 * duration_ticks, "not converged after {k} ticks");
     }
+    // The reference is on the line (the IK at each waypoint); the command
+    // follows it, each joint on its own jerk-limited profile, which takes
+    // the tip up to 0.17 units (of a 56-unit reach) off the line (measured;
+    // a synchronised profile would keep it closer at 2.5x the cost), and
+    // lets it dither back by < 1e-3.
+    assert!(worst_off < 0.25, "{worst_off} off the line");
+    assert!(back < 1e-3, "the tip went back by {back}");
+    // The path's peak is `speed`; the command, catching up its lag, may
+    // pass it by a little (measured 1.2%).
+    assert!(top_speed <= speed * 1.05, "peak tip speed {top_speed}");
+    assert!(
+        k >= duration_ticks,
+        "took {k} ticks, the path {duration_ticks}"
+    );
+    eprintln!("straight path: {k} ticks for a {duration_ticks}-tick path, {worst_off:.2e} off the line, back {back:.1e}, peak {top_speed:.2}");
 }
 
 #[test]

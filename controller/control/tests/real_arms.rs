@@ -28,6 +28,7 @@ fn random_poses(model: Model, n: usize, seed: u64) -> ControlCore {
     let cfg = CoreConfig {
         // Faster than the arm may go (a dry run), so the test is quick; the
         // limits checked below are the scaled ones.
+        jerk_limited: true,
         velocity_scale: 10.0,
         cartesian_speed: std::env::var("CS")
             .map(|s| s.parse().unwrap())
@@ -64,12 +65,12 @@ fn random_poses(model: Model, n: usize, seed: u64) -> ControlCore {
         loop {
             core.tick(&Tick::at(k, k * PERIOD));
             k += 1;
-            let c = core.command();
+            let c = *core.command();
             for i in 0..dof {
                 assert!(
                     c.q[i] >= lo[i] && c.q[i] <= hi[i],
-                    "{}: joint {i} out of limits",
-                    model.name
+                    "{}: joint {i} out of limits: q {} in [{}, {}], qd {}, qdd {}, reference {}, smoother errors {}, tick {}",
+                    model.name, c.q[i], lo[i], hi[i], c.qdot[i], core.smoother().qdd()[i], core.reference()[i], core.smoother().errors(), k - first
                 );
                 assert!(
                     c.qdot[i].abs() <= vmax[i] * (1.0 + 1e-9),
@@ -93,8 +94,8 @@ fn random_poses(model: Model, n: usize, seed: u64) -> ControlCore {
             }
             assert!(
                 k - first < 60_000,
-                "{}: target {n_target} still tracking after 60 s",
-                model.name
+                "{}: target {n_target} still tracking after 60 s: errors {} {}, q {:?} ref {:?} qd {:?} smoother errors {} counters {:?}",
+                model.name, c.position_error, c.orientation_error, &c.q[..dof], &core.reference().as_slice()[..dof], &c.qdot[..dof], core.smoother().errors(), core.counters()
             );
         }
     }
@@ -134,6 +135,7 @@ fn unreachable_means_the_offline_solver_from_the_same_start_finds_nothing_better
     );
     let target = Target::pose(1, 0, position, [0.0, 1.0, 0.0, 0.0]);
     let cfg = CoreConfig {
+        jerk_limited: true,
         velocity_scale: 10.0,
         ..CoreConfig::default()
     };

@@ -29,7 +29,7 @@ impl RunConfig {
              \x20 method              {} ({} iterations per tick{})\n\
              \x20 tolerance           {:e} length units, {:e} rad\n\
              \x20 cartesian speed     {} units/s\n\
-             \x20 joint velocity      {} deg/s where the model gives none; {} x the limits\n\
+             \x20 joint velocity      {} deg/s, {} deg/s^2, {} deg/s^3 where the model gives none, x {}; acceleration and jerk limited: {}\n\
              \x20 start posture       {}\n\
              \x20 stale after         {} s\n\
              \x20 status              {} Hz and on every state change\n\
@@ -82,7 +82,10 @@ impl RunConfig {
             self.orientation_tolerance,
             self.cartesian_speed,
             self.joint_velocity_deg_s,
+            self.joint_acceleration_deg_s2,
+            self.joint_jerk_deg_s3,
             self.velocity_scale,
+            if self.jerk_limited { "yes" } else { "no (velocity only)" },
             start,
             self.stale_after_s,
             self.status_hz,

@@ -76,6 +76,19 @@ pub struct Overrides {
     /// Joint velocity limit (deg/s) where the model gives none.
     #[cfg_attr(feature = "cli", arg(long, visible_alias = "joint-velocity"))]
     pub joint_velocity_deg_s: Option<f64>,
+    /// Joint acceleration limit (deg/s^2) where the model gives none.
+    #[cfg_attr(feature = "cli", arg(long))]
+    pub joint_acceleration_deg_s2: Option<f64>,
+    /// Joint jerk limit (deg/s^3) where the model gives none.
+    #[cfg_attr(feature = "cli", arg(long))]
+    pub joint_jerk_deg_s3: Option<f64>,
+    /// Keep every command within each joint's acceleration and jerk limits
+    /// too (in a file: jerk_limited = true) [default: false].
+    #[cfg_attr(
+        feature = "cli",
+        arg(long, num_args = 0..=1, default_missing_value = "true")
+    )]
+    pub jerk_limited: Option<bool>,
     /// Fraction of the joint velocity limits the controller commands; above
     /// 1 (at most 100) only while no robot is attached: a dry run of the
     /// model goes faster than the arm may.
@@ -381,6 +394,7 @@ pub(super) mod tests {
                 "method" => Some("seed"),
                 "start" => Some("ready"),
                 "duration_s" => Some("5"),
+                "jerk_limited" => Some("true"),
                 _ => Some("2"),
             };
             args.push(format!("--{long}"));
@@ -390,7 +404,7 @@ pub(super) mod tests {
         let overrides = parse(&args).unwrap().overrides;
         assert_eq!(
             table(&overrides).len(),
-            21,
+            24,
             "every field set: {overrides:?}"
         );
         let mut layers = Layers::default();

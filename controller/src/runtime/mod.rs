@@ -193,9 +193,12 @@ fn set_up(
             position: cfg.position_tolerance,
             orientation: cfg.orientation_tolerance,
         },
+        jerk_limited: cfg.jerk_limited,
         velocity_scale: cfg.velocity_scale,
         cartesian_speed: cfg.cartesian_speed,
         joint_velocity: cfg.joint_velocity_deg_s.to_radians(),
+        joint_acceleration: cfg.joint_acceleration_deg_s2.to_radians(),
+        joint_jerk: cfg.joint_jerk_deg_s3.to_radians(),
         stale_after_ns: (cfg.stale_after_s * 1e9) as u64,
         ..CoreConfig::default()
     };

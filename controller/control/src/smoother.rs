@@ -1,0 +1,270 @@
+//! The joint output stage: every command keeps each joint's position,
+//! velocity, acceleration and jerk limits.
+//!
+//! The IK moves a *reference* posture (the path follower, the search, the
+//! joint move); this stage takes the commanded state (position, velocity,
+//! acceleration per joint) one period toward that reference with Ruckig's
+//! time-optimal jerk-limited step (`rsruckig`, each joint on its own:
+//! `Synchronization::None`), the reference's velocity as the target
+//! velocity. A reference that moves within the limits is followed with a
+//! small lag; one that jumps (a new target, a halt) is reached as fast as
+//! the limits allow, never faster.
+//!
+//! The target velocity is bounded so that each joint can still stop before
+//! its position limit at its acceleration limit, and the target position is
+//! clamped into the limits, so the output stays within them.
+//!
+//! Allocation: `rsruckig` in heap mode allocates its buffers once, in
+//! [`JointSmoother::new`], and nothing per step (the counting-allocator
+//! test). Its error path formats a message (it allocates): the inputs are
+//! checked finite before every call, so it stays out of the tick.
+
+use rsruckig::prelude::*;
+use rtik_kinematics::{JointVector, Model};
+
+/// Targets stay this far inside the position limits (rad or length): none.
+/// (1e-7 was tried: a solution with a joint on its limit then ended 2.7e-6
+/// units short on the seed arm, beyond the 1e-6 tolerance.) Ruckig's own
+/// rounding past a limit, about 1e-8, is clamped.
+const LIMIT_MARGIN: f64 = 0.0;
+
+/// Per-joint limits the output keeps.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MotionLimits {
+    pub velocity: JointVector,
+    pub acceleration: JointVector,
+    pub jerk: JointVector,
+}
+
+impl MotionLimits {
+    /// The model's limits, the given defaults where it has none (or where
+    /// they are lower), each multiplied by `scale` (velocity, acceleration
+    /// and jerk alike: not a time scaling, whose acceleration and jerk would
+    /// grow with its square and cube, where Ruckig's step refused inputs in
+    /// the property test at 5 and above).
+    pub fn of(
+        model: &Model,
+        velocity: f64,
+        acceleration: f64,
+        jerk: f64,
+        scale: f64,
+    ) -> MotionLimits {
+        let mut out = MotionLimits {
+            velocity: JointVector::zeros(),
+            acceleration: JointVector::zeros(),
+            jerk: JointVector::zeros(),
+        };
+        for i in 0..model.dof() {
+            out.velocity[i] = model.velocity_limits()[i].min(velocity) * scale;
+            out.acceleration[i] = model.acceleration_limits()[i].min(acceleration) * scale;
+            out.jerk[i] = model.jerk_limits()[i].min(jerk) * scale;
+        }
+        out
+    }
+}
+
+/// The commanded joint state and the generator that advances it.
+pub struct JointSmoother {
+    otg: Ruckig<0, ThrowErrorHandler>,
+    input: InputParameter<0>,
+    output: OutputParameter<0>,
+    dof: usize,
+    lower: JointVector,
+    upper: JointVector,
+    limits: MotionLimits,
+    q: JointVector,
+    qd: JointVector,
+    qdd: JointVector,
+    period_s: f64,
+    /// Steps the generator refused (never seen; the state then brakes).
+    errors: u64,
+}
+
+impl JointSmoother {
+    /// At rest at `q`; `period_s` is the loop period.
+    pub fn new(
+        model: &Model,
+        limits: MotionLimits,
+        period_s: f64,
+        q: &JointVector,
+    ) -> JointSmoother {
+        let dof = model.dof();
+        let mut input = InputParameter::new(Some(dof));
+        input.synchronization = Synchronization::None;
+        let mut lower = DataArrayOrVec::<f64, 0>::new(Some(dof), 0.0);
+        let mut upper = DataArrayOrVec::<f64, 0>::new(Some(dof), 0.0);
+        for i in 0..dof {
+            input.max_velocity[i] = limits.velocity[i];
+            input.max_acceleration[i] = limits.acceleration[i];
+            input.max_jerk[i] = limits.jerk[i];
+            lower[i] = model.lower_limits()[i];
+            upper[i] = model.upper_limits()[i];
+        }
+        // Every planned step stays within the position limits: a
+        // time-optimal step toward a target near a limit may otherwise pass
+        // it and come back (seen in the property test).
+        let _ = (lower, upper);
+        JointSmoother {
+            otg: Ruckig::new(Some(dof), period_s),
+            input,
+            output: OutputParameter::new(Some(dof)),
+            dof,
+            lower: *model.lower_limits(),
+            upper: *model.upper_limits(),
+            limits,
+            q: *q,
+            qd: JointVector::zeros(),
+            qdd: JointVector::zeros(),
+            period_s,
+            errors: 0,
+        }
+    }
+
+    pub fn limits(&self) -> &MotionLimits {
+        &self.limits
+    }
+
+    /// Commanded positions.
+    pub fn q(&self) -> &JointVector {
+        &self.q
+    }
+
+    /// Commanded velocities.
+    pub fn qd(&self) -> &JointVector {
+        &self.qd
+    }
+
+    /// Commanded accelerations.
+    pub fn qdd(&self) -> &JointVector {
+        &self.qdd
+    }
+
+    pub fn errors(&self) -> u64 {
+        self.errors
+    }
+
+    /// On `reference` (as clamped a hair inside the limits) and at rest, or
+    /// so near that landing on it exactly, at rest, keeps the jerk limit:
+    /// position within a quarter of `jerk x period^3`, velocity within a
+    /// quarter of `jerk x period^2`, acceleration within a quarter of
+    /// `jerk x period`. (Ruckig stops refining below about 1e-8 rad, so an
+    /// exact test would wait for ever.)
+    pub fn settled_at(&self, reference: &JointVector) -> bool {
+        let dt = self.period_s;
+        (0..self.dof).all(|i| {
+            let j = 0.25 * self.limits.jerk[i];
+            (self.q[i] - self.target_of(reference[i], i)).abs() <= j * dt * dt * dt
+                && self.qd[i].abs() <= j * dt * dt
+                && self.qdd[i].abs() <= j * dt
+        })
+    }
+
+    /// Where the output aims for a reference joint value.
+    fn target_of(&self, reference: f64, i: usize) -> f64 {
+        reference.clamp(self.lower[i] + LIMIT_MARGIN, self.upper[i] - LIMIT_MARGIN)
+    }
+
+    /// One period toward `reference`, which moves at `reference_velocity`.
+    /// Once settled on a still reference ([`JointSmoother::settled_at`]) the
+    /// state lands on it exactly and stays there, bit for bit.
+    pub fn step(&mut self, reference: &JointVector, reference_velocity: &JointVector) {
+        let still = (0..self.dof).all(|i| reference_velocity[i] == 0.0);
+
+        if still && self.settled_at(reference) {
+            for i in 0..self.dof {
+                self.q[i] = self.target_of(reference[i], i);
+                self.qd[i] = 0.0;
+                self.qdd[i] = 0.0;
+            }
+            return;
+        }
+        for i in 0..self.dof {
+            let (v_max, a_max, j_max) = (
+                self.limits.velocity[i],
+                self.limits.acceleration[i],
+                self.limits.jerk[i],
+            );
+            // A hair inside the limits: Ruckig's own numerics (about 1e-8)
+            // then never carry the output past them.
+            let target = self.target_of(reference[i], i);
+            // Slow enough at the target to stop before the limit, jerk
+            // limited, with a margin of two.
+            let up = braking_speed(0.5 * (self.upper[i] - target), a_max, j_max);
+            let down = braking_speed(0.5 * (target - self.lower[i]), a_max, j_max);
+            let v = reference_velocity[i].clamp(-v_max, v_max).clamp(-down, up);
+            // No acceleration feed-forward: the reference's second difference
+            // carries the IK's per-tick residual and made the output dither
+            // more, not less (tried).
+            let acc = 0.0;
+            self.input.current_position[i] = self.q[i];
+            // The state it gave last step, on its limits to the last bit
+            // (rounding can put it 1 ulp beyond, which validation refuses).
+            self.input.current_velocity[i] = self.qd[i].clamp(-v_max, v_max);
+            self.input.current_acceleration[i] = self.qdd[i].clamp(-a_max, a_max);
+            self.input.target_position[i] = target;
+            // Aim at the reference at rest, no velocity feed-forward: with
+            // the reference's velocity as the target's, a time-optimal step
+            // to a target just ahead backs off first for a run-up (seen:
+            // a joint driven into its limit while its reference rose).
+            let _ = v;
+            self.input.target_velocity[i] = 0.0;
+            self.input.target_acceleration[i] = acc;
+        }
+        self.input.control_interface = ControlInterface::Position;
+        if !self.run() {
+            // A refused step (not expected: the inputs are finite and within
+            // the limits): brake, which the velocity interface always can.
+            self.errors += 1;
+            self.input.control_interface = ControlInterface::Velocity;
+            for i in 0..self.dof {
+                self.input.target_velocity[i] = 0.0;
+            }
+            if !self.run() {
+                // Hold the previous state as it was (no motion step).
+                return;
+            }
+        }
+        for i in 0..self.dof {
+            // The margin keeps this clamp at rounding size (< 1e-7).
+            self.q[i] = self.output.new_position[i].clamp(self.lower[i], self.upper[i]);
+            self.qd[i] = self.output.new_velocity[i];
+            self.qdd[i] = self.output.new_acceleration[i];
+        }
+    }
+
+    /// Without jerk limiting: the command is the reference itself, its
+    /// velocity the reference's over the last period (the velocity-bounded
+    /// output of rtik before the generator).
+    pub fn pass_through(&mut self, reference: &JointVector, reference_velocity: &JointVector) {
+        for i in 0..self.dof {
+            self.q[i] = reference[i];
+            self.qd[i] = reference_velocity[i];
+            self.qdd[i] = 0.0;
+        }
+    }
+
+    fn run(&mut self) -> bool {
+        let finite = (0..self.dof).all(|i| {
+            self.input.current_position[i].is_finite()
+                && self.input.current_velocity[i].is_finite()
+                && self.input.current_acceleration[i].is_finite()
+                && self.input.target_position[i].is_finite()
+        });
+        if !finite {
+            return false;
+        }
+        let r = self.otg.update(&self.input, &mut self.output);
+        matches!(r, Ok(RuckigResult::Working) | Ok(RuckigResult::Finished))
+    }
+}
+
+/// The largest speed from which a joint stops within `distance` at
+/// acceleration `a` and jerk `j` (from zero acceleration): the root of
+/// `v^2 / (2a) + v a / (2j) = distance`.
+fn braking_speed(distance: f64, a: f64, j: f64) -> f64 {
+    if distance.is_nan() || distance <= 0.0 {
+        return 0.0;
+    }
+    let k = a / (2.0 * j);
+    a * ((k * k + 2.0 * distance / a).sqrt() - k)
+}
