@@ -44,7 +44,7 @@ pub use services::*;
 
 /// Version of the byte layout of every payload below. A receiver refuses a
 /// payload whose version differs.
-pub const LAYOUT_VERSION: u32 = 4;
+pub const LAYOUT_VERSION: u32 = 5;
 
 /// Joint slots in [`JointCommand`]: the controller's model has at most this
 /// many joints; `joint_count` says how many are used.
@@ -375,6 +375,14 @@ pub struct JointCommand {
     pub sigma_min: f64,
     /// Tip position at `q`.
     pub tip: [f64; 3],
+    /// Joint accelerations of the commanded state, per second squared (0
+    /// when the controller is not `jerk_limited`: it bounds velocity only).
+    pub qddot: [f64; MAX_JOINTS],
+    /// The time along the trajectory this setpoint is for, CLOCK_MONOTONIC
+    /// ns: the first tick's deadline plus one period per command since (so
+    /// one period a command; behind the wall clock by the deadlines an
+    /// overrun skipped).
+    pub trajectory_time_ns: u64,
 }
 
 impl JointCommand {
@@ -402,6 +410,8 @@ impl Default for JointCommand {
             orientation_error: 0.0,
             sigma_min: 0.0,
             tip: [0.0; 3],
+            qddot: [0.0; MAX_JOINTS],
+            trajectory_time_ns: 0,
         }
     }
 }

@@ -80,6 +80,11 @@ pub struct ModelInfo {
     pub max_velocity: [f64; MAX_JOINTS],
     /// The "ready" start posture.
     pub ready: [f64; MAX_JOINTS],
+    /// Acceleration limits per second squared; infinity where the model
+    /// gives none.
+    pub max_acceleration: [f64; MAX_JOINTS],
+    /// Jerk limits per second cubed; infinity where the model gives none.
+    pub max_jerk: [f64; MAX_JOINTS],
 }
 
 impl Default for ModelInfo {
@@ -101,6 +106,8 @@ impl Default for ModelInfo {
             upper: [0.0; MAX_JOINTS],
             max_velocity: [0.0; MAX_JOINTS],
             ready: [0.0; MAX_JOINTS],
+            max_acceleration: [0.0; MAX_JOINTS],
+            max_jerk: [0.0; MAX_JOINTS],
         }
     }
 }
@@ -153,6 +160,8 @@ impl ModelInfo {
             &self.upper,
             &self.max_velocity,
             &self.ready,
+            &self.max_acceleration,
+            &self.max_jerk,
         ] {
             floats(v, &mut eat);
         }

@@ -116,7 +116,8 @@ fn payload_sizes_alignments_and_offsets_are_those_the_document_states() {
         layout_version: "u32", state: "u32", tick: "u64", deadline_ns: "u64", publish_ns: "u64",
         target_sequence: "u64", target_send_ns: "u64", joint_count: "u32", reserved: "u32",
         q: "[f64; 16]", qdot: "[f64; 16]", position_error: "f64", orientation_error: "f64",
-        sigma_min: "f64", tip: "[f64; 3]"),
+        sigma_min: "f64", tip: "[f64; 3]",
+        qddot: "[f64; 16]", trajectory_time_ns: "u64"),
     );
     check::<Percentiles>(
         &d,
@@ -143,7 +144,8 @@ fn payload_sizes_alignments_and_offsets_are_those_the_document_states() {
         layout_version: "u32", joint_count: "u32", name: "[u8; 32]", hash: "u64", reach: "f64",
         base: "[f64; 12]", tool: "[f64; 12]", joint_names: "[[u8; 32]; 16]", kinds: "[u32; 16]",
         origins: "[[f64; 12]; 16]", axes: "[[f64; 3]; 16]", offsets: "[f64; 16]",
-        lower: "[f64; 16]", upper: "[f64; 16]", max_velocity: "[f64; 16]", ready: "[f64; 16]"),
+        lower: "[f64; 16]", upper: "[f64; 16]", max_velocity: "[f64; 16]", ready: "[f64; 16]",
+        max_acceleration: "[f64; 16]", max_jerk: "[f64; 16]"),
     );
 }
 

@@ -227,6 +227,8 @@ pub struct ControlCore {
     /// the core, not in [`Active`], so a tick does not copy it).
     search: Option<Search>,
     command: JointCommand,
+    /// The deadline of tick 0 (the trajectory clock's origin).
+    first_deadline_ns: Option<u64>,
     status: Status,
     status_sequence: u64,
 }
@@ -263,11 +265,14 @@ impl ControlCore {
             ev: Evaluation::default(),
             search: None,
             command: JointCommand::default(),
+            first_deadline_ns: None,
             status: Status::default(),
             status_sequence: 0,
         };
         core.status.set_model(&core.model.name);
         core.fill_command(&Tick::at(0, 0));
+        // That command is a placeholder: the clock starts at the first tick.
+        core.first_deadline_ns = None;
         core
     }
 
@@ -598,11 +603,20 @@ impl ControlCore {
         c.tick = t.tick;
         c.deadline_ns = t.deadline_ns;
         c.joint_count = n as u32;
-        let (q, qd) = (self.smoother.q(), self.smoother.qd());
+        let (q, qd, qdd) = (self.smoother.q(), self.smoother.qd(), self.smoother.qdd());
         for i in 0..MAX_JOINTS {
             c.q[i] = if i < n { q[i] } else { 0.0 };
             c.qdot[i] = if i < n { qd[i] } else { 0.0 };
+            c.qddot[i] = if i < n { qdd[i] } else { 0.0 };
         }
+        // The setpoint is for one period after this tick's deadline, on the
+        // trajectory's own clock: one period per command.
+        let first = *self.first_deadline_ns.get_or_insert(
+            t.deadline_ns
+                .saturating_sub(t.tick.saturating_mul(self.cfg.period_ns)),
+        );
+        c.trajectory_time_ns =
+            first.saturating_add(t.tick.saturating_add(1).saturating_mul(self.cfg.period_ns));
         let target = match &self.active {
             Some(a) => {
                 c.target_sequence = a.sequence;

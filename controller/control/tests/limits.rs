@@ -150,3 +150,48 @@ proptest! {
         prop_assert!(worst[2] <= 1.0 + 1e-3, "jerk at {:.6} of its limit", worst[2]);
     }
 }
+
+#[test]
+fn the_command_carries_accelerations_and_the_trajectory_time() {
+    let model = Model::seed_arm();
+    let cfg = CoreConfig {
+        jerk_limited: true,
+        ..CoreConfig::default()
+    };
+    let mut core = ControlCore::new(model.clone(), cfg, model.ready());
+    core.offer(&Target::position(1, 0, [20.0, 20.0, 20.0]), 0, 0)
+        .unwrap();
+    let start = 5_000_000_000;
+    let (mut moved, mut last_qdot) = (false, [0.0; 16]);
+    for k in 0..2000u64 {
+        // An overrun skipped 3 deadlines after tick 1000: the trajectory
+        // clock does not jump.
+        let deadline = start + k * PERIOD + if k > 1000 { 3 * PERIOD } else { 0 };
+        core.tick(&Tick::at(k, deadline));
+        let c = core.command();
+        assert_eq!(c.trajectory_time_ns, start + (k + 1) * PERIOD);
+        let lim = core.smoother().limits();
+        for i in 0..8 {
+            assert!(c.qddot[i].abs() <= lim.acceleration[i] * (1.0 + 1e-12));
+            // The reported acceleration is the velocity's rate of change.
+            let fd = (c.qdot[i] - last_qdot[i]) / DT;
+            assert!(
+                (fd - c.qddot[i]).abs() <= lim.jerk[i] * DT * 1.01,
+                "joint {i}: {fd} against {}",
+                c.qddot[i]
+            );
+            moved |= c.qddot[i] != 0.0;
+        }
+        last_qdot = c.qdot;
+    }
+    assert!(moved, "the arm accelerated");
+    // Without jerk limiting the command has no acceleration to report.
+    let mut plain = ControlCore::new(model.clone(), CoreConfig::default(), model.ready());
+    plain
+        .offer(&Target::position(1, 0, [20.0, 20.0, 20.0]), 0, 0)
+        .unwrap();
+    plain.tick(&Tick::at(0, 0));
+    plain.tick(&Tick::at(1, PERIOD));
+    assert!(plain.command().qdot.iter().any(|&v| v != 0.0));
+    assert!(plain.command().qddot.iter().all(|&a| a == 0.0));
+}

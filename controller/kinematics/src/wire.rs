@@ -68,6 +68,8 @@ impl Model {
             w.lower[i] = j.lower;
             w.upper[i] = j.upper;
             w.max_velocity[i] = j.max_velocity;
+            w.max_acceleration[i] = j.max_acceleration;
+            w.max_jerk[i] = j.max_jerk;
             w.ready[i] = self.ready()[i];
         }
         w.hash = w.compute_hash();
@@ -118,10 +120,39 @@ impl Model {
                 lower: w.lower[i],
                 upper: w.upper[i],
                 max_velocity: v.is_finite().then_some(v),
-                max_acceleration: None,
-                max_jerk: None,
+                max_acceleration: w.max_acceleration[i]
+                    .is_finite()
+                    .then_some(w.max_acceleration[i]),
+                max_jerk: w.max_jerk[i].is_finite().then_some(w.max_jerk[i]),
             });
         }
         b.build()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_model_round_trips_through_its_announcement_with_its_rate_limits() {
+        let text = include_str!("../../../models/seed-arm.toml").replacen(
+            "limits = ",
+            "max_acceleration = 600\nmax_jerk = 30000\nlimits = ",
+            1,
+        );
+        let model = Model::from_toml_str(&text, std::path::Path::new("seed-arm.toml")).unwrap();
+        let back = Model::from_wire(&model.to_wire()).unwrap();
+        assert_eq!(back.to_wire().hash, model.to_wire().hash);
+        assert_eq!(back.acceleration_limits(), model.acceleration_limits());
+        assert_eq!(back.jerk_limits(), model.jerk_limits());
+        assert!(
+            model.acceleration_limits()[0].is_finite()
+                && model.acceleration_limits()[1].is_infinite()
+        );
+        // A changed limit changes the hash: a receiver refuses a tampered one.
+        let mut w = model.to_wire();
+        w.max_jerk[0] *= 2.0;
+        assert!(Model::from_wire(&w).is_err());
     }
 }
