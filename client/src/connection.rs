@@ -81,6 +81,8 @@ pub struct Connection {
     pub heartbeat: Duration,
     /// The controller's model, rebuilt from its announcement.
     model: rtik_kinematics::Model,
+    /// The limits every command keeps, from the same announcement.
+    limits: crate::limits::CommandLimits,
     ports: ClientPorts,
     _node: Node<ipc::Service>,
     last_command_ns: u64,
@@ -105,10 +107,12 @@ impl Connection {
             instance: instance.to_string(),
             error: e.to_string(),
         })?;
+        let limits = crate::limits::CommandLimits::of(&info);
         let mut c = Connection {
             instance: instance.to_string(),
             heartbeat,
             model,
+            limits,
             ports,
             _node: node,
             last_command_ns: monotonic_ns(),
@@ -136,6 +140,11 @@ impl Connection {
     /// The controller's model (its FK, limits and reach).
     pub fn model(&self) -> &rtik_kinematics::Model {
         &self.model
+    }
+
+    /// The limits every command of the controller keeps.
+    pub fn limits(&self) -> &crate::limits::CommandLimits {
+        &self.limits
     }
 
     /// A fresh target sequence number.

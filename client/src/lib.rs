@@ -11,6 +11,7 @@
 //! - [`plot`]: the SVG plots.
 
 pub mod connection;
+pub mod limits;
 pub mod measure;
 pub mod plot;
 pub mod procfs;

@@ -85,6 +85,18 @@ pub struct ModelInfo {
     pub max_acceleration: [f64; MAX_JOINTS],
     /// Jerk limits per second cubed; infinity where the model gives none.
     pub max_jerk: [f64; MAX_JOINTS],
+    /// The limits every command keeps (the model's, the controller's
+    /// defaults where it has none, times its `velocity_scale`): velocity...
+    pub command_max_velocity: [f64; MAX_JOINTS],
+    /// ...acceleration (kept only when `jerk_limited` is 1)...
+    pub command_max_acceleration: [f64; MAX_JOINTS],
+    /// ...and jerk (likewise).
+    pub command_max_jerk: [f64; MAX_JOINTS],
+    /// 1: every command keeps the acceleration and jerk limits too; 0: the
+    /// velocity limits only.
+    pub jerk_limited: u32,
+    /// Zero.
+    pub reserved: u32,
 }
 
 impl Default for ModelInfo {
@@ -108,6 +120,11 @@ impl Default for ModelInfo {
             ready: [0.0; MAX_JOINTS],
             max_acceleration: [0.0; MAX_JOINTS],
             max_jerk: [0.0; MAX_JOINTS],
+            command_max_velocity: [0.0; MAX_JOINTS],
+            command_max_acceleration: [0.0; MAX_JOINTS],
+            command_max_jerk: [0.0; MAX_JOINTS],
+            jerk_limited: 0,
+            reserved: 0,
         }
     }
 }
@@ -121,6 +138,30 @@ impl ModelInfo {
     /// Joint `i`'s name as text.
     pub fn joint_name(&self, i: usize) -> &str {
         self.joint_names.get(i).map(|n| text(n)).unwrap_or("")
+    }
+
+    /// Sets the limits every command keeps (one value per joint) and
+    /// recomputes the hash.
+    pub fn set_command_limits(
+        &mut self,
+        velocity: &[f64],
+        acceleration: &[f64],
+        jerk: &[f64],
+        jerk_limited: bool,
+    ) {
+        for (i, ((v, a), j)) in velocity
+            .iter()
+            .zip(acceleration)
+            .zip(jerk)
+            .enumerate()
+            .take(MAX_JOINTS)
+        {
+            self.command_max_velocity[i] = *v;
+            self.command_max_acceleration[i] = *a;
+            self.command_max_jerk[i] = *j;
+        }
+        self.jerk_limited = u32::from(jerk_limited);
+        self.hash = self.compute_hash();
     }
 
     /// The hash of the fields after `hash` (see [`ModelInfo::hash`]).
@@ -162,9 +203,14 @@ impl ModelInfo {
             &self.ready,
             &self.max_acceleration,
             &self.max_jerk,
+            &self.command_max_velocity,
+            &self.command_max_acceleration,
+            &self.command_max_jerk,
         ] {
             floats(v, &mut eat);
         }
+        eat(&self.jerk_limited.to_le_bytes());
+        eat(&self.reserved.to_le_bytes());
         h
     }
 }

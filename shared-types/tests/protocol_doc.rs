@@ -145,7 +145,9 @@ fn payload_sizes_alignments_and_offsets_are_those_the_document_states() {
         base: "[f64; 12]", tool: "[f64; 12]", joint_names: "[[u8; 32]; 16]", kinds: "[u32; 16]",
         origins: "[[f64; 12]; 16]", axes: "[[f64; 3]; 16]", offsets: "[f64; 16]",
         lower: "[f64; 16]", upper: "[f64; 16]", max_velocity: "[f64; 16]", ready: "[f64; 16]",
-        max_acceleration: "[f64; 16]", max_jerk: "[f64; 16]"),
+        max_acceleration: "[f64; 16]", max_jerk: "[f64; 16]", command_max_velocity: "[f64; 16]",
+        command_max_acceleration: "[f64; 16]", command_max_jerk: "[f64; 16]", jerk_limited: "u32",
+        reserved: "u32"),
     );
 }
 

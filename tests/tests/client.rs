@@ -544,3 +544,59 @@ fn two_hundred_random_reachable_poses_converge_through_the_controller_on_every_s
         println!("{label}: {}", o.stdout.lines().next().unwrap_or(""));
     }
 }
+
+/// Issue 11's output stage over IPC: with `--jerk-limited` every command the
+/// client sees keeps the position, velocity, acceleration and jerk limits the
+/// controller announced (finite differences of consecutive commands), while
+/// random poses still converge.
+#[test]
+fn a_jerk_limited_controller_keeps_every_announced_limit_on_every_command() {
+    let _turn = rtik_tests::serial();
+    let panda = concat!(env!("CARGO_MANIFEST_DIR"), "/../models/panda.urdf");
+    let name = instance("jerk-limited");
+    let _c = Controller::start(
+        &name,
+        &[
+            "--cpu",
+            "1",
+            "--model",
+            panda,
+            "--tip-link",
+            "panda_link8",
+            "--jerk-limited",
+            "--velocity-scale",
+            "10",
+            "--cartesian-speed",
+            "1000",
+            "--duration",
+            "300",
+        ],
+    );
+    let dir = out_dir("jerk-limited");
+    let o = client(&[
+        "random",
+        "--instance",
+        &name,
+        "--task",
+        "pose",
+        "--n",
+        "30",
+        "--seed",
+        "3",
+        "--min-success",
+        "1",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    let s = summary(&dir);
+    let checks = &s["values"]["limit_checks"];
+    assert_eq!(checks["acceleration_and_jerk_checked"], true, "{s}");
+    assert!(checks["commands"].as_u64().unwrap() > 1000, "{s}");
+    assert_eq!(s["values"]["limit_violations"], 0, "{}", o.stdout);
+    assert_eq!(s["values"]["success_rate"], 1.0, "{}", o.stdout);
+    assert_passed_or_stalled(&o, &s);
+    println!(
+        "{}",
+        o.stdout.lines().take(8).collect::<Vec<_>>().join("\n")
+    );
+}

@@ -9,6 +9,7 @@ use serde_json::json;
 
 use super::Common;
 use crate::connection::{ClientError, Connection};
+use crate::limits::LimitCheck;
 use crate::measure::{latency_histogram, ms, record};
 use crate::report::Report;
 use crate::stall::{report_figure, report_machine, split_spans, CatchUp, StallLog, Steal};
@@ -54,14 +55,9 @@ pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, Cli
     let mut rng = SplitMix64::new(seed);
     let mut settle = latency_histogram();
     let (mut converged, mut other) = (0usize, Vec::new());
-    // Every command is checked against the model's joint limits.
-    let dof = model.dof();
-    let (lo, hi) = (
-        model.lower_limits().clone_owned(),
-        model.upper_limits().clone_owned(),
-    );
-    let (lo, hi) = (&lo.as_slice()[..dof], &hi.as_slice()[..dof]);
-    let mut violations = 0u64;
+    // Every command is checked against the limits the controller announced.
+    let period_s = super::period_ns(conn) as f64 * 1e-9;
+    let mut check = LimitCheck::new(conn.limits().clone(), period_s);
     for _ in 0..n {
         let tip = model.tip(&model.random_configuration(&mut rng));
         let p = tip.p;
@@ -76,13 +72,7 @@ pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, Cli
         conn.send(target)?;
         let done = conn.wait_command(|c| {
             stalls.command(c.command.deadline_ns, c.command.publish_ns);
-            let q = &c.command.q[..(c.command.joint_count as usize).min(dof)];
-            if q.iter()
-                .zip(lo.iter().zip(hi.iter()))
-                .any(|(x, (l, h))| !(x >= l && x <= h))
-            {
-                violations += 1;
-            }
+            check.push(&c.command);
             c.command.target_sequence == seq
                 && matches!(
                     c.state,
@@ -119,10 +109,15 @@ pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, Cli
     let f = split_spans(&settles, stalls.stalls(), CatchUp::default());
     report_figure(&mut r, "settle", "ms", &f, None);
     report_machine(&mut r, &stalls, &steal);
-    r.line(format!("  joint-limit violations {violations}"));
+    let violations = check.violations();
+    r.line(format!(
+        "  {} commands checked: {} outside the position limits, {} above the velocity limits, {} above the acceleration limits, {} above the jerk limits{}",
+        check.commands, check.position, check.velocity, check.acceleration, check.jerk,
+        if conn.limits().jerk_limited { "" } else { " (the controller limits velocity only: acceleration and jerk not checked)" }
+    ));
     if violations > 0 {
         r.fail(format!(
-            "{violations} command(s) outside the model's joint limits"
+            "{violations} command(s) beyond the announced joint limits"
         ));
     }
     if rate < min_success {
@@ -136,6 +131,12 @@ pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, Cli
     r.value("seed", json!(seed));
     r.value("task", json!(args.task));
     r.value("limit_violations", json!(violations));
+    r.value(
+        "limit_checks",
+        json!({"commands": check.commands, "position": check.position, "velocity": check.velocity,
+               "acceleration": check.acceleration, "jerk": check.jerk,
+               "acceleration_and_jerk_checked": conn.limits().jerk_limited}),
+    );
     r.value("success_rate", json!(rate));
     r.value("not_converged", json!(other));
     r.histogram_plotted(

@@ -175,9 +175,25 @@ fn set_up(
     let ports = ControllerPorts::open(&node, &cfg.instance)?;
     // The model, once: a client that connects later gets it from the
     // history (the loop's preprocess keeps the publisher's connections up).
+    // With the limits every command will keep, so clients can check them.
+    let limits = rtik_control::MotionLimits::of(
+        &model,
+        cfg.joint_velocity_deg_s.to_radians(),
+        cfg.joint_acceleration_deg_s2.to_radians(),
+        cfg.joint_jerk_deg_s3.to_radians(),
+        cfg.velocity_scale,
+    );
+    let n = model.dof();
+    let mut announcement = model.to_wire();
+    announcement.set_command_limits(
+        &limits.velocity.as_slice()[..n],
+        &limits.acceleration.as_slice()[..n],
+        &limits.jerk.as_slice()[..n],
+        cfg.jerk_limited,
+    );
     ports
         .model
-        .send_copy(model.to_wire())
+        .send_copy(announcement)
         .map_err(|e| StartError::Config(format!("cannot announce the model: {e:?}")))?;
     if cfg.lock_memory {
         if let Err(w) = rt::lock_memory() {
