@@ -74,7 +74,7 @@ impl LimitCheck {
         if (0..n).any(|i| !(q[i] >= l.lower[i] && q[i] <= l.upper[i])) {
             self.position += 1;
         }
-        if (0..n).any(|i| !(c.qdot[i].abs() <= l.velocity[i] * (1.0 + 1e-9))) {
+        if (0..n).any(|i| c.qdot[i].is_nan() || c.qdot[i].abs() > l.velocity[i] * (1.0 + 1e-9)) {
             self.velocity += 1;
         }
         if !l.jerk_limited {
