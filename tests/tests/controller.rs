@@ -276,7 +276,18 @@ fn the_controller_announces_its_model_to_clients_that_come_later() {
         tip_link: Some("tool0".into()),
     };
     let local = Model::from_file(std::path::Path::new(ur), &chain).unwrap();
-    assert_eq!(local.to_wire(), info);
+    // With the limits every command keeps, at the default configuration:
+    // the model's velocity limits (the UR5e's are 180 deg/s, as the default),
+    // and the default 600 deg/s^2 and 30000 deg/s^3 (a URDF gives none).
+    let n = local.dof();
+    let mut expected = local.to_wire();
+    expected.set_command_limits(
+        &local.velocity_limits().as_slice()[..n],
+        &vec![600f64.to_radians(); n],
+        &vec![30_000f64.to_radians(); n],
+        false,
+    );
+    assert_eq!(expected, info);
     let remote = Model::from_wire(&info).unwrap();
     let mut rng = rtik_kinematics::rng::SplitMix64::new(9);
     for _ in 0..100 {
