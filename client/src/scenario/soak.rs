@@ -76,6 +76,10 @@ pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, Cli
     // Connection::open waited for the first Status.
     let status0 = conn.poll_status().unwrap_or_default();
     let check_limits = true;
+    // Every command against the limits the controller announced (all four
+    // when it is jerk limited).
+    let mut limits =
+        crate::limits::LimitCheck::new(conn.limits().clone(), super::period_ns(conn) as f64 * 1e-9);
     let mut pid = status0.pid;
     let mut rss0 = rss_kib(pid);
     let cpu_at_start = cpu_times(controller_cpu);
@@ -176,10 +180,9 @@ pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, Cli
         if non_finite(&c) {
             bad += 1;
         }
-        let n = c.joint_count as usize;
-        if check_limits
-            && (0..n).any(|i| c.q[i] < model.lower_limits()[i] || c.q[i] > model.upper_limits()[i])
-        {
+        let before = limits.violations();
+        limits.push(&c);
+        if limits.violations() > before {
             violations += 1;
         }
     }
@@ -284,6 +287,12 @@ pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, Cli
     r.value("non_finite", json!(bad));
     r.value("limit_violations", json!(violations));
     r.value("limits_checked", json!(check_limits));
+    r.value(
+        "limit_checks",
+        json!({"commands": limits.commands, "position": limits.position, "velocity": limits.velocity,
+               "acceleration": limits.acceleration, "jerk": limits.jerk,
+               "acceleration_and_jerk_checked": conn.limits().jerk_limited}),
+    );
     r.value("rss_kib", json!(rss));
     r.value("rss_growth_kib", json!(growth));
     r.value("overruns", json!(status.overruns));
