@@ -5,14 +5,13 @@
 //! joint move); this stage takes the commanded state (position, velocity,
 //! acceleration per joint) one period toward that reference with Ruckig's
 //! time-optimal jerk-limited step (`rsruckig`, each joint on its own:
-//! `Synchronization::None`), the reference's velocity as the target
-//! velocity. A reference that moves within the limits is followed with a
-//! small lag; one that jumps (a new target, a halt) is reached as fast as
-//! the limits allow, never faster.
+//! `Synchronization::None`), aiming at the reference at rest. A reference
+//! that moves within the limits is followed with a lag; one that jumps (a
+//! new target, a halt) is reached as fast as the limits allow, never
+//! faster.
 //!
-//! The target velocity is bounded so that each joint can still stop before
-//! its position limit at its acceleration limit, and the target position is
-//! clamped into the limits, so the output stays within them.
+//! The target is clamped into the position limits and at rest, so the
+//! output, stopping there at the latest, stays within them.
 //!
 //! Allocation: `rsruckig` in heap mode allocates its buffers once, in
 //! [`JointSmoother::new`], and nothing per step (the counting-allocator
@@ -91,19 +90,14 @@ impl JointSmoother {
         let dof = model.dof();
         let mut input = InputParameter::new(Some(dof));
         input.synchronization = Synchronization::None;
-        let mut lower = DataArrayOrVec::<f64, 0>::new(Some(dof), 0.0);
-        let mut upper = DataArrayOrVec::<f64, 0>::new(Some(dof), 0.0);
         for i in 0..dof {
             input.max_velocity[i] = limits.velocity[i];
             input.max_acceleration[i] = limits.acceleration[i];
             input.max_jerk[i] = limits.jerk[i];
-            lower[i] = model.lower_limits()[i];
-            upper[i] = model.upper_limits()[i];
         }
-        // Every planned step stays within the position limits: a
-        // time-optimal step toward a target near a limit may otherwise pass
-        // it and come back (seen in the property test).
-        let _ = (lower, upper);
+        // Ruckig's own position limits (`min_position`, `max_position`) are
+        // not set: with them the port refused steps near a limit (tried).
+        // Targets at rest within the limits keep the output within them.
         JointSmoother {
             otg: Ruckig::new(Some(dof), period_s),
             input,
@@ -179,36 +173,21 @@ impl JointSmoother {
             return;
         }
         for i in 0..self.dof {
-            let (v_max, a_max, j_max) = (
-                self.limits.velocity[i],
-                self.limits.acceleration[i],
-                self.limits.jerk[i],
-            );
-            // A hair inside the limits: Ruckig's own numerics (about 1e-8)
-            // then never carry the output past them.
-            let target = self.target_of(reference[i], i);
-            // Slow enough at the target to stop before the limit, jerk
-            // limited, with a margin of two.
-            let up = braking_speed(0.5 * (self.upper[i] - target), a_max, j_max);
-            let down = braking_speed(0.5 * (target - self.lower[i]), a_max, j_max);
-            let v = reference_velocity[i].clamp(-v_max, v_max).clamp(-down, up);
-            // No acceleration feed-forward: the reference's second difference
-            // carries the IK's per-tick residual and made the output dither
-            // more, not less (tried).
-            let acc = 0.0;
+            let (v_max, a_max) = (self.limits.velocity[i], self.limits.acceleration[i]);
             self.input.current_position[i] = self.q[i];
             // The state it gave last step, on its limits to the last bit
             // (rounding can put it 1 ulp beyond, which validation refuses).
             self.input.current_velocity[i] = self.qd[i].clamp(-v_max, v_max);
             self.input.current_acceleration[i] = self.qdd[i].clamp(-a_max, a_max);
-            self.input.target_position[i] = target;
-            // Aim at the reference at rest, no velocity feed-forward: with
-            // the reference's velocity as the target's, a time-optimal step
-            // to a target just ahead backs off first for a run-up (seen:
-            // a joint driven into its limit while its reference rose).
-            let _ = v;
+            self.input.target_position[i] = self.target_of(reference[i], i);
+            // Aim at the reference at rest, no feed-forward: with the
+            // reference's velocity as the target's, a time-optimal step to a
+            // target just ahead backs off first for a run-up (seen: a joint
+            // driven into its limit while its reference rose); its
+            // acceleration (the second difference, carrying the IK's per-tick
+            // residual) made the output dither more (tried).
             self.input.target_velocity[i] = 0.0;
-            self.input.target_acceleration[i] = acc;
+            self.input.target_acceleration[i] = 0.0;
         }
         self.input.control_interface = ControlInterface::Position;
         if !self.run() {
@@ -256,15 +235,4 @@ impl JointSmoother {
         let r = self.otg.update(&self.input, &mut self.output);
         matches!(r, Ok(RuckigResult::Working) | Ok(RuckigResult::Finished))
     }
-}
-
-/// The largest speed from which a joint stops within `distance` at
-/// acceleration `a` and jerk `j` (from zero acceleration): the root of
-/// `v^2 / (2a) + v a / (2j) = distance`.
-fn braking_speed(distance: f64, a: f64, j: f64) -> f64 {
-    if distance.is_nan() || distance <= 0.0 {
-        return 0.0;
-    }
-    let k = a / (2.0 * j);
-    a * ((k * k + 2.0 * distance / a).sqrt() - k)
 }
