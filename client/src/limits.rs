@@ -62,6 +62,15 @@ impl LimitCheck {
         }
     }
 
+    /// The counts as the summary's `limit_checks` object.
+    pub fn summary(&self) -> serde_json::Value {
+        serde_json::json!({
+            "commands": self.commands, "position": self.position, "velocity": self.velocity,
+            "acceleration": self.acceleration, "jerk": self.jerk,
+            "acceleration_and_jerk_checked": self.limits.jerk_limited,
+        })
+    }
+
     pub fn violations(&self) -> u64 {
         self.position + self.velocity + self.acceleration + self.jerk
     }

@@ -131,12 +131,7 @@ pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, Cli
     r.value("seed", json!(seed));
     r.value("task", json!(args.task));
     r.value("limit_violations", json!(violations));
-    r.value(
-        "limit_checks",
-        json!({"commands": check.commands, "position": check.position, "velocity": check.velocity,
-               "acceleration": check.acceleration, "jerk": check.jerk,
-               "acceleration_and_jerk_checked": conn.limits().jerk_limited}),
-    );
+    r.value("limit_checks", check.summary());
     r.value("success_rate", json!(rate));
     r.value("not_converged", json!(other));
     r.histogram_plotted(

@@ -287,12 +287,7 @@ pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, Cli
     r.value("non_finite", json!(bad));
     r.value("limit_violations", json!(violations));
     r.value("limits_checked", json!(check_limits));
-    r.value(
-        "limit_checks",
-        json!({"commands": limits.commands, "position": limits.position, "velocity": limits.velocity,
-               "acceleration": limits.acceleration, "jerk": limits.jerk,
-               "acceleration_and_jerk_checked": conn.limits().jerk_limited}),
-    );
+    r.value("limit_checks", limits.summary());
     r.value("rss_kib", json!(rss));
     r.value("rss_growth_kib", json!(growth));
     r.value("overruns", json!(status.overruns));
