@@ -6,7 +6,7 @@ use rtik_shared_types::{
     MAX_JOINTS as WIRE_MAX_JOINTS,
 };
 
-use super::path::{Path, PathBounds};
+use crate::path::{Path, PathBounds};
 
 /// The path's acceleration bound per unit of its speed bound (1/s): full
 /// speed in a quarter of a second or more.
@@ -14,87 +14,22 @@ const CARTESIAN_ACCELERATION_PER_SPEED: f64 = 4.0;
 /// The path's jerk bound per unit of its speed bound (1/s^2).
 const CARTESIAN_JERK_PER_SPEED: f64 = 40.0;
 use rtik_kinematics::{
-    evaluate_into, smallest_singular_value, step, Evaluation, Goal, JointVector, Method, Model,
-    NullSpace, Objective, Search, StepOptions, Tolerance, MAX_JOINTS,
+    evaluate_into, step, Evaluation, Goal, JointVector, Model, NullSpace, Objective, Search,
+    StepOptions, Tolerance, MAX_JOINTS,
 };
 
-use super::motion::{self, Phase};
-use super::smoother::{JointSmoother, MotionLimits};
+use crate::motion::{self, Phase};
+use crate::smoother::{JointSmoother, MotionLimits};
+
+mod config;
+mod report;
+
+pub use config::CoreConfig;
 
 const _: () = assert!(
     MAX_JOINTS == WIRE_MAX_JOINTS,
     "wire and model joint capacity agree"
 );
-
-/// The control law's settings.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct CoreConfig {
-    /// Loop period, ns.
-    pub period_ns: u64,
-    /// The IK step (method and its parameters).
-    pub step: StepOptions,
-    /// IK iterations per tick at most.
-    pub iterations_per_tick: usize,
-    /// Converged when the position error (length units) and, for a pose
-    /// target, the orientation error (radians) are within these.
-    pub tolerance: Tolerance,
-    /// Iterations per tick of the search for a joint posture (see
-    /// [`crate::motion`]) once the Cartesian path cannot be followed.
-    pub search_iterations_per_tick: usize,
-    /// Largest Cartesian tip speed toward a new target, length units / s.
-    pub cartesian_speed: f64,
-    /// Length units one radian of tip rotation counts as, when pacing a pose
-    /// path; `None`: the model's [`length_scale`](Model::length_scale) (half
-    /// its reach), so the pacing suits a model in any length unit.
-    pub rotation_scale: Option<f64>,
-    /// Joint velocity limit, rad/s (or length/s), for joints whose model
-    /// gives none; the model's own limit applies where it is lower.
-    pub joint_velocity: f64,
-    /// Joint acceleration limit, rad/s^2 (or length/s^2), for joints whose
-    /// model gives none; the model's own limit applies where it is lower.
-    pub joint_acceleration: f64,
-    /// Joint jerk limit, rad/s^3 (or length/s^3), likewise.
-    pub joint_jerk: f64,
-    /// Every command within each joint's acceleration and jerk limits too
-    /// (the jerk-limited output stage and a path that starts and ends at
-    /// rest), not only its velocity limit. Off by default while issue 11's
-    /// streaming modes are adapted to it (see docs/controller.md).
-    pub jerk_limited: bool,
-    /// Multiplies every joint limit of the motion (velocity, acceleration,
-    /// jerk; 1: the limits).
-    pub velocity_scale: f64,
-    /// Status says "stale" when no valid target came for this long, ns.
-    pub stale_after_ns: u64,
-    /// Ticks at the path's end without progress before the target is
-    /// declared unreachable.
-    pub settle_ticks: u64,
-    /// Gain of the null-space pull toward the model's ready posture while
-    /// tracking (0: off). It steers the arm out of singular postures such
-    /// as home without disturbing the task.
-    pub null_space_gain: f64,
-}
-
-impl Default for CoreConfig {
-    fn default() -> Self {
-        CoreConfig {
-            period_ns: 1_000_000,
-            step: StepOptions::with_method(Method::Lm),
-            iterations_per_tick: 4,
-            tolerance: Tolerance::both(1e-6),
-            search_iterations_per_tick: 20,
-            joint_acceleration: 600f64.to_radians(),
-            joint_jerk: 30_000f64.to_radians(),
-            jerk_limited: false,
-            velocity_scale: 1.0,
-            cartesian_speed: 100.0,
-            rotation_scale: None,
-            joint_velocity: std::f64::consts::PI,
-            stale_after_ns: 1_000_000_000,
-            settle_ticks: 200,
-            null_space_gain: 0.02,
-        }
-    }
-}
 
 /// One tick as the scheduler hands it over.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -149,7 +84,7 @@ pub struct Counters {
     pub superseded: u64,
     pub last_reject_reason: Option<RejectReason>,
     /// Targets whose Cartesian path got stuck, so a search ran (see
-    /// [`crate::motion`])...
+    /// `motion.rs`)...
     pub searches: u64,
     /// ...and of those, the ones reached by a joint move to its posture.
     pub joint_moves: u64,
@@ -594,105 +529,5 @@ impl ControlCore {
             }
             _ => {}
         }
-    }
-
-    fn fill_command(&mut self, t: &Tick) {
-        let n = self.model.dof();
-        let c = &mut self.command;
-        c.state = self.state as u32;
-        c.tick = t.tick;
-        c.deadline_ns = t.deadline_ns;
-        c.joint_count = n as u32;
-        let (q, qd, qdd) = (self.smoother.q(), self.smoother.qd(), self.smoother.qdd());
-        for i in 0..MAX_JOINTS {
-            c.q[i] = if i < n { q[i] } else { 0.0 };
-            c.qdot[i] = if i < n { qd[i] } else { 0.0 };
-            c.qddot[i] = if i < n { qdd[i] } else { 0.0 };
-        }
-        // The setpoint is for one period after this tick's deadline, on the
-        // trajectory's own clock: one period per command.
-        let first = *self.first_deadline_ns.get_or_insert(
-            t.deadline_ns
-                .saturating_sub(t.tick.saturating_mul(self.cfg.period_ns)),
-        );
-        c.trajectory_time_ns =
-            first.saturating_add(t.tick.saturating_add(1).saturating_mul(self.cfg.period_ns));
-        let target = match &self.active {
-            Some(a) => {
-                c.target_sequence = a.sequence;
-                c.target_send_ns = a.send_ns;
-                a.target
-            }
-            None => Goal::Position(self.model.tip_position(self.smoother.q())),
-        };
-        evaluate_into(&self.model, &target, self.smoother.q(), &mut self.ev);
-        // Length units and radians apart: one norm of both mixes units.
-        (c.position_error, c.orientation_error) = if self.active.is_some() {
-            (
-                self.ev.position_error.norm(),
-                self.ev.orientation_error.norm(),
-            )
-        } else {
-            (0.0, 0.0)
-        };
-        c.sigma_min = smallest_singular_value(&self.ev, &target);
-        let tip = self.ev.chain.tip.p;
-        c.tip = [tip.x, tip.y, tip.z];
-    }
-
-    /// The Status at `now_ns`: the core's own fields, the shell's figures
-    /// and the loop's latency percentiles (which starts a new interval).
-    /// Each call numbers a new Status.
-    pub fn status(
-        &mut self,
-        now_ns: u64,
-        shell: &ShellFigures,
-        stats: &mut crate::LatencyStats,
-    ) -> &Status {
-        self.fill_status(now_ns);
-        let s = &mut self.status;
-        s.pid = shell.pid;
-        s.rate_hz = shell.rate_hz;
-        s.ticks = shell.ticks;
-        s.overruns = shell.overruns;
-        s.loop_allocations = shell.loop_allocations;
-        s.transport_allocations = shell.transport_allocations;
-        s.system_allocations = shell.system_allocations;
-        s.pool_high_water_bytes = shell.pool_high_water_bytes;
-        s.lateness = stats.lateness.total();
-        s.lateness_interval = stats.lateness.take_interval();
-        s.compute = stats.compute.total();
-        s.compute_interval = stats.compute.take_interval();
-        s.sequence = self.status_sequence;
-        self.status_sequence += 1;
-        &self.status
-    }
-
-    /// The core's own Status fields at `now_ns` (state, targets, staleness),
-    /// without numbering a Status.
-    pub fn peek_status(&mut self, now_ns: u64) -> &Status {
-        self.fill_status(now_ns);
-        &self.status
-    }
-
-    fn fill_status(&mut self, now_ns: u64) {
-        let s = &mut self.status;
-        s.time_ns = now_ns;
-        s.state = self.state as u32;
-        s.joint_count = self.model.dof() as u32;
-        s.targets_received = self.counters.received;
-        s.targets_rejected = self.counters.rejected;
-        s.targets_superseded = self.counters.superseded;
-        s.last_reject_reason = self
-            .counters
-            .last_reject_reason
-            .unwrap_or(RejectReason::None) as u32;
-        s.target_sequence = self.active.map(|a| a.sequence).unwrap_or(0);
-        s.target_age_ns = self
-            .last_valid_ns
-            .map(|t| now_ns.saturating_sub(t))
-            .unwrap_or(u64::MAX);
-        s.stale =
-            u32::from(self.last_valid_ns.is_some() && s.target_age_ns > self.cfg.stale_after_ns);
     }
 }

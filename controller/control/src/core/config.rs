@@ -1,0 +1,73 @@
+//! The control law's settings and their defaults.
+
+use rtik_kinematics::{Method, StepOptions, Tolerance};
+
+/// The control law's settings.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CoreConfig {
+    /// Loop period, ns.
+    pub period_ns: u64,
+    /// The IK step (method and its parameters).
+    pub step: StepOptions,
+    /// IK iterations per tick at most.
+    pub iterations_per_tick: usize,
+    /// Converged when the position error (length units) and, for a pose
+    /// target, the orientation error (radians) are within these.
+    pub tolerance: Tolerance,
+    /// Iterations per tick of the search for a joint posture (see
+    /// `motion.rs`) once the Cartesian path cannot be followed.
+    pub search_iterations_per_tick: usize,
+    /// Largest Cartesian tip speed toward a new target, length units / s.
+    pub cartesian_speed: f64,
+    /// Length units one radian of tip rotation counts as, when pacing a pose
+    /// path; `None`: the model's [`length_scale`](Model::length_scale) (half
+    /// its reach), so the pacing suits a model in any length unit.
+    pub rotation_scale: Option<f64>,
+    /// Joint velocity limit, rad/s (or length/s), for joints whose model
+    /// gives none; the model's own limit applies where it is lower.
+    pub joint_velocity: f64,
+    /// Joint acceleration limit, rad/s^2 (or length/s^2), for joints whose
+    /// model gives none; the model's own limit applies where it is lower.
+    pub joint_acceleration: f64,
+    /// Joint jerk limit, rad/s^3 (or length/s^3), likewise.
+    pub joint_jerk: f64,
+    /// Every command within each joint's acceleration and jerk limits too
+    /// (the jerk-limited output stage and a path that starts and ends at
+    /// rest), not only its velocity limit. Off by default while issue 11's
+    /// streaming modes are adapted to it (see docs/controller.md).
+    pub jerk_limited: bool,
+    /// Multiplies every joint limit of the motion (velocity, acceleration,
+    /// jerk; 1: the limits).
+    pub velocity_scale: f64,
+    /// Status says "stale" when no valid target came for this long, ns.
+    pub stale_after_ns: u64,
+    /// Ticks at the path's end without progress before the target is
+    /// declared unreachable.
+    pub settle_ticks: u64,
+    /// Gain of the null-space pull toward the model's ready posture while
+    /// tracking (0: off). It steers the arm out of singular postures such
+    /// as home without disturbing the task.
+    pub null_space_gain: f64,
+}
+
+impl Default for CoreConfig {
+    fn default() -> Self {
+        CoreConfig {
+            period_ns: 1_000_000,
+            step: StepOptions::with_method(Method::Lm),
+            iterations_per_tick: 4,
+            tolerance: Tolerance::both(1e-6),
+            search_iterations_per_tick: 20,
+            joint_acceleration: 600f64.to_radians(),
+            joint_jerk: 30_000f64.to_radians(),
+            jerk_limited: false,
+            velocity_scale: 1.0,
+            cartesian_speed: 100.0,
+            rotation_scale: None,
+            joint_velocity: std::f64::consts::PI,
+            stale_after_ns: 1_000_000_000,
+            settle_ticks: 200,
+            null_space_gain: 0.02,
+        }
+    }
+}

@@ -1,0 +1,109 @@
+//! What a tick publishes: the command, and the Status the shell sends at
+//! its rate and on every state change.
+
+use rtik_kinematics::{evaluate_into, smallest_singular_value, Goal, MAX_JOINTS};
+use rtik_shared_types::{RejectReason, Status};
+
+use super::{ControlCore, ShellFigures, Tick};
+
+impl ControlCore {
+    pub(super) fn fill_command(&mut self, t: &Tick) {
+        let n = self.model.dof();
+        let c = &mut self.command;
+        c.state = self.state as u32;
+        c.tick = t.tick;
+        c.deadline_ns = t.deadline_ns;
+        c.joint_count = n as u32;
+        let (q, qd, qdd) = (self.smoother.q(), self.smoother.qd(), self.smoother.qdd());
+        for i in 0..MAX_JOINTS {
+            c.q[i] = if i < n { q[i] } else { 0.0 };
+            c.qdot[i] = if i < n { qd[i] } else { 0.0 };
+            c.qddot[i] = if i < n { qdd[i] } else { 0.0 };
+        }
+        // The setpoint is for one period after this tick's deadline, on the
+        // trajectory's own clock: one period per command.
+        let first = *self.first_deadline_ns.get_or_insert(
+            t.deadline_ns
+                .saturating_sub(t.tick.saturating_mul(self.cfg.period_ns)),
+        );
+        c.trajectory_time_ns =
+            first.saturating_add(t.tick.saturating_add(1).saturating_mul(self.cfg.period_ns));
+        let target = match &self.active {
+            Some(a) => {
+                c.target_sequence = a.sequence;
+                c.target_send_ns = a.send_ns;
+                a.target
+            }
+            None => Goal::Position(self.model.tip_position(self.smoother.q())),
+        };
+        evaluate_into(&self.model, &target, self.smoother.q(), &mut self.ev);
+        // Length units and radians apart: one norm of both mixes units.
+        (c.position_error, c.orientation_error) = if self.active.is_some() {
+            (
+                self.ev.position_error.norm(),
+                self.ev.orientation_error.norm(),
+            )
+        } else {
+            (0.0, 0.0)
+        };
+        c.sigma_min = smallest_singular_value(&self.ev, &target);
+        let tip = self.ev.chain.tip.p;
+        c.tip = [tip.x, tip.y, tip.z];
+    }
+
+    /// The Status at `now_ns`: the core's own fields, the shell's figures
+    /// and the loop's latency percentiles (which starts a new interval).
+    /// Each call numbers a new Status.
+    pub fn status(
+        &mut self,
+        now_ns: u64,
+        shell: &ShellFigures,
+        stats: &mut crate::LatencyStats,
+    ) -> &Status {
+        self.fill_status(now_ns);
+        let s = &mut self.status;
+        s.pid = shell.pid;
+        s.rate_hz = shell.rate_hz;
+        s.ticks = shell.ticks;
+        s.overruns = shell.overruns;
+        s.loop_allocations = shell.loop_allocations;
+        s.transport_allocations = shell.transport_allocations;
+        s.system_allocations = shell.system_allocations;
+        s.pool_high_water_bytes = shell.pool_high_water_bytes;
+        s.lateness = stats.lateness.total();
+        s.lateness_interval = stats.lateness.take_interval();
+        s.compute = stats.compute.total();
+        s.compute_interval = stats.compute.take_interval();
+        s.sequence = self.status_sequence;
+        self.status_sequence += 1;
+        &self.status
+    }
+
+    /// The core's own Status fields at `now_ns` (state, targets, staleness),
+    /// without numbering a Status.
+    pub fn peek_status(&mut self, now_ns: u64) -> &Status {
+        self.fill_status(now_ns);
+        &self.status
+    }
+
+    fn fill_status(&mut self, now_ns: u64) {
+        let s = &mut self.status;
+        s.time_ns = now_ns;
+        s.state = self.state as u32;
+        s.joint_count = self.model.dof() as u32;
+        s.targets_received = self.counters.received;
+        s.targets_rejected = self.counters.rejected;
+        s.targets_superseded = self.counters.superseded;
+        s.last_reject_reason = self
+            .counters
+            .last_reject_reason
+            .unwrap_or(RejectReason::None) as u32;
+        s.target_sequence = self.active.map(|a| a.sequence).unwrap_or(0);
+        s.target_age_ns = self
+            .last_valid_ns
+            .map(|t| now_ns.saturating_sub(t))
+            .unwrap_or(u64::MAX);
+        s.stale =
+            u32::from(self.last_valid_ns.is_some() && s.target_age_ns > self.cfg.stale_after_ns);
+    }
+}
