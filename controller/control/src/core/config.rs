@@ -20,7 +20,7 @@ pub struct CoreConfig {
     /// Largest Cartesian tip speed toward a new target, length units / s.
     pub cartesian_speed: f64,
     /// Length units one radian of tip rotation counts as, when pacing a pose
-    /// path; `None`: the model's [`length_scale`](Model::length_scale) (half
+    /// path; `None`: the model's [`length_scale`](rtik_kinematics::Model::length_scale) (half
     /// its reach), so the pacing suits a model in any length unit.
     pub rotation_scale: Option<f64>,
     /// Joint velocity limit, rad/s (or length/s), for joints whose model
