@@ -30,8 +30,12 @@
 #[cfg(feature = "iceoryx2")]
 use iceoryx2::prelude::*;
 
+mod enums;
 mod model;
+mod target;
+pub use enums::{ControllerState, Frame, Kind, Mode, RejectReason, Slowing, Task};
 pub use model::{JointKindWire, ModelInfo};
+pub use target::*;
 
 #[cfg(feature = "iceoryx2")]
 mod ports;
@@ -44,7 +48,7 @@ pub use services::*;
 
 /// Version of the byte layout of every payload below. A receiver refuses a
 /// payload whose version differs.
-pub const LAYOUT_VERSION: u32 = 6;
+pub const LAYOUT_VERSION: u32 = 7;
 
 /// Joint slots in [`JointCommand`]: the controller's model has at most this
 /// many joints; `joint_count` says how many are used.
@@ -55,30 +59,6 @@ pub const MODEL_NAME_LEN: usize = 32;
 
 /// Bytes of each of [`ModelInfo::joint_names`] (UTF-8, NUL-padded).
 pub const JOINT_NAME_LEN: usize = 32;
-
-/// What a [`Target`] asks for.
-#[repr(u32)]
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Task {
-    /// Tip position only; `orientation` is ignored.
-    Position = 0,
-    /// Tip position and orientation.
-    Pose = 1,
-}
-
-impl TryFrom<u32> for Task {
-    type Error = UnknownValue;
-    fn try_from(v: u32) -> Result<Task, UnknownValue> {
-        match v {
-            0 => Ok(Task::Position),
-            1 => Ok(Task::Pose),
-            _ => Err(UnknownValue {
-                field: "task",
-                value: v,
-            }),
-        }
-    }
-}
 
 /// A `u32` field that holds no value of its enum: a peer of another
 /// version, or a corrupted payload. Never read as a default.
@@ -101,236 +81,6 @@ impl std::fmt::Display for UnknownValue {
 }
 
 impl std::error::Error for UnknownValue {}
-
-/// An end-effector target, sent by a client.
-#[repr(C)]
-#[derive(Clone, Copy, Debug, PartialEq)]
-#[cfg_attr(feature = "iceoryx2", derive(ZeroCopySend), type_name("rtik::Target"))]
-pub struct Target {
-    /// Must equal [`LAYOUT_VERSION`].
-    pub layout_version: u32,
-    /// A [`Task`] value.
-    pub task: u32,
-    /// The sender's sequence number; echoed in every command that serves it.
-    pub sequence: u64,
-    /// `CLOCK_MONOTONIC` at send time, nanoseconds (the intended send time
-    /// for a load generator).
-    pub send_time_ns: u64,
-    /// Tip position in the model's base frame and length unit.
-    pub position: [f64; 3],
-    /// Unit quaternion `(w, x, y, z)`; used for [`Task::Pose`].
-    pub orientation: [f64; 4],
-    /// Largest Cartesian tip speed toward this target, length units per
-    /// second; `0` means the controller's configured speed; otherwise at
-    /// least [`MIN_SPEED`].
-    pub max_speed: f64,
-}
-
-impl Target {
-    /// A tip-position target at the controller's configured speed.
-    pub fn position(sequence: u64, send_time_ns: u64, position: [f64; 3]) -> Target {
-        Target {
-            layout_version: LAYOUT_VERSION,
-            task: Task::Position as u32,
-            sequence,
-            send_time_ns,
-            position,
-            orientation: [1.0, 0.0, 0.0, 0.0],
-            max_speed: 0.0,
-        }
-    }
-
-    /// The controller's acceptance rules for a target, in the order they
-    /// are applied (the first broken rule is the reason):
-    /// layout version, task, a finite `max_speed` of 0 or at least
-    /// [`MIN_SPEED`], finite numbers, a unit quaternion (pose only), and
-    /// coordinates within [`MAX_COORDINATE`]. A model may refuse more (a
-    /// pose under a position-only method: [`RejectReason::UnsupportedTask`]).
-    pub fn check(&self) -> Result<Task, RejectReason> {
-        if self.layout_version != LAYOUT_VERSION {
-            return Err(RejectReason::LayoutVersion);
-        }
-        let task = Task::try_from(self.task).map_err(|_| RejectReason::UnknownTask)?;
-        if !self.max_speed.is_finite() {
-            return Err(RejectReason::NonFinite);
-        }
-        if self.max_speed < 0.0 || (self.max_speed > 0.0 && self.max_speed < MIN_SPEED) {
-            return Err(RejectReason::BadSpeed);
-        }
-        if !self.position.iter().all(|c| c.is_finite()) {
-            return Err(RejectReason::NonFinite);
-        }
-        if task == Task::Pose {
-            if !self.orientation.iter().all(|c| c.is_finite()) {
-                return Err(RejectReason::NonFinite);
-            }
-            let norm = self.orientation.iter().map(|c| c * c).sum::<f64>().sqrt();
-            if (norm - 1.0).abs() > UNIT_QUATERNION_TOLERANCE {
-                return Err(RejectReason::NonUnitQuaternion);
-            }
-        }
-        if self.position.iter().any(|c| c.abs() > MAX_COORDINATE) {
-            return Err(RejectReason::OutOfRange);
-        }
-        Ok(task)
-    }
-
-    /// A tip position and orientation (unit quaternion `w, x, y, z`).
-    pub fn pose(
-        sequence: u64,
-        send_time_ns: u64,
-        position: [f64; 3],
-        orientation: [f64; 4],
-    ) -> Target {
-        Target {
-            task: Task::Pose as u32,
-            orientation,
-            ..Target::position(sequence, send_time_ns, position)
-        }
-    }
-}
-
-/// What the controller is doing, in [`JointCommand::state`] and
-/// [`Status::state`].
-#[repr(u32)]
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum ControllerState {
-    /// No target yet: holding the start posture.
-    Holding = 0,
-    /// Moving along the path to the current target.
-    Tracking = 1,
-    /// At the target (task error below tolerance), holding.
-    Converged = 2,
-    /// The target is out of reach: holding at the nearest point reached.
-    Unreachable = 3,
-    /// Shutting down: the last command and status.
-    Stopped = 4,
-}
-
-impl TryFrom<u32> for ControllerState {
-    type Error = UnknownValue;
-    fn try_from(v: u32) -> Result<ControllerState, UnknownValue> {
-        Ok(match v {
-            0 => ControllerState::Holding,
-            1 => ControllerState::Tracking,
-            2 => ControllerState::Converged,
-            3 => ControllerState::Unreachable,
-            4 => ControllerState::Stopped,
-            _ => {
-                return Err(UnknownValue {
-                    field: "state",
-                    value: v,
-                })
-            }
-        })
-    }
-}
-
-impl ControllerState {
-    /// Every state, in wire order.
-    pub const ALL: [ControllerState; 5] = [
-        ControllerState::Holding,
-        ControllerState::Tracking,
-        ControllerState::Converged,
-        ControllerState::Unreachable,
-        ControllerState::Stopped,
-    ];
-
-    /// The state's name as printed and documented.
-    pub fn name(self) -> &'static str {
-        match self {
-            ControllerState::Holding => "holding",
-            ControllerState::Tracking => "tracking",
-            ControllerState::Converged => "converged",
-            ControllerState::Unreachable => "unreachable",
-            ControllerState::Stopped => "stopped",
-        }
-    }
-}
-
-/// Why the controller refused a target, in [`Status::last_reject_reason`].
-#[repr(u32)]
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum RejectReason {
-    /// Nothing refused yet.
-    None = 0,
-    /// `layout_version` is not [`LAYOUT_VERSION`].
-    LayoutVersion = 1,
-    /// `task` is not a [`Task`] value.
-    UnknownTask = 2,
-    /// A NaN or infinite number.
-    NonFinite = 3,
-    /// A pose target whose quaternion is not unit (within
-    /// [`UNIT_QUATERNION_TOLERANCE`]).
-    NonUnitQuaternion = 4,
-    /// A coordinate beyond any sensible workspace (|x| >
-    /// [`MAX_COORDINATE`]).
-    OutOfRange = 5,
-    /// `max_speed` negative, or above 0 but below [`MIN_SPEED`].
-    BadSpeed = 6,
-    /// A pose target while the controller runs a position-only method
-    /// (`seed` or `dls`).
-    UnsupportedTask = 7,
-}
-
-/// The smallest non-zero `max_speed` accepted, units/s.
-pub const MIN_SPEED: f64 = 1e-6;
-
-/// A pose target's quaternion norm may differ from 1 by at most this.
-pub const UNIT_QUATERNION_TOLERANCE: f64 = 1e-6;
-
-/// A coordinate beyond this is refused as absurd, whatever the model.
-pub const MAX_COORDINATE: f64 = 1e9;
-
-impl TryFrom<u32> for RejectReason {
-    type Error = UnknownValue;
-    fn try_from(v: u32) -> Result<RejectReason, UnknownValue> {
-        Ok(match v {
-            0 => RejectReason::None,
-            1 => RejectReason::LayoutVersion,
-            2 => RejectReason::UnknownTask,
-            3 => RejectReason::NonFinite,
-            4 => RejectReason::NonUnitQuaternion,
-            5 => RejectReason::OutOfRange,
-            6 => RejectReason::BadSpeed,
-            7 => RejectReason::UnsupportedTask,
-            _ => {
-                return Err(UnknownValue {
-                    field: "last_reject_reason",
-                    value: v,
-                })
-            }
-        })
-    }
-}
-
-impl RejectReason {
-    /// Every reason, in wire order.
-    pub const ALL: [RejectReason; 8] = [
-        RejectReason::None,
-        RejectReason::LayoutVersion,
-        RejectReason::UnknownTask,
-        RejectReason::NonFinite,
-        RejectReason::NonUnitQuaternion,
-        RejectReason::OutOfRange,
-        RejectReason::BadSpeed,
-        RejectReason::UnsupportedTask,
-    ];
-
-    /// The reason's name as printed and documented.
-    pub fn name(self) -> &'static str {
-        match self {
-            RejectReason::None => "none",
-            RejectReason::LayoutVersion => "layout_version",
-            RejectReason::UnknownTask => "unknown_task",
-            RejectReason::NonFinite => "non_finite",
-            RejectReason::NonUnitQuaternion => "non_unit_quaternion",
-            RejectReason::OutOfRange => "out_of_range",
-            RejectReason::BadSpeed => "bad_speed",
-            RejectReason::UnsupportedTask => "unsupported_task",
-        }
-    }
-}
 
 /// The joint command of one tick, published by the controller every tick.
 #[repr(C)]
@@ -383,12 +133,29 @@ pub struct JointCommand {
     /// one period a command; behind the wall clock by the deadlines an
     /// overrun skipped).
     pub trajectory_time_ns: u64,
+    /// A [`Mode`] value: the kind of motion served.
+    pub mode: u32,
+    /// A [`Slowing`] value: why the arm moves slower than asked.
+    pub slowing: u32,
+    /// The speed override in force this tick, 0 to 1 (it follows the one
+    /// asked for at a bounded rate).
+    pub speed_override: f64,
 }
 
 impl JointCommand {
     /// The decoded [`ControllerState`]; an unknown value is an error.
     pub fn state(&self) -> Result<ControllerState, UnknownValue> {
         ControllerState::try_from(self.state)
+    }
+
+    /// The decoded [`Mode`].
+    pub fn mode(&self) -> Result<Mode, UnknownValue> {
+        Mode::try_from(self.mode)
+    }
+
+    /// The decoded [`Slowing`].
+    pub fn slowing(&self) -> Result<Slowing, UnknownValue> {
+        Slowing::try_from(self.slowing)
     }
 }
 
@@ -412,6 +179,9 @@ impl Default for JointCommand {
             tip: [0.0; 3],
             qddot: [0.0; MAX_JOINTS],
             trajectory_time_ns: 0,
+            mode: Mode::Idle as u32,
+            slowing: Slowing::None as u32,
+            speed_override: 1.0,
         }
     }
 }
@@ -495,6 +265,19 @@ pub struct Status {
     pub system_allocations: u64,
     /// The most bytes of the loop thread's real-time pool in use at once.
     pub pool_high_water_bytes: u64,
+    /// A [`Mode`] value: the kind of motion served.
+    pub mode: u32,
+    /// A [`Slowing`] value: why the arm moves slower than asked.
+    pub slowing: u32,
+    /// The speed override in force, 0 to 1.
+    pub speed_override: f64,
+    /// The speed override last asked for (the one in force follows it).
+    pub requested_override: f64,
+    /// Halts taken since start.
+    pub halts: u64,
+    /// Twist and jog streams that stopped (their timeout passed) since
+    /// start: each ramped the arm to rest.
+    pub stream_timeouts: u64,
 }
 
 impl Default for Status {
@@ -525,6 +308,12 @@ impl Default for Status {
             model_name: [0; MODEL_NAME_LEN],
             system_allocations: 0,
             pool_high_water_bytes: 0,
+            mode: Mode::Idle as u32,
+            slowing: Slowing::None as u32,
+            speed_override: 1.0,
+            requested_override: 1.0,
+            halts: 0,
+            stream_timeouts: 0,
         }
     }
 }
@@ -533,6 +322,16 @@ impl Status {
     /// The decoded [`ControllerState`]; an unknown value is an error.
     pub fn state(&self) -> Result<ControllerState, UnknownValue> {
         ControllerState::try_from(self.state)
+    }
+
+    /// The decoded [`Mode`].
+    pub fn mode(&self) -> Result<Mode, UnknownValue> {
+        Mode::try_from(self.mode)
+    }
+
+    /// The decoded [`Slowing`].
+    pub fn slowing(&self) -> Result<Slowing, UnknownValue> {
+        Slowing::try_from(self.slowing)
     }
 
     /// The decoded reason of the last refused target.

@@ -107,7 +107,9 @@ fn payload_sizes_alignments_and_offsets_are_those_the_document_states() {
         "Target",
         fields!(Target:
         layout_version: "u32", task: "u32", sequence: "u64", send_time_ns: "u64",
-        position: "[f64; 3]", orientation: "[f64; 4]", max_speed: "f64"),
+        position: "[f64; 3]", orientation: "[f64; 4]", max_speed: "f64",
+        kind: "u32", frame: "u32", joint_count: "u32", reserved: "u32", joints: "[f64; 16]",
+        twist: "[f64; 6]", timeout_ns: "u64", speed_override: "f64"),
     );
     check::<JointCommand>(
         &d,
@@ -117,7 +119,8 @@ fn payload_sizes_alignments_and_offsets_are_those_the_document_states() {
         target_sequence: "u64", target_send_ns: "u64", joint_count: "u32", reserved: "u32",
         q: "[f64; 16]", qdot: "[f64; 16]", position_error: "f64", orientation_error: "f64",
         sigma_min: "f64", tip: "[f64; 3]",
-        qddot: "[f64; 16]", trajectory_time_ns: "u64"),
+        qddot: "[f64; 16]", trajectory_time_ns: "u64",
+        mode: "u32", slowing: "u32", speed_override: "f64"),
     );
     check::<Percentiles>(
         &d,
@@ -135,7 +138,8 @@ fn payload_sizes_alignments_and_offsets_are_those_the_document_states() {
         target_sequence: "u64", lateness: "Percentiles", lateness_interval: "Percentiles",
         compute: "Percentiles", compute_interval: "Percentiles", loop_allocations: "u64",
         transport_allocations: "u64", target_age_ns: "u64", model_name: "[u8; 32]",
-        system_allocations: "u64", pool_high_water_bytes: "u64"),
+        system_allocations: "u64", pool_high_water_bytes: "u64", mode: "u32", slowing: "u32",
+        speed_override: "f64", requested_override: "f64", halts: "u64", stream_timeouts: "u64"),
     );
     check::<ModelInfo>(
         &d,
@@ -149,6 +153,30 @@ fn payload_sizes_alignments_and_offsets_are_those_the_document_states() {
         command_max_acceleration: "[f64; 16]", command_max_jerk: "[f64; 16]", jerk_limited: "u32",
         reserved: "u32"),
     );
+}
+
+/// The `| value | name | meaning |` table under `### {heading}` holds exactly
+/// these values and names, in this order, and each value decodes to itself.
+fn enumeration(doc: &str, heading: &str, values: &[(u32, &str)]) {
+    let mut rows = Vec::new();
+    let mut inside = false;
+    for line in doc.lines() {
+        if let Some(h) = line.strip_prefix("### ") {
+            inside = h == heading;
+        } else if inside {
+            let cells: Vec<&str> = line.split('|').map(str::trim).collect();
+            if let (Some(v), Some(name)) = (cells.get(1), cells.get(2)) {
+                if let Ok(v) = v.parse::<u32>() {
+                    rows.push((v, name.to_string()));
+                }
+            }
+        }
+    }
+    let want: Vec<(u32, String)> = values.iter().map(|(v, n)| (*v, n.to_string())).collect();
+    assert_eq!(rows, want, "the `{heading}` table");
+    for (i, (v, _)) in values.iter().enumerate() {
+        assert_eq!(*v, i as u32, "{heading}: wire values run from 0");
+    }
 }
 
 #[test]
@@ -168,10 +196,16 @@ fn qos_version_and_enumerations_are_those_the_document_states() {
         );
         assert!(d.contains(&row), "missing or different: {row}");
     }
-    for (v, s) in ControllerState::ALL.iter().enumerate() {
-        assert_eq!(ControllerState::try_from(v as u32), Ok(*s));
-        assert!(d.contains(&format!("| {v} | {} |", s.name())), "state {v}");
-    }
+    enumeration(&d, "Controller state", &ControllerState::ALL.map(|e| (e as u32, e.name())));
+    enumeration(&d, "Reject reason", &RejectReason::ALL.map(|e| (e as u32, e.name())));
+    enumeration(&d, "Command kind", &Kind::ALL.map(|e| (e as u32, e.name())));
+    enumeration(&d, "Task", &Task::ALL.map(|e| (e as u32, e.name())));
+    enumeration(&d, "Frame", &Frame::ALL.map(|e| (e as u32, e.name())));
+    enumeration(&d, "Mode", &Mode::ALL.map(|e| (e as u32, e.name())));
+    enumeration(&d, "Slowing", &Slowing::ALL.map(|e| (e as u32, e.name())));
+    assert_eq!(Kind::try_from(Kind::ALL.len() as u32).unwrap_err().field, "kind");
+    assert!(Frame::try_from(2).is_err() && Mode::try_from(5).is_err());
+    assert!(Slowing::try_from(Slowing::ALL.len() as u32).is_err());
     assert!(
         d.contains(&format!("must be {LAYOUT_VERSION} (`LAYOUT_VERSION`)")),
         "the Target table states the layout version"
@@ -184,7 +218,6 @@ fn qos_version_and_enumerations_are_those_the_document_states() {
     assert!(ControllerState::try_from(n).is_err());
     for (v, r) in RejectReason::ALL.iter().enumerate() {
         assert_eq!(RejectReason::try_from(v as u32), Ok(*r));
-        assert!(d.contains(&format!("| {v} | {} |", r.name())), "reason {v}");
     }
     let n = RejectReason::ALL.len() as u32;
     assert!(RejectReason::try_from(n).is_err());
@@ -193,6 +226,8 @@ fn qos_version_and_enumerations_are_those_the_document_states() {
         ("MIN_SPEED", MIN_SPEED),
         ("UNIT_QUATERNION_TOLERANCE", UNIT_QUATERNION_TOLERANCE),
         ("MAX_COORDINATE", MAX_COORDINATE),
+        ("DEFAULT_TIMEOUT_NS", DEFAULT_TIMEOUT_NS as f64),
+        ("MAX_TIMEOUT_NS", MAX_TIMEOUT_NS as f64),
     ] {
         let row = d
             .lines()
@@ -231,9 +266,9 @@ fn model_names_round_trip_and_truncate_at_a_character_boundary() {
 #[test]
 fn target_check_applies_the_documented_rules_in_order() {
     let good = Target::position(1, 0, [1.0, 2.0, 3.0]);
-    assert_eq!(good.check(), Ok(Task::Position));
+    assert_eq!(good.check(), Ok(Kind::Goal));
     let pose = Target::pose(1, 0, [1.0, 2.0, 3.0], [0.0, 1.0, 0.0, 0.0]);
-    assert_eq!(pose.check(), Ok(Task::Pose));
+    assert_eq!(pose.check(), Ok(Kind::Goal));
     let with = |f: &dyn Fn(&mut Target)| {
         let mut t = pose;
         f(&mut t);
@@ -245,12 +280,12 @@ fn target_check_applies_the_documented_rules_in_order() {
     assert_eq!(with(&|t| t.max_speed = f64::INFINITY), Err(R::NonFinite));
     assert_eq!(with(&|t| t.max_speed = -1.0), Err(R::BadSpeed));
     assert_eq!(with(&|t| t.max_speed = MIN_SPEED / 2.0), Err(R::BadSpeed));
-    assert_eq!(with(&|t| t.max_speed = MIN_SPEED), Ok(Task::Pose));
+    assert_eq!(with(&|t| t.max_speed = MIN_SPEED), Ok(Kind::Goal));
     assert_eq!(with(&|t| t.position[1] = f64::NAN), Err(R::NonFinite));
     assert_eq!(with(&|t| t.orientation[0] = f64::NAN), Err(R::NonFinite));
     assert_eq!(
         with(&|t| t.orientation = [1.0, 0.0, 0.0, 3.0 * UNIT_QUATERNION_TOLERANCE]),
-        Ok(Task::Pose),
+        Ok(Kind::Goal),
         "inside the tolerance: |q| - 1 is about 4.5e-12"
     );
     assert_eq!(
@@ -264,7 +299,61 @@ fn target_check_applies_the_documented_rules_in_order() {
     // A position target ignores its orientation.
     let mut p = good;
     p.orientation = [f64::NAN; 4];
-    assert_eq!(p.check(), Ok(Task::Position));
+    assert_eq!(p.check(), Ok(Kind::Goal));
+    // The command kinds' own fields.
+    assert_eq!(with(&|t| t.kind = 7), Err(R::UnknownKind));
+    let joints = Target::joints(2, 0, &[0.1, 0.2, 0.3]);
+    assert_eq!(joints.check(), Ok(Kind::Joints));
+    assert_eq!(joints.joint_values(), &[0.1, 0.2, 0.3]);
+    let mut j = joints;
+    j.joint_count = 0;
+    assert_eq!(j.check(), Err(R::JointCount));
+    j.joint_count = 17;
+    assert_eq!(j.check(), Err(R::JointCount));
+    j = joints;
+    j.joints[2] = f64::NAN;
+    assert_eq!(j.check(), Err(R::NonFinite));
+    j.joints[2] = 0.0;
+    j.joints[3] = f64::NAN; // beyond joint_count: ignored
+    assert_eq!(j.check(), Ok(Kind::Joints));
+    let twist = Target::twist(3, 0, Task::Pose, Frame::Tool, [1.0, 0.0, 0.0, 0.0, 0.0, 0.5], 0);
+    assert_eq!(twist.check(), Ok(Kind::Twist));
+    assert_eq!(twist.timeout(), DEFAULT_TIMEOUT_NS);
+    let mut tw = twist;
+    tw.frame = 2;
+    assert_eq!(tw.check(), Err(R::UnknownFrame));
+    tw = twist;
+    tw.task = 5;
+    assert_eq!(tw.check(), Err(R::UnknownTask));
+    tw = twist;
+    tw.twist[4] = f64::NAN;
+    assert_eq!(tw.check(), Err(R::NonFinite));
+    tw.twist[4] = 2.0 * MAX_COORDINATE;
+    assert_eq!(tw.check(), Err(R::OutOfRange));
+    tw = twist;
+    tw.timeout_ns = MAX_TIMEOUT_NS + 1;
+    assert_eq!(tw.check(), Err(R::BadTimeout));
+    tw.timeout_ns = MAX_TIMEOUT_NS;
+    assert_eq!(tw.check(), Ok(Kind::Twist));
+    let jog = Target::jog(4, 0, &[0.5; 7], 50_000_000);
+    assert_eq!(jog.check(), Ok(Kind::Jog));
+    let mut jg = jog;
+    jg.timeout_ns = u64::MAX;
+    assert_eq!(jg.check(), Err(R::BadTimeout));
+    jg.joint_count = 0;
+    assert_eq!(jg.check(), Err(R::JointCount), "the joint count is checked first");
+    for f in [0.0, 0.5, 1.0] {
+        assert_eq!(Target::speed_override(5, 0, f).check(), Ok(Kind::Override));
+    }
+    for f in [-0.1, 1.01] {
+        assert_eq!(Target::speed_override(5, 0, f).check(), Err(R::BadOverride));
+    }
+    assert_eq!(Target::speed_override(5, 0, f64::NAN).check(), Err(R::NonFinite));
+    for k in [Kind::Halt, Kind::Resume] {
+        let mut t = Target::of_kind(k, 6, 0);
+        t.position = [f64::NAN; 3]; // unused by the kind
+        assert_eq!(t.check(), Ok(k));
+    }
     // The first rule broken is the reason.
     assert_eq!(
         with(&|t| {

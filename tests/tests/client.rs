@@ -482,10 +482,11 @@ fn scenarios_take_the_model_from_the_controller() {
 /// Issue 10's in-the-loop bar: 200 random reachable poses (FK of
 /// configurations uniform within the limits) sent over shared memory to the
 /// real controller, one after another, on every shipped arm: all converge.
-/// The controller runs a dry run at 50 times the joint velocity limits and
-/// a tenfold Cartesian speed, so the 800 motions take about a minute; the
-/// client's verdict checks every command against the model's joint limits,
-/// and the loop thread allocates nothing meanwhile.
+/// The controller runs a dry run at 10 times the joint limits (velocity,
+/// acceleration, jerk) and a tenfold Cartesian speed, so the 800 motions
+/// fit in minutes; the client's verdict checks every command against the
+/// announced position, velocity, acceleration and jerk limits, and the loop
+/// thread allocates nothing meanwhile.
 #[test]
 fn two_hundred_random_reachable_poses_converge_through_the_controller_on_every_shipped_arm() {
     let _turn = rtik_tests::serial();
@@ -502,7 +503,7 @@ fn two_hundred_random_reachable_poses_converge_through_the_controller_on_every_s
             "--cpu",
             "1",
             "--velocity-scale",
-            "50",
+            "10",
             "--cartesian-speed",
             "1000",
             "--duration",
@@ -532,6 +533,9 @@ fn two_hundred_random_reachable_poses_converge_through_the_controller_on_every_s
         assert_eq!(s["values"]["success_rate"], 1.0, "{label}: {}", o.stdout);
         assert_eq!(s["values"]["task"], "pose");
         assert_eq!(s["values"]["limit_violations"], 0, "{label}: {}", o.stdout);
+        // Every command: position, velocity, acceleration and jerk.
+        let checks = &s["values"]["limit_checks"];
+        assert_eq!(checks["acceleration_and_jerk_checked"], true, "{s}");
         assert_passed_or_stalled(&o, &s);
         // The searches and joint moves ran inside the tick: still nothing
         // allocated there.
@@ -545,58 +549,3 @@ fn two_hundred_random_reachable_poses_converge_through_the_controller_on_every_s
     }
 }
 
-/// Issue 11's output stage over IPC: with `--jerk-limited` every command the
-/// client sees keeps the position, velocity, acceleration and jerk limits the
-/// controller announced (finite differences of consecutive commands), while
-/// random poses still converge.
-#[test]
-fn a_jerk_limited_controller_keeps_every_announced_limit_on_every_command() {
-    let _turn = rtik_tests::serial();
-    let panda = concat!(env!("CARGO_MANIFEST_DIR"), "/../models/panda.urdf");
-    let name = instance("jerk-limited");
-    let _c = Controller::start(
-        &name,
-        &[
-            "--cpu",
-            "1",
-            "--model",
-            panda,
-            "--tip-link",
-            "panda_link8",
-            "--jerk-limited",
-            "--velocity-scale",
-            "10",
-            "--cartesian-speed",
-            "1000",
-            "--duration",
-            "300",
-        ],
-    );
-    let dir = out_dir("jerk-limited");
-    let o = client(&[
-        "random",
-        "--instance",
-        &name,
-        "--task",
-        "pose",
-        "--n",
-        "30",
-        "--seed",
-        "3",
-        "--min-success",
-        "1",
-        "--out",
-        dir.to_str().unwrap(),
-    ]);
-    let s = summary(&dir);
-    let checks = &s["values"]["limit_checks"];
-    assert_eq!(checks["acceleration_and_jerk_checked"], true, "{s}");
-    assert!(checks["commands"].as_u64().unwrap() > 1000, "{s}");
-    assert_eq!(s["values"]["limit_violations"], 0, "{}", o.stdout);
-    assert_eq!(s["values"]["success_rate"], 1.0, "{}", o.stdout);
-    assert_passed_or_stalled(&o, &s);
-    println!(
-        "{}",
-        o.stdout.lines().take(8).collect::<Vec<_>>().join("\n")
-    );
-}

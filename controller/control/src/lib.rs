@@ -30,11 +30,14 @@ mod path;
 mod schedule;
 mod smoother;
 mod stats;
+mod velocity;
 
 pub use self::core::{
     validate_wire_target, ControlCore, CoreConfig, Counters, ShellFigures, Tick, TickOutput,
+    OVERRIDE_RATE,
 };
-pub use path::{quintic, Path, PathBounds};
+pub use path::{Path, PathBounds, Progress};
 pub use schedule::{Schedule, WakeUp};
 pub use smoother::{JointSmoother, MotionLimits};
 pub use stats::{LatencyStats, Recorder};
+pub use velocity::{limit_velocity, task_sigma, twist_velocity, TwistSettings};

@@ -23,8 +23,9 @@ pub(crate) enum Phase {
     Path,
     /// The path is stuck; the core's search runs.
     Search,
-    /// A joint move to the posture the search found.
-    Joint(JointVector),
+    /// A joint move along the straight joint-space line (to the posture
+    /// the search found, or a joints goal).
+    Joint { from: JointVector, to: JointVector },
 }
 
 /// Ticks of a progress window at the path's end: the error must fall by
@@ -85,13 +86,13 @@ pub(crate) fn start_search(
 }
 
 /// Scales the motion from `q0` to `q` down so that no joint moves more than
-/// its `max_step` (keeping the direction).
+/// its `max_step` (keeping the direction); true when it did.
 pub(crate) fn limit_step(
     model: &Model,
     q0: &JointVector,
     q: &mut JointVector,
     max_step: &JointVector,
-) {
+) -> bool {
     let mut ratio: f64 = 1.0;
     for i in 0..model.dof() {
         ratio = ratio.max((q[i] - q0[i]).abs() / max_step[i]);
@@ -101,17 +102,5 @@ pub(crate) fn limit_step(
             q[i] = q0[i] + (q[i] - q0[i]) / ratio;
         }
     }
-}
-
-/// One tick of a joint move: `q` toward `goal`, all joints in step, none
-/// faster than its `max_step`; lands on `goal` when within reach.
-pub(crate) fn toward(
-    model: &Model,
-    q: &mut JointVector,
-    goal: &JointVector,
-    max_step: &JointVector,
-) {
-    let q0 = *q;
-    *q = *goal;
-    limit_step(model, &q0, q, max_step);
+    ratio > 1.0
 }

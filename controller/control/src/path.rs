@@ -1,115 +1,87 @@
-//! The paper's subdivided straight path, generalised: the tip moves from
-//! where it was to the goal along a straight line, the orientation (for
-//! pose targets) along the matching slerp, time-scaled so that the motion
-//! starts and ends at rest: progress is the quintic `10 t^3 - 15 t^4 +
-//! 6 t^5` of normalised time, whose duration keeps the tip's peak speed,
-//! acceleration and jerk along the line within the given bounds.
+//! The paper's subdivided straight path, generalised, and the online
+//! generator that moves along it.
+//!
+//! A [`Path`] is the geometry: the tip from where it was to the goal along a
+//! straight line, the orientation (for a pose goal) along the matching
+//! slerp, both as functions of one fraction `s` in [0, 1]. Its length counts
+//! a radian of rotation as `rotation_scale` length units, so the longer of
+//! the two sets the pace. A joints goal is the same idea in joint space: the
+//! straight line from one posture to another.
+//!
+//! [`Progress`] moves along a path's length with a one-dimensional
+//! jerk-limited time-optimal generator (Ruckig, as the joint output stage
+//! uses): speed, acceleration and jerk along the line within their bounds,
+//! ending at rest on the goal. It starts from any speed, so a new goal
+//! that arrives while the tip moves (a streamed trajectory) takes over the
+//! speed it had along the new line instead of starting again from rest. A
+//! lowered bound (the speed override) is reached by braking within the
+//! acceleration and jerk bounds.
 
 use nalgebra::{UnitQuaternion, Vector3};
+use rsruckig::prelude::*;
 
-/// Peak speed, acceleration and jerk of [`quintic`] over unit time.
-pub const QUINTIC_PEAK_SPEED: f64 = 1.875;
-pub const QUINTIC_PEAK_ACCELERATION: f64 = 5.773_502_691_896_258;
-pub const QUINTIC_PEAK_JERK: f64 = 60.0;
-
-/// `10 t^3 - 15 t^4 + 6 t^5`: from 0 to 1 with zero speed and acceleration
-/// at both ends.
-pub fn quintic(t: f64) -> f64 {
-    let t = t.clamp(0.0, 1.0);
-    t * t * t * (10.0 + t * (-15.0 + 6.0 * t))
-}
-
-/// The tip's rate bounds along a path, length units per second, per second
-/// squared and cubed (all > 0).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct PathBounds {
-    pub speed: f64,
-    pub acceleration: f64,
-    pub jerk: f64,
-    /// The quintic time scaling; `false`: constant speed from the start
-    /// (acceleration and jerk unbounded), rtik's path before issue 11.
-    pub smooth: bool,
-}
-
-/// A straight Cartesian path in time.
+/// A straight Cartesian path.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Path {
     pub from: Vector3<f64>,
     pub to: Vector3<f64>,
     pub from_rotation: UnitQuaternion<f64>,
     pub to_rotation: UnitQuaternion<f64>,
-    pub start_ns: u64,
-    /// 0 for a path with nowhere to go.
-    pub duration_ns: u64,
-    /// Quintic progress (else linear).
-    pub smooth: bool,
+    /// Length units: the distance, or the rotation angle times the
+    /// rotation scale, whichever is longer.
+    pub length: f64,
+    /// The unit direction of motion in (position, rotation x scale) space
+    /// (zero for an empty path): how a new path continues the speed of an
+    /// old one.
+    pub direction: [f64; 6],
 }
 
 impl Path {
-    /// A path starting at `start_ns` whose tip moves at most at `speed`
-    /// (length units per second, > 0), with acceleration and jerk along the
-    /// line at most `bounds.acceleration` and `bounds.jerk`. Rotation is
-    /// paced the same way, 1 rad counted as `rotation_scale` length units;
-    /// the longer of the two sets the duration.
+    /// From a tip pose to another, a radian counted as `rotation_scale`
+    /// length units.
     pub fn new(
         from: Vector3<f64>,
         to: Vector3<f64>,
         from_rotation: UnitQuaternion<f64>,
         to_rotation: UnitQuaternion<f64>,
-        bounds: PathBounds,
         rotation_scale: f64,
-        start_ns: u64,
     ) -> Path {
-        let length = (to - from)
-            .norm()
-            .max(from_rotation.angle_to(&to_rotation) * rotation_scale);
-        // The quintic's peak rates per unit of normalised time.
-        let seconds = if !bounds.smooth && bounds.speed > 0.0 {
-            length / bounds.speed
-        } else if bounds.speed > 0.0 && length > 0.0 {
-            (QUINTIC_PEAK_SPEED * length / bounds.speed)
-                .max((QUINTIC_PEAK_ACCELERATION * length / bounds.acceleration).sqrt())
-                .max((QUINTIC_PEAK_JERK * length / bounds.jerk).cbrt())
-        } else {
-            0.0
-        };
+        let dp = to - from;
+        let rotation = (to_rotation * from_rotation.inverse()).scaled_axis() * rotation_scale;
+        let length = dp.norm().max(rotation.norm());
+        let norm = (dp.norm_squared() + rotation.norm_squared()).sqrt();
+        let mut direction = [0.0; 6];
+        if norm > 0.0 {
+            for i in 0..3 {
+                direction[i] = dp[i] / norm;
+                direction[i + 3] = rotation[i] / norm;
+            }
+        }
         Path {
             from,
             to,
             from_rotation,
             to_rotation,
-            start_ns,
-            duration_ns: (seconds * 1e9).min(u64::MAX as f64 / 2.0) as u64,
-            smooth: bounds.smooth,
+            length,
+            direction,
         }
     }
 
-    /// Progress in [0, 1] at `now_ns`.
-    pub fn progress(&self, now_ns: u64) -> f64 {
-        if self.duration_ns == 0 || now_ns >= self.start_ns + self.duration_ns {
-            1.0
-        } else if now_ns <= self.start_ns {
-            0.0
-        } else {
-            let t = (now_ns - self.start_ns) as f64 / self.duration_ns as f64;
-            if self.smooth {
-                quintic(t)
-            } else {
-                t
-            }
-        }
-    }
-
+    /// On the line at fraction `s` (beyond the end for `s` > 1: a motion
+    /// that passes the end and comes back stays on the line).
     pub fn position_at(&self, s: f64) -> Vector3<f64> {
-        if s >= 1.0 {
+        if s == 1.0 {
             self.to
         } else {
             self.from + (self.to - self.from) * s
         }
     }
 
+    /// The slerp at fraction `s`, held at its ends outside [0, 1].
     pub fn rotation_at(&self, s: f64) -> UnitQuaternion<f64> {
-        if s >= 1.0 {
+        if s <= 0.0 {
+            self.from_rotation
+        } else if s >= 1.0 {
             self.to_rotation
         } else {
             self.from_rotation
@@ -117,7 +89,165 @@ impl Path {
                 .unwrap_or(self.to_rotation)
         }
     }
+
+    /// The cosine between this path's direction and `other`'s (0 when
+    /// either is empty).
+    pub fn alignment(&self, other: &Path) -> f64 {
+        (0..6).map(|i| self.direction[i] * other.direction[i]).sum()
+    }
 }
+
+/// Bounds along a path, in its length unit per second, per second squared
+/// and per second cubed (all > 0).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PathBounds {
+    pub speed: f64,
+    pub acceleration: f64,
+    pub jerk: f64,
+}
+
+/// Where the motion is along a path of a given length, and the generator
+/// that advances it one period at a time.
+pub struct Progress {
+    otg: Ruckig<1, ThrowErrorHandler>,
+    input: InputParameter<1>,
+    output: OutputParameter<1>,
+    length: f64,
+    s: f64,
+    v: f64,
+    a: f64,
+    /// Steps the generator refused (never seen; the motion then holds).
+    errors: u64,
+}
+
+impl Progress {
+    /// At rest at the end of an empty path.
+    pub fn new(period_s: f64) -> Progress {
+        Progress {
+            otg: Ruckig::new(None, period_s),
+            input: InputParameter::new(None),
+            output: OutputParameter::new(None),
+            length: 0.0,
+            s: 0.0,
+            v: 0.0,
+            a: 0.0,
+            errors: 0,
+        }
+    }
+
+    /// A new path of `length` (>= 0), from its start at speed `v0` and
+    /// acceleration `a0` along it.
+    pub fn restart(&mut self, length: f64, v0: f64, a0: f64) {
+        self.length = length.max(0.0);
+        self.s = 0.0;
+        self.v = if v0.is_finite() { v0 } else { 0.0 };
+        self.a = if a0.is_finite() { a0 } else { 0.0 };
+    }
+
+    /// Length travelled.
+    pub fn position(&self) -> f64 {
+        self.s
+    }
+
+    /// Speed along the path.
+    pub fn speed(&self) -> f64 {
+        self.v
+    }
+
+    pub fn acceleration(&self) -> f64 {
+        self.a
+    }
+
+    pub fn length(&self) -> f64 {
+        self.length
+    }
+
+    pub fn errors(&self) -> u64 {
+        self.errors
+    }
+
+    /// At the end and at rest.
+    pub fn done(&self) -> bool {
+        self.s >= self.length && self.v == 0.0 && self.a == 0.0
+    }
+
+    /// The fraction of the path done (1 for an empty path): in [0, 1]
+    /// but while passing the end.
+    pub fn fraction(&self) -> f64 {
+        if self.length > 0.0 {
+            self.s / self.length
+        } else {
+            1.0
+        }
+    }
+
+    /// One period along the path within `bounds`, the speed bound scaled by
+    /// `speed_scale` (the override, 0 to 1); returns the fraction done. A
+    /// scale of (nearly) 0 brakes to rest where the motion is and waits
+    /// there. The motion may pass the end and come back (a new path shorter
+    /// than the distance its speed needs to stop); it ends on the end.
+    pub fn step(&mut self, bounds: &PathBounds, speed_scale: f64) -> f64 {
+        if self.done() {
+            return 1.0;
+        }
+        let brake = speed_scale <= BRAKE_SCALE;
+        if brake && self.v == 0.0 && self.a == 0.0 {
+            return self.fraction();
+        }
+        let speed = bounds.speed * speed_scale.clamp(BRAKE_SCALE, 1.0);
+        let i = &mut self.input;
+        i.control_interface = if brake {
+            ControlInterface::Velocity
+        } else {
+            ControlInterface::Position
+        };
+        i.current_position[0] = self.s;
+        i.current_velocity[0] = self.v;
+        // Rounding can leave it a hair beyond the bound, which validation
+        // refuses; a real excess (a lowered bound) is braked.
+        i.current_acceleration[0] = self.a.clamp(-bounds.acceleration, bounds.acceleration);
+        i.target_position[0] = self.length;
+        i.target_velocity[0] = 0.0;
+        i.target_acceleration[0] = 0.0;
+        i.max_velocity[0] = speed;
+        i.max_acceleration[0] = bounds.acceleration;
+        i.max_jerk[0] = bounds.jerk;
+        let finite = [self.s, self.v, self.a, self.length, speed]
+            .iter()
+            .all(|x| x.is_finite());
+        // Refused unchecked (a non-finite input would make the generator
+        // format an error message: an allocation).
+        let result = finite.then(|| self.otg.update(&self.input, &mut self.output));
+        match result {
+            Some(Ok(RuckigResult::Finished)) if !brake => {
+                self.s = self.length;
+                self.v = 0.0;
+                self.a = 0.0;
+            }
+            Some(Ok(RuckigResult::Finished)) => {
+                self.s = self.output.new_position[0];
+                self.v = 0.0;
+                self.a = 0.0;
+            }
+            Some(Ok(RuckigResult::Working)) => {
+                self.s = self.output.new_position[0];
+                self.v = self.output.new_velocity[0];
+                self.a = self.output.new_acceleration[0];
+            }
+            _ => {
+                // Not expected (finite inputs within the bounds): hold.
+                self.errors += 1;
+                self.v = 0.0;
+                self.a = 0.0;
+            }
+        }
+        self.fraction()
+    }
+}
+
+/// A speed scale at or below this brakes the motion to rest instead (the
+/// generator refuses a speed bound far below the current speed).
+const BRAKE_SCALE: f64 = 1e-6;
 
 #[cfg(test)]
 mod tests {
@@ -125,86 +255,102 @@ mod tests {
 
     const BOUNDS: PathBounds = PathBounds {
         speed: 5.0,
-        acceleration: 1e9,
-        jerk: 1e12,
-        smooth: true,
+        acceleration: 3.0,
+        jerk: 7.0,
     };
 
-    #[test]
-    fn moves_along_a_straight_line_at_most_at_the_given_speed() {
-        let id = UnitQuaternion::identity();
-        let p = Path::new(
-            Vector3::zeros(),
-            Vector3::new(10.0, 0.0, 0.0),
-            id,
-            id,
-            BOUNDS,
-            1.0,
-            1000,
-        );
-        // Peak speed 1.875 L / T = 5 units/s.
-        assert_eq!(p.duration_ns, 3_750_000_000);
-        assert_eq!(p.progress(0), 0.0);
-        assert_eq!(p.progress(1000 + p.duration_ns / 2), 0.5);
-        assert_eq!(p.position_at(0.5), Vector3::new(5.0, 0.0, 0.0));
-        assert_eq!(p.progress(u64::MAX), 1.0);
-        assert_eq!(p.position_at(1.0), p.to);
-        // Sampled at 1 ms: speed, acceleration and jerk within the bounds.
-        let bounds = PathBounds {
-            speed: 5.0,
-            acceleration: 3.0,
-            jerk: 7.0,
-            smooth: true,
-        };
-        let p = Path::new(
-            Vector3::zeros(),
-            Vector3::new(10.0, 0.0, 0.0),
-            id,
-            id,
-            bounds,
-            1.0,
-            0,
-        );
-        let x: Vec<f64> = (0..=p.duration_ns / 1_000_000 + 3)
-            .map(|k| 10.0 * p.progress(k * 1_000_000))
-            .collect();
-        let d = |v: &[f64]| {
-            v.windows(2)
-                .map(|w| (w[1] - w[0]) / 1e-3)
-                .collect::<Vec<f64>>()
-        };
-        let (v, a) = (d(&x), d(&d(&x)));
-        let j = d(&a);
-        let max = |v: &[f64]| v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
-        assert!(max(&v) <= 5.0 * (1.0 + 1e-6), "{}", max(&v));
-        assert!(max(&a) <= 3.0 * (1.0 + 1e-3), "{}", max(&a));
-        assert!(max(&j) <= 7.0 * 1.01, "{}", max(&j));
+    fn run(p: &mut Progress, bounds: &PathBounds, scale: f64, ticks: usize) -> Vec<f64> {
+        (0..ticks)
+            .map(|_| {
+                p.step(bounds, scale);
+                p.position()
+            })
+            .collect()
+    }
+
+    fn d(v: &[f64]) -> Vec<f64> {
+        v.windows(2).map(|w| (w[1] - w[0]) / 1e-3).collect()
+    }
+
+    fn max(v: &[f64]) -> f64 {
+        v.iter().fold(0.0f64, |m, x| m.max(x.abs()))
     }
 
     #[test]
-    fn without_smoothing_the_speed_is_constant_from_the_start() {
+    fn a_path_is_a_straight_line_and_its_slerp() {
         let id = UnitQuaternion::identity();
-        let bounds = PathBounds {
-            smooth: false,
-            ..BOUNDS
-        };
-        let p = Path::new(
-            Vector3::zeros(),
-            Vector3::new(10.0, 0.0, 0.0),
-            id,
-            id,
-            bounds,
-            1.0,
-            1000,
-        );
-        assert_eq!(p.duration_ns, 2_000_000_000);
-        assert_eq!(p.progress(1000 + 1_000_000_000), 0.5);
+        let turn = UnitQuaternion::from_euler_angles(0.0, 0.0, 1.0);
+        let p = Path::new(Vector3::zeros(), Vector3::new(3.0, 4.0, 0.0), id, turn, 10.0);
+        assert_eq!(p.length, 10.0, "the rotation, 1 rad x 10, is the longer");
+        assert_eq!(p.position_at(0.5), Vector3::new(1.5, 2.0, 0.0));
+        assert!((p.rotation_at(0.5).angle() - 0.5).abs() < 1e-12);
+        assert_eq!(p.position_at(1.0), p.to);
+        let n: f64 = p.direction.iter().map(|x| x * x).sum();
+        assert!((n - 1.0).abs() < 1e-12);
+        assert!((p.alignment(&p) - 1.0).abs() < 1e-12);
+        let back = Path::new(p.to, p.from, turn, id, 10.0);
+        assert!((p.alignment(&back) + 1.0).abs() < 1e-12);
+        let empty = Path::new(p.to, p.to, id, id, 10.0);
+        assert_eq!((empty.length, empty.alignment(&p)), (0.0, 0.0));
+    }
+
+    #[test]
+    fn progress_keeps_its_bounds_and_ends_at_rest_on_the_end() {
+        let mut p = Progress::new(1e-3);
+        p.restart(10.0, 0.0, 0.0);
+        let mut x = vec![0.0];
+        x.extend(run(&mut p, &BOUNDS, 1.0, 8000));
+        assert!(p.done() && p.fraction() == 1.0 && p.errors() == 0);
+        assert_eq!(*x.last().unwrap(), 10.0);
+        let (v, a) = (d(&x), d(&d(&x)));
+        assert!(max(&v) <= 5.0 * (1.0 + 1e-9), "{}", max(&v));
+        assert!(max(&a) <= 3.0 * (1.0 + 1e-6), "{}", max(&a));
+        assert!(max(&d(&a)) <= 7.0 * (1.0 + 1e-3), "{}", max(&d(&a)));
+        assert!(x.windows(2).all(|w| w[1] >= w[0]), "never backwards");
+    }
+
+    #[test]
+    fn a_new_path_continues_the_speed_it_is_given() {
+        let mut p = Progress::new(1e-3);
+        p.restart(100.0, 4.0, 0.0);
+        p.step(&BOUNDS, 1.0);
+        assert!(p.speed() > 3.99, "{}", p.speed());
+        // A path shorter than the speed needs to stop passes its end, within
+        // the bounds, and comes back onto it.
+        p.restart(0.5, 4.0, 0.0);
+        let mut x = vec![0.0];
+        x.extend(run(&mut p, &BOUNDS, 1.0, 8000));
+        assert!(p.done() && *x.last().unwrap() == 0.5);
+        let peak = x.iter().fold(0.0f64, |m, &s| m.max(s));
+        // About v^2 / 2a = 2.7 beyond, and the jerk phase.
+        assert!(peak > 2.5 && peak < 4.5, "{peak}");
+        let a = d(&d(&x)[1..]);
+        assert!(max(&a) <= 3.0 * (1.0 + 1e-6), "{}", max(&a));
+    }
+
+    #[test]
+    fn a_lowered_speed_bound_is_reached_by_braking_and_zero_holds_still() {
+        let mut p = Progress::new(1e-3);
+        p.restart(100.0, 0.0, 0.0);
+        run(&mut p, &BOUNDS, 1.0, 3000);
+        assert!((p.speed() - 5.0).abs() < 1e-9);
+        let x = run(&mut p, &BOUNDS, 0.2, 3000);
+        assert!((p.speed() - 1.0).abs() < 1e-6, "{}", p.speed());
+        let a = d(&d(&x));
+        assert!(max(&a) <= 3.0 * (1.0 + 1e-6), "{}", max(&a));
+        let at = p.position();
+        run(&mut p, &BOUNDS, 0.0, 3000);
+        let before = p.position();
+        run(&mut p, &BOUNDS, 0.0, 1000);
+        assert!(p.position() - before < 1e-6 && p.position() > at);
+        assert_eq!(p.errors(), 0);
     }
 
     #[test]
     fn an_empty_path_is_done_at_once() {
-        let id = UnitQuaternion::identity();
-        let p = Path::new(Vector3::zeros(), Vector3::zeros(), id, id, BOUNDS, 1.0, 0);
-        assert_eq!(p.progress(0), 1.0);
+        let mut p = Progress::new(1e-3);
+        p.restart(0.0, 0.0, 0.0);
+        assert_eq!(p.step(&BOUNDS, 1.0), 1.0);
+        assert!(p.done());
     }
 }

@@ -211,14 +211,46 @@ impl JointSmoother {
         }
     }
 
-    /// Without jerk limiting: the command is the reference itself, its
-    /// velocity the reference's over the last period (the velocity-bounded
-    /// output of rtik before the generator).
-    pub fn pass_through(&mut self, reference: &JointVector, reference_velocity: &JointVector) {
+    /// At rest to rounding (velocity within a quarter of `jerk x
+    /// period^2`, acceleration within a quarter of `jerk x period`, as in
+    /// [`JointSmoother::settled_at`]), wherever it is.
+    pub fn at_rest(&self) -> bool {
+        let dt = self.period_s;
+        (0..self.dof).all(|i| {
+            let j = 0.25 * self.limits.jerk[i];
+            self.qd[i].abs() <= j * dt * dt && self.qdd[i].abs() <= j * dt
+        })
+    }
+
+    /// One period of braking to rest as fast as the acceleration and jerk
+    /// limits allow, each joint on its own (a halt); once at rest the state
+    /// stays there, bit for bit.
+    pub fn brake(&mut self) {
+        if self.at_rest() {
+            for i in 0..self.dof {
+                self.qd[i] = 0.0;
+                self.qdd[i] = 0.0;
+            }
+            return;
+        }
         for i in 0..self.dof {
-            self.q[i] = reference[i];
-            self.qd[i] = reference_velocity[i];
-            self.qdd[i] = 0.0;
+            let (v_max, a_max) = (self.limits.velocity[i], self.limits.acceleration[i]);
+            self.input.current_position[i] = self.q[i];
+            self.input.current_velocity[i] = self.qd[i].clamp(-v_max, v_max);
+            self.input.current_acceleration[i] = self.qdd[i].clamp(-a_max, a_max);
+            self.input.target_position[i] = self.q[i];
+            self.input.target_velocity[i] = 0.0;
+            self.input.target_acceleration[i] = 0.0;
+        }
+        self.input.control_interface = ControlInterface::Velocity;
+        if !self.run() {
+            self.errors += 1;
+            return;
+        }
+        for i in 0..self.dof {
+            self.q[i] = self.output.new_position[i].clamp(self.lower[i], self.upper[i]);
+            self.qd[i] = self.output.new_velocity[i];
+            self.qdd[i] = self.output.new_acceleration[i];
         }
     }
 

@@ -87,7 +87,6 @@ fn the_tip_follows_the_straight_path_within_the_configured_speed() {
     let to = Vector3::new(10.0, -30.0, 25.0);
     let speed = 20.0;
     let cfg = CoreConfig {
-        jerk_limited: true,
         cartesian_speed: speed,
         ..CoreConfig::default()
     };
@@ -96,9 +95,10 @@ fn the_tip_follows_the_straight_path_within_the_configured_speed() {
         .unwrap();
     let length = (to - from).norm();
     let dir = (to - from) / length;
-    // The path is time-scaled (a quintic in time, starting and ending at
-    // rest) so its peak speed is `speed`: it takes 1.875 L / speed.
-    let duration_ticks = (1.875 * length / speed * 1000.0) as u64;
+    // The path is time-optimal within its bounds (speed, acceleration 4 x
+    // speed per second, jerk 40 x speed per second squared), starting and
+    // ending at rest: it cruises at `speed` and takes L / v + v / a + a / j.
+    let duration_ticks = ((length / speed + 0.25 + 0.1) * 1000.0) as u64;
     let (mut last, mut worst_off, mut top_speed, mut back) = (0.0, 0.0f64, 0.0f64, 0.0f64);
     let mut k = 0;
     while state(&core) != ControllerState::Converged {

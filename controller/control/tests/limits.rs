@@ -1,8 +1,10 @@
 //! Every command keeps each joint's position, velocity, acceleration and
 //! jerk limits, checked on the command stream itself (finite differences at
-//! the loop period): random sequences of targets (positions, poses, some
-//! out of reach) switched at random ticks mid-motion, on the seed arm and
-//! the Panda, always end at rest when the targets stop.
+//! the loop period): random sequences of commands (goals, some out of
+//! reach, joint goals, twists, jogs beyond the limits, halts, resumes and
+//! overrides) switched at random ticks mid-motion, from random states, on
+//! the seed arm and the Panda, never break one, never give a NaN, and
+//! always end at rest when the inputs stop.
 
 #![allow(clippy::needless_range_loop)]
 
@@ -10,7 +12,7 @@ use proptest::prelude::*;
 use rtik_control::{ControlCore, CoreConfig, Tick};
 use rtik_kinematics::rng::SplitMix64;
 use rtik_kinematics::{Goal, Model, UrdfChain};
-use rtik_shared_types::{ControllerState, Target};
+use rtik_shared_types::{ControllerState, Frame, Kind, Target, Task};
 
 const PERIOD: u64 = 1_000_000;
 const DT: f64 = 1e-3;
@@ -84,7 +86,6 @@ impl Checker {
 /// (or when it ends), then waits for rest.
 fn drive(model: Model, seed: u64, n: usize, scale: f64) -> [f64; 3] {
     let cfg = CoreConfig {
-        jerk_limited: true,
         velocity_scale: scale,
         ..CoreConfig::default()
     };
@@ -95,23 +96,36 @@ fn drive(model: Model, seed: u64, n: usize, scale: f64) -> [f64; 3] {
         worst: [0.0; 3],
     };
     let mut k = 0u64;
+    let mut halted = false;
     for seq in 1..=n as u64 {
-        let tip = model.tip(&model.random_configuration(&mut rng));
-        let p = tip.p * if rng.next_f64() < 0.15 { 1.5 } else { 1.0 };
-        let target = match Goal::pose_of(&tip) {
-            Goal::Pose { orientation: o, .. } if rng.next_f64() < 0.5 => {
-                Target::pose(seq, 0, [p.x, p.y, p.z], [o.w, o.i, o.j, o.k])
-            }
-            _ => Target::position(seq, 0, [p.x, p.y, p.z]),
-        };
+        let target = random_command(&model, &mut rng, seq, halted);
+        match target.check() {
+            Ok(Kind::Halt) => halted = true,
+            Ok(Kind::Resume) => halted = false,
+            _ => {}
+        }
         core.offer(&target, 0, k * PERIOD).unwrap();
         let switch_after = (rng.next_f64() * 400.0) as u64;
-        for _ in 0..switch_after {
+        let stream = matches!(target.check(), Ok(Kind::Twist | Kind::Jog));
+        for j in 0..switch_after {
+            // A stream is kept alive (every 10 ms) for a random while.
+            if stream && j % 10 == 0 && j < switch_after / 2 {
+                let mut again = target;
+                again.send_time_ns = k * PERIOD;
+                let _ = core.offer(&again, 0, k * PERIOD);
+            }
             core.tick(&Tick::at(k, k * PERIOD));
             check.push(&core);
             k += 1;
         }
     }
+    // The inputs stop: a resume and the full speed back, so that a goal
+    // halted or slowed to a crawl ends too.
+    let end = n as u64 + 1;
+    core.offer(&Target::of_kind(Kind::Resume, end, 0), 0, k * PERIOD)
+        .unwrap();
+    core.offer(&Target::speed_override(end + 1, 0, 1.0), 0, k * PERIOD)
+        .unwrap();
     // The targets stop: the arm comes to rest, within the limits.
     let mut rest_for = 0;
     for _ in 0..120_000 {
@@ -119,7 +133,10 @@ fn drive(model: Model, seed: u64, n: usize, scale: f64) -> [f64; 3] {
         check.push(&core);
         k += 1;
         let still = core.command().qdot.iter().all(|&v| v == 0.0);
-        let done = core.state() != ControllerState::Tracking;
+        let done = !matches!(
+            core.state(),
+            ControllerState::Tracking | ControllerState::Halting
+        );
         rest_for = if still && done { rest_for + 1 } else { 0 };
         if rest_for == 100 {
             break;
@@ -132,16 +149,76 @@ fn drive(model: Model, seed: u64, n: usize, scale: f64) -> [f64; 3] {
         core.state()
     );
     assert_eq!(core.smoother().errors(), 0, "the generator refused a step");
+    assert_eq!(core.progress().errors(), 0, "the path generator refused a step");
+    let c = core.counters();
+    eprintln!(
+        "{} ticks, {} halts, {} stream timeouts, {} rejected, {} searches",
+        k, c.halts, c.stream_timeouts, c.rejected, c.searches
+    );
     check.worst
 }
 
+/// A random command: mostly goals (positions, poses, some out of reach),
+/// joint goals, twists and jogs (some beyond the velocity limits), halts,
+/// resumes and overrides.
+fn random_command(model: &Model, rng: &mut SplitMix64, seq: u64, halted: bool) -> Target {
+    let n = model.dof();
+    let u = rng.next_f64();
+    if halted && u < 0.5 {
+        return Target::of_kind(Kind::Resume, seq, 0);
+    }
+    let halted_ok = |t: Target| {
+        if halted {
+            Target::of_kind(Kind::Resume, seq, 0)
+        } else {
+            t
+        }
+    };
+    let pick = (rng.next_f64() * 8.0) as u32;
+    match pick {
+        0 | 1 => {
+            let tip = model.tip(&model.random_configuration(rng));
+            let p = tip.p * if rng.next_f64() < 0.15 { 1.5 } else { 1.0 };
+            halted_ok(match Goal::pose_of(&tip) {
+                Goal::Pose { orientation: o, .. } if rng.next_f64() < 0.5 => {
+                    Target::pose(seq, 0, [p.x, p.y, p.z], [o.w, o.i, o.j, o.k])
+                }
+                _ => Target::position(seq, 0, [p.x, p.y, p.z]),
+            })
+        }
+        2 => {
+            let q = model.random_configuration(rng);
+            halted_ok(Target::joints(seq, 0, &q.as_slice()[..n]))
+        }
+        3 => {
+            let s = model.length_scale();
+            let mut tw = [0.0; 6];
+            for (i, x) in tw.iter_mut().enumerate() {
+                let unit = if i < 3 { s } else { 1.0 };
+                *x = (rng.next_f64() - 0.5) * 2.0 * unit;
+            }
+            let task = if rng.next_f64() < 0.5 { Task::Pose } else { Task::Position };
+            let frame = if rng.next_f64() < 0.5 { Frame::Tool } else { Frame::Base };
+            halted_ok(Target::twist(seq, 0, task, frame, tw, 20_000_000))
+        }
+        4 => {
+            // Up to three times the velocity limits: scaled down.
+            let qd: Vec<f64> = (0..n).map(|_| (rng.next_f64() - 0.5) * 6.0 * std::f64::consts::PI).collect();
+            halted_ok(Target::jog(seq, 0, &qd, 30_000_000))
+        }
+        5 => Target::of_kind(Kind::Halt, seq, 0),
+        6 => Target::speed_override(seq, 0, (rng.next_f64() * 1.2).min(1.0)),
+        _ => Target::of_kind(Kind::Resume, seq, 0),
+    }
+}
+
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 12, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 32, ..ProptestConfig::default() })]
 
     #[test]
-    fn random_targets_switched_mid_motion_never_break_a_joint_limit(seed in any::<u64>(), panda_arm in any::<bool>(), fast in any::<bool>()) {
+    fn random_goals_twists_jogs_halts_and_overrides_never_break_a_joint_limit(seed in any::<u64>(), panda_arm in any::<bool>(), fast in any::<bool>()) {
         let model = if panda_arm { panda() } else { Model::seed_arm() };
-        let worst = drive(model, seed, 6, if fast { SCALE_FAST } else { 1.0 });
+        let worst = drive(model, seed, 16, if fast { SCALE_FAST } else { 1.0 });
         // Finite differences of a jerk-limited stream stay within the
         // limits up to rounding; the landing on a settled reference is
         // sized to a quarter of the jerk limit.
@@ -154,11 +231,7 @@ proptest! {
 #[test]
 fn the_command_carries_accelerations_and_the_trajectory_time() {
     let model = Model::seed_arm();
-    let cfg = CoreConfig {
-        jerk_limited: true,
-        ..CoreConfig::default()
-    };
-    let mut core = ControlCore::new(model.clone(), cfg, model.ready());
+    let mut core = ControlCore::new(model.clone(), CoreConfig::default(), model.ready());
     core.offer(&Target::position(1, 0, [20.0, 20.0, 20.0]), 0, 0)
         .unwrap();
     let start = 5_000_000_000;
@@ -185,13 +258,4 @@ fn the_command_carries_accelerations_and_the_trajectory_time() {
         last_qdot = c.qdot;
     }
     assert!(moved, "the arm accelerated");
-    // Without jerk limiting the command has no acceleration to report.
-    let mut plain = ControlCore::new(model.clone(), CoreConfig::default(), model.ready());
-    plain
-        .offer(&Target::position(1, 0, [20.0, 20.0, 20.0]), 0, 0)
-        .unwrap();
-    plain.tick(&Tick::at(0, 0));
-    plain.tick(&Tick::at(1, PERIOD));
-    assert!(plain.command().qdot.iter().any(|&v| v != 0.0));
-    assert!(plain.command().qddot.iter().all(|&a| a == 0.0));
 }

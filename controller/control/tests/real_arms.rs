@@ -28,7 +28,6 @@ fn random_poses(model: Model, n: usize, seed: u64) -> ControlCore {
     let cfg = CoreConfig {
         // Faster than the arm may go (a dry run), so the test is quick; the
         // limits checked below are the scaled ones.
-        jerk_limited: true,
         velocity_scale: 10.0,
         cartesian_speed: std::env::var("CS")
             .map(|s| s.parse().unwrap())
@@ -135,7 +134,6 @@ fn unreachable_means_the_offline_solver_from_the_same_start_finds_nothing_better
     );
     let target = Target::pose(1, 0, position, [0.0, 1.0, 0.0, 0.0]);
     let cfg = CoreConfig {
-        jerk_limited: true,
         velocity_scale: 10.0,
         ..CoreConfig::default()
     };

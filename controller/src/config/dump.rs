@@ -29,7 +29,7 @@ impl RunConfig {
              \x20 method              {} ({} iterations per tick{})\n\
              \x20 tolerance           {:e} length units, {:e} rad\n\
              \x20 cartesian speed     {} units/s\n\
-             \x20 joint velocity      {} deg/s, {} deg/s^2, {} deg/s^3 where the model gives none, x {}; acceleration and jerk limited: {}\n\
+             \x20 joint velocity      {} deg/s, {} deg/s^2, {} deg/s^3 where the model gives none, x {} (every command keeps the position, velocity, acceleration and jerk limits)\n\
              \x20 start posture       {}\n\
              \x20 stale after         {} s\n\
              \x20 status              {} Hz and on every state change\n\
@@ -85,7 +85,6 @@ impl RunConfig {
             self.joint_acceleration_deg_s2,
             self.joint_jerk_deg_s3,
             self.velocity_scale,
-            if self.jerk_limited { "yes" } else { "no (velocity only)" },
             start,
             self.stale_after_s,
             self.status_hz,

@@ -22,8 +22,7 @@
 //! joint_velocity_deg_s = 180.0     # where the model gives no velocity limit
 //! joint_acceleration_deg_s2 = 600  # where the model gives no acceleration limit
 //! joint_jerk_deg_s3 = 30000        # where the model gives no jerk limit
-//! jerk_limited = false             # acceleration and jerk limits on every command
-//! velocity_scale = 1.0             # fraction of the joint velocity limits
+//! velocity_scale = 1.0             # multiplies the joint limits (at most 10)
 //! start = "home"                   # home | ready | [q1, ..., qn] in degrees
 //! stale_after_s = 1.0
 //! status_hz = 10.0
@@ -56,11 +55,9 @@ pub use validate::{ConfigError, Source, Sources};
 pub const MAX_DURATION_S: f64 = 1e9;
 
 /// The largest `velocity_scale`: a dry run of the model (no robot) at up to
-/// 100 times its joint velocity limits...
-pub const MAX_VELOCITY_SCALE: f64 = 100.0;
-/// ...and 10 times its joint limits with `jerk_limited` (the trajectory
-/// generator's property test holds there; at 50 it refused steps).
-pub const MAX_VELOCITY_SCALE_JERK_LIMITED: f64 = 10.0;
+/// 10 times its joint limits (the trajectory generator's property test
+/// holds there; at 50 it refused steps).
+pub const MAX_VELOCITY_SCALE: f64 = 10.0;
 
 /// How the loop thread waits for its next deadline.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -230,7 +227,6 @@ pub struct RunConfig {
     pub joint_velocity_deg_s: f64,
     pub joint_acceleration_deg_s2: f64,
     pub joint_jerk_deg_s3: f64,
-    pub jerk_limited: bool,
     pub velocity_scale: f64,
     pub start: StartPosture,
     pub stale_after_s: f64,
@@ -271,7 +267,6 @@ impl Default for RunConfig {
             joint_velocity_deg_s: core.joint_velocity.to_degrees(),
             joint_acceleration_deg_s2: core.joint_acceleration.to_degrees(),
             joint_jerk_deg_s3: core.joint_jerk.to_degrees(),
-            jerk_limited: core.jerk_limited,
             velocity_scale: core.velocity_scale,
             start: StartPosture::Home,
             stale_after_s: core.stale_after_ns as f64 * 1e-9,

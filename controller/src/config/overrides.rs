@@ -82,15 +82,8 @@ pub struct Overrides {
     /// Joint jerk limit (deg/s^3) where the model gives none.
     #[cfg_attr(feature = "cli", arg(long))]
     pub joint_jerk_deg_s3: Option<f64>,
-    /// Keep every command within each joint's acceleration and jerk limits
-    /// too (in a file: jerk_limited = true) [default: false].
-    #[cfg_attr(
-        feature = "cli",
-        arg(long, num_args = 0..=1, default_missing_value = "true")
-    )]
-    pub jerk_limited: Option<bool>,
     /// Fraction of the joint velocity limits the controller commands; above
-    /// 1 (at most 100) only while no robot is attached: a dry run of the
+    /// 1 (at most 10) only while no robot is attached: a dry run of the
     /// model goes faster than the arm may.
     #[cfg_attr(feature = "cli", arg(long))]
     pub velocity_scale: Option<f64>,
@@ -394,7 +387,6 @@ pub(super) mod tests {
                 "method" => Some("seed"),
                 "start" => Some("ready"),
                 "duration_s" => Some("5"),
-                "jerk_limited" => Some("true"),
                 _ => Some("2"),
             };
             args.push(format!("--{long}"));

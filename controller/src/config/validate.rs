@@ -5,7 +5,7 @@ use std::collections::BTreeMap;
 use std::fmt;
 use std::path::PathBuf;
 
-use super::{RunConfig, MAX_DURATION_S, MAX_VELOCITY_SCALE, MAX_VELOCITY_SCALE_JERK_LIMITED};
+use super::{RunConfig, MAX_DURATION_S, MAX_VELOCITY_SCALE};
 
 /// Where a value came from.
 #[derive(Clone, Debug, PartialEq)]
@@ -178,13 +178,9 @@ impl RunConfig {
             " length units",
         )?;
         positive("orientation_tolerance", self.orientation_tolerance, " rad")?;
-        let max_scale = if self.jerk_limited {
-            MAX_VELOCITY_SCALE_JERK_LIMITED
-        } else {
-            MAX_VELOCITY_SCALE
-        };
+        let max_scale = MAX_VELOCITY_SCALE;
         if !(self.velocity_scale > 0.0 && self.velocity_scale <= max_scale) {
-            let allowed = format!("> 0 and at most {max_scale}{} (1: the joint limits; above 1 exceeds them, for a dry run with no robot)", if self.jerk_limited { " with jerk_limited" } else { "" });
+            let allowed = format!("> 0 and at most {max_scale} (1: the joint limits; above 1 exceeds them, for a dry run with no robot)");
             return Err(self.out_of_range("velocity_scale", self.velocity_scale, allowed));
         }
         positive("cartesian_speed", self.cartesian_speed, " length units / s")?;
@@ -280,8 +276,7 @@ mod tests {
             ("iterations_per_tick = 0", "iterations_per_tick = 0 (from c.toml, line 1): must be 1 to 1000"),
             ("position_tolerance = -1", "position_tolerance = -1 (from c.toml, line 1): must be > 0 length units"),
             ("orientation_tolerance = 0", "orientation_tolerance = 0 (from c.toml, line 1): must be > 0 rad"),
-            ("velocity_scale = 101", "velocity_scale = 101 (from c.toml, line 1): must be > 0 and at most 100 (1: the joint limits; above 1 exceeds them, for a dry run with no robot)"),
-            ("jerk_limited = true\nvelocity_scale = 11", "velocity_scale = 11 (from c.toml, line 2): must be > 0 and at most 10 with jerk_limited (1: the joint limits; above 1 exceeds them, for a dry run with no robot)"),
+            ("velocity_scale = 11", "velocity_scale = 11 (from c.toml, line 1): must be > 0 and at most 10 (1: the joint limits; above 1 exceeds them, for a dry run with no robot)"),
             ("cartesian_speed = 0", "cartesian_speed = 0 (from c.toml, line 1): must be > 0 length units / s"),
             ("joint_velocity_deg_s = nan", "joint_velocity_deg_s = NaN (from c.toml, line 1): must be > 0 deg/s"),
             ("joint_acceleration_deg_s2 = 0", "joint_acceleration_deg_s2 = 0 (from c.toml, line 1): must be > 0 deg/s^2"),

@@ -189,7 +189,7 @@ fn set_up(
         &limits.velocity.as_slice()[..n],
         &limits.acceleration.as_slice()[..n],
         &limits.jerk.as_slice()[..n],
-        cfg.jerk_limited,
+        true,
     );
     ports
         .model
@@ -209,7 +209,6 @@ fn set_up(
             position: cfg.position_tolerance,
             orientation: cfg.orientation_tolerance,
         },
-        jerk_limited: cfg.jerk_limited,
         velocity_scale: cfg.velocity_scale,
         cartesian_speed: cfg.cartesian_speed,
         joint_velocity: cfg.joint_velocity_deg_s.to_radians(),

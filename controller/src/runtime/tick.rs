@@ -6,7 +6,7 @@
 //!   went while the loop slept is connected before the deadline, not inside
 //!   the next `receive` or `loan`.
 //! - `process` (the timed window, wake to publish): drain targets, offer
-//!   the newest, tick the core, publish the command.
+//!   each in order, tick the core, publish the command.
 //! - `postprocess`: the Status when due (its publisher takes connection
 //!   changes as it sends) and events for the main thread. Changes that come
 //!   during a tick are taken by the next tick's `preprocess`.
@@ -169,13 +169,12 @@ impl LoopThread {
         self.stats
             .lateness
             .record(woke_ns.saturating_sub(wake_up.deadline_ns));
-        let (mut newest, mut taken) = (None, 0u64);
+        // Every sample, in the order sent: a halt or an override is never
+        // skipped (a motion replaced by a newer one counts as superseded).
         while let Ok(Some(sample)) = in_transport(|| self.ports.targets.receive()) {
-            newest = Some(*sample.payload());
-            taken += 1;
-        }
-        if let Some(t) = newest {
-            if let Err(reason) = self.core.offer(&t, taken - 1, woke_ns) {
+            let t = *sample.payload();
+            drop(sample);
+            if let Err(reason) = self.core.offer(&t, 0, woke_ns) {
                 let _ = events.push(Event::Rejected {
                     deadline_ns: wake_up.deadline_ns,
                     sequence: t.sequence,

@@ -2,6 +2,8 @@
 
 use rtik_kinematics::{Method, StepOptions, Tolerance};
 
+use crate::velocity::TwistSettings;
+
 /// The control law's settings.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CoreConfig {
@@ -31,11 +33,8 @@ pub struct CoreConfig {
     pub joint_acceleration: f64,
     /// Joint jerk limit, rad/s^3 (or length/s^3), likewise.
     pub joint_jerk: f64,
-    /// Every command within each joint's acceleration and jerk limits too
-    /// (the jerk-limited output stage and a path that starts and ends at
-    /// rest), not only its velocity limit. Off by default while issue 11's
-    /// streaming modes are adapted to it (see docs/controller.md).
-    pub jerk_limited: bool,
+    /// How a twist is damped and slowed near singular postures.
+    pub twist: TwistSettings,
     /// Multiplies every joint limit of the motion (velocity, acceleration,
     /// jerk; 1: the limits).
     pub velocity_scale: f64,
@@ -60,7 +59,7 @@ impl Default for CoreConfig {
             search_iterations_per_tick: 20,
             joint_acceleration: 600f64.to_radians(),
             joint_jerk: 30_000f64.to_radians(),
-            jerk_limited: false,
+            twist: TwistSettings::default(),
             velocity_scale: 1.0,
             cartesian_speed: 100.0,
             rotation_scale: None,

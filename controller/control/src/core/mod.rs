@@ -1,28 +1,35 @@
 //! The controller's per-tick decision, pure and allocation-free.
+//!
+//! Every command keeps each joint's position, velocity, acceleration and
+//! jerk limits: the motion modes move a *reference* posture (`q`) and the
+//! output stage ([`JointSmoother`]) takes the commanded state toward it
+//! within the limits, or brakes it (a halt).
+//!
+//! - a Cartesian goal: the reference follows the straight path (`goal.rs`),
+//!   moved along by a jerk-limited [`Progress`]; a search and a joint move
+//!   when the path is stuck (`motion.rs`);
+//! - a joints goal: the reference moves along the straight joint-space line;
+//! - a twist or jog (`stream.rs`): the reference moves at the streamed
+//!   velocity until the stream's timeout, then stops;
+//! - a halt: the output brakes, the reference follows it, then holds;
+//! - the speed override scales the speed of each of these.
 
-use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use rtik_shared_types::{
-    ControllerState, JointCommand, RejectReason, Status, Target, Task,
-    MAX_JOINTS as WIRE_MAX_JOINTS,
+    ControllerState, Frame, JointCommand, Kind, Mode, RejectReason, Slowing, Status, Target,
+    Task, MAX_JOINTS as WIRE_MAX_JOINTS,
 };
 
-use crate::path::{Path, PathBounds};
+use nalgebra::{Quaternion, Vector3};
+use rtik_kinematics::{Evaluation, Goal, JointVector, Model, Search, MAX_JOINTS};
 
-/// The path's acceleration bound per unit of its speed bound (1/s): full
-/// speed in a quarter of a second or more.
-const CARTESIAN_ACCELERATION_PER_SPEED: f64 = 4.0;
-/// The path's jerk bound per unit of its speed bound (1/s^2).
-const CARTESIAN_JERK_PER_SPEED: f64 = 40.0;
-use rtik_kinematics::{
-    evaluate_into, step, Evaluation, Goal, JointVector, Model, NullSpace, Objective, Search,
-    StepOptions, Tolerance, MAX_JOINTS,
-};
-
-use crate::motion::{self, Phase};
+use crate::motion::Phase;
+use crate::path::{Path, PathBounds, Progress};
 use crate::smoother::{JointSmoother, MotionLimits};
 
 mod config;
+mod goal;
 mod report;
+mod stream;
 
 pub use config::CoreConfig;
 
@@ -30,6 +37,9 @@ const _: () = assert!(
     MAX_JOINTS == WIRE_MAX_JOINTS,
     "wire and model joint capacity agree"
 );
+
+/// How fast the override in force follows the one asked for, per second.
+pub const OVERRIDE_RATE: f64 = 2.0;
 
 /// One tick as the scheduler hands it over.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -88,26 +98,46 @@ pub struct Counters {
     pub searches: u64,
     /// ...and of those, the ones reached by a joint move to its posture.
     pub joint_moves: u64,
+    /// Halts taken.
+    pub halts: u64,
+    /// Twist and jog streams whose timeout passed.
+    pub stream_timeouts: u64,
+}
+
+/// A motion asked for, checked, waiting for the next tick.
+#[derive(Clone, Copy, Debug)]
+enum Request {
+    Goal { target: Goal, speed: f64 },
+    Joints(JointVector),
+    Twist { task: Task, frame: Frame, twist: [f64; 6] },
+    Jog(JointVector),
 }
 
 #[derive(Clone, Copy, Debug)]
 struct Pending {
     sequence: u64,
     send_ns: u64,
-    target: Goal,
-    speed: f64,
+    request: Request,
+    /// When it was taken, and how long a stream lives after.
+    received_ns: u64,
+    timeout_ns: u64,
 }
 
+/// A goal being served (Cartesian, or a joint posture).
 #[derive(Clone, Copy, Debug)]
 struct Active {
     sequence: u64,
     send_ns: u64,
-    /// What the client asked for.
+    /// What the client asked for (for a joints goal: the tip pose there).
     target: Goal,
     /// Where the arm goes: the target, or its projection into reach.
     goal: Goal,
+    /// A joints goal's posture.
+    joint_goal: Option<JointVector>,
     beyond_reach: bool,
     path: Path,
+    /// The bounds of the current phase's [`Progress`].
+    bounds: PathBounds,
     /// The posture the motion began at (where a search starts).
     start_q: JointVector,
     phase: Phase,
@@ -116,21 +146,44 @@ struct Active {
     /// The reference met the tolerances and stays put while the arm
     /// settles on it.
     at_goal: bool,
-    /// The error (see [`motion::measure`]) at the start of the current
-    /// progress window, and that window's first tick.
+    /// The error (see [`crate::motion::measure`]) at the start of the
+    /// current progress window, and that window's first tick.
     window_error: f64,
     window_tick: u64,
     best_error: f64,
     no_progress: u64,
 }
 
-/// Checks a target from the wire and turns it into a kinematics goal and
-/// its speed cap (0: none).
+/// A twist or jog stream being served.
+#[derive(Clone, Copy, Debug)]
+struct Stream {
+    sequence: u64,
+    send_ns: u64,
+    velocity: StreamVelocity,
+    expires_ns: u64,
+    /// The timeout passed: the reference stopped and the arm comes to rest.
+    timed_out: bool,
+}
+
+#[derive(Clone, Copy, Debug)]
+enum StreamVelocity {
+    Twist {
+        task: Task,
+        frame: Frame,
+        twist: [f64; 6],
+    },
+    Jog(JointVector),
+}
+
+/// Checks a goal from the wire and turns it into a kinematics goal and its
+/// speed cap (0: none).
 pub fn validate_wire_target(t: &Target) -> Result<(Goal, f64), RejectReason> {
-    let task = t.check()?;
+    if t.check()? != Kind::Goal {
+        return Err(RejectReason::UnknownKind);
+    }
     let position = Vector3::from(t.position);
     let [w, x, y, z] = t.orientation;
-    let target = match task {
+    let target = match t.task()? {
         Task::Position => Goal::Position(position),
         Task::Pose => Goal::Pose {
             position,
@@ -146,15 +199,27 @@ pub struct ControlCore {
     cfg: CoreConfig,
     rest: JointVector,
     max_step: JointVector,
-    /// The IK's reference posture; the arm follows it through `smoother`.
+    /// The reference posture the modes move; the arm follows it through
+    /// `smoother`.
     q: JointVector,
     /// The reference one tick ago (its velocity feeds the smoother).
     q_prev: JointVector,
     /// The commanded joint state, within every joint limit.
     smoother: JointSmoother,
+    /// Where the current goal's motion is along its path.
+    progress: Progress,
     state: ControllerState,
     pending: Option<Pending>,
     active: Option<Active>,
+    stream: Option<Stream>,
+    /// A halt is asked for (until a resume).
+    halt: bool,
+    /// The state a halt interrupted (what a resume goes back to).
+    halted_from: ControllerState,
+    /// The speed override asked for, and the one in force.
+    override_target: f64,
+    override_now: f64,
+    slowing: Slowing,
     counters: Counters,
     last_valid_ns: Option<u64>,
     ev: Evaluation,
@@ -192,9 +257,16 @@ impl ControlCore {
             q,
             q_prev: q,
             smoother,
+            progress: Progress::new(period_s),
             state: ControllerState::Holding,
             pending: None,
             active: None,
+            stream: None,
+            halt: false,
+            halted_from: ControllerState::Holding,
+            override_target: 1.0,
+            override_now: 1.0,
+            slowing: Slowing::None,
             counters: Counters::default(),
             last_valid_ns: None,
             ev: Evaluation::default(),
@@ -223,13 +295,36 @@ impl ControlCore {
         self.state
     }
 
+    /// The kind of motion served.
+    pub fn mode(&self) -> Mode {
+        match (&self.stream, &self.active) {
+            (Some(s), _) => match s.velocity {
+                StreamVelocity::Twist { .. } => Mode::Twist,
+                StreamVelocity::Jog(_) => Mode::Jog,
+            },
+            (None, Some(a)) if a.joint_goal.is_some() => Mode::Joint,
+            (None, Some(_)) => Mode::Cartesian,
+            (None, None) => Mode::Idle,
+        }
+    }
+
+    /// Why the arm moved slower than asked in the last tick.
+    pub fn slowing(&self) -> Slowing {
+        self.slowing
+    }
+
+    /// The speed override in force, and the one asked for.
+    pub fn speed_override(&self) -> (f64, f64) {
+        (self.override_now, self.override_target)
+    }
+
     /// The commanded joint positions (what the arm is told).
     pub fn q(&self) -> &JointVector {
         self.smoother.q()
     }
 
-    /// The IK's reference posture, which the command follows within the
-    /// joint limits.
+    /// The reference posture, which the command follows within the joint
+    /// limits.
     pub fn reference(&self) -> &JointVector {
         &self.q
     }
@@ -237,6 +332,11 @@ impl ControlCore {
     /// The commanded joint state and the limits it keeps.
     pub fn smoother(&self) -> &JointSmoother {
         &self.smoother
+    }
+
+    /// Where the current goal's motion is along its path.
+    pub fn progress(&self) -> &Progress {
+        &self.progress
     }
 
     pub fn counters(&self) -> Counters {
@@ -255,30 +355,16 @@ impl ControlCore {
         &self.command
     }
 
-    /// The newest target taken this tick; `superseded` older ones came
-    /// with it and are dropped unseen. An invalid target is rejected with a
-    /// reason and the last valid one keeps being served.
+    /// A target taken this tick, in the order sent; `superseded` older ones
+    /// came with it and were dropped unseen. An invalid one is rejected with
+    /// a reason and changes nothing. A goal, joints, twist or jog replaces
+    /// the motion waiting for the tick (which counts as superseded); halt,
+    /// resume and override take effect at the next tick.
     pub fn offer(&mut self, t: &Target, superseded: u64, now_ns: u64) -> Result<(), RejectReason> {
         self.counters.received += 1 + superseded;
         self.counters.superseded += superseded;
-        let checked = validate_wire_target(t).and_then(|(target, speed)| {
-            if !self.cfg.step.method.solves_pose() && matches!(target, Goal::Pose { .. }) {
-                Err(RejectReason::UnsupportedTask)
-            } else {
-                Ok((target, speed))
-            }
-        });
-        match checked {
-            Ok((target, speed)) => {
-                if self.pending.is_some() {
-                    self.counters.superseded += 1;
-                }
-                self.pending = Some(Pending {
-                    sequence: t.sequence,
-                    send_ns: t.send_time_ns,
-                    target,
-                    speed,
-                });
+        match self.accept(t, now_ns) {
+            Ok(()) => {
                 self.last_valid_ns = Some(now_ns);
                 Ok(())
             }
@@ -290,25 +376,116 @@ impl ControlCore {
         }
     }
 
-    /// Runs one tick: the reference moves (toward the target), then the
-    /// commanded state one period toward it within every joint limit. A
-    /// stopping tick still moves (its command is the motion of this period)
-    /// and says `stopped`.
+    fn accept(&mut self, t: &Target, now_ns: u64) -> Result<(), RejectReason> {
+        let request = match t.check()? {
+            Kind::Halt => {
+                self.halt = true;
+                if self.pending.take().is_some() {
+                    self.counters.superseded += 1;
+                }
+                return Ok(());
+            }
+            Kind::Resume => {
+                self.halt = false;
+                return Ok(());
+            }
+            Kind::Override => {
+                self.override_target = t.speed_override;
+                return Ok(());
+            }
+            _ if self.halt => return Err(RejectReason::Halted),
+            Kind::Goal => {
+                let (target, speed) = validate_wire_target(t)?;
+                if !self.cfg.step.method.solves_pose() && matches!(target, Goal::Pose { .. }) {
+                    return Err(RejectReason::UnsupportedTask);
+                }
+                Request::Goal { target, speed }
+            }
+            Kind::Joints => {
+                let q = self.joint_values(t)?;
+                if !self.model.within_limits(&q) {
+                    return Err(RejectReason::JointLimit);
+                }
+                Request::Joints(q)
+            }
+            Kind::Twist => Request::Twist {
+                task: t.task()?,
+                frame: t.frame(),
+                twist: t.twist,
+            },
+            Kind::Jog => Request::Jog(self.joint_values(t)?),
+        };
+        if self.pending.is_some() {
+            self.counters.superseded += 1;
+        }
+        self.pending = Some(Pending {
+            sequence: t.sequence,
+            send_ns: t.send_time_ns,
+            request,
+            received_ns: now_ns,
+            timeout_ns: t.timeout(),
+        });
+        Ok(())
+    }
+
+    /// A target's joint values as a vector of the model's joint count.
+    fn joint_values(&self, t: &Target) -> Result<JointVector, RejectReason> {
+        if t.joint_count as usize != self.model.dof() {
+            return Err(RejectReason::JointCount);
+        }
+        let mut q = JointVector::zeros();
+        for (i, v) in t.joint_values().iter().enumerate() {
+            q[i] = *v;
+        }
+        Ok(q)
+    }
+
+    /// Runs one tick: halt and resume, a new motion, the reference one
+    /// period on, then the commanded state one period toward it within
+    /// every joint limit (or braking). A stopping tick still moves (its
+    /// command is the motion of this period) and says `stopped`.
     pub fn tick(&mut self, t: &Tick) -> TickOutput {
         let before = self.state;
         self.q_prev = self.q;
+        self.slowing = Slowing::None;
+        let period_s = self.cfg.period_ns as f64 * 1e-9;
+        let step = OVERRIDE_RATE * period_s;
+        self.override_now += (self.override_target - self.override_now).clamp(-step, step);
+        let halted = matches!(
+            self.state,
+            ControllerState::Halting | ControllerState::Halted
+        );
+        if self.halt && !halted && self.state != ControllerState::Stopped {
+            self.begin_halt();
+        } else if !self.halt && halted {
+            self.resume(t);
+        }
         if let Some(p) = self.pending.take() {
             self.start(p, t.deadline_ns);
         }
         if self.state == ControllerState::Tracking {
-            self.advance(t);
+            if self.stream.is_some() {
+                self.advance_stream(t);
+            } else {
+                self.advance(t);
+            }
         }
-        let period_s = self.cfg.period_ns as f64 * 1e-9;
-        let velocity = (self.q - self.q_prev) / period_s;
-        if self.cfg.jerk_limited {
-            self.smoother.step(&self.q, &velocity);
+        if self.state == ControllerState::Halting {
+            self.smoother.brake();
+            self.q = *self.smoother.q();
+            self.slowing = Slowing::Halt;
+            if self.smoother.at_rest() {
+                self.state = ControllerState::Halted;
+            }
         } else {
-            self.smoother.pass_through(&self.q, &velocity);
+            let velocity = (self.q - self.q_prev) / period_s;
+            self.smoother.step(&self.q, &velocity);
+        }
+        if self.slowing == Slowing::None
+            && self.override_now < 1.0
+            && self.state == ControllerState::Tracking
+        {
+            self.slowing = Slowing::Override;
         }
         if t.stop {
             self.state = ControllerState::Stopped;
@@ -320,214 +497,47 @@ impl ControlCore {
         }
     }
 
+    /// A halt: the stream (if any) ends; a goal waits for the resume.
+    fn begin_halt(&mut self) {
+        self.counters.halts += 1;
+        self.halted_from = self.state;
+        if self.stream.take().is_some() {
+            self.halted_from = ControllerState::Holding;
+        }
+        self.state = ControllerState::Halting;
+    }
+
+    /// The end of a halt: an unfinished goal goes on from here, on a new
+    /// path; otherwise the state the halt interrupted.
+    fn resume(&mut self, t: &Tick) {
+        self.state = match (self.halted_from, self.active) {
+            (ControllerState::Tracking, Some(a)) => {
+                self.restart_goal(&a, t.deadline_ns);
+                ControllerState::Tracking
+            }
+            (ControllerState::Converged | ControllerState::Unreachable, Some(_)) => {
+                self.halted_from
+            }
+            _ => ControllerState::Holding,
+        };
+    }
+
     fn start(&mut self, p: Pending, now_ns: u64) {
-        let tip = self.model.tip(&self.q);
-        let (goal_position, beyond_reach) = self.model.reach_projection(&p.target.position());
-        let current_rotation = UnitQuaternion::from_matrix(&tip.r);
-        let (goal, to_rotation) = match p.target {
-            Goal::Position(_) => (Goal::Position(goal_position), current_rotation),
-            Goal::Pose { orientation, .. } => (
-                Goal::Pose {
-                    position: goal_position,
-                    orientation,
-                },
-                UnitQuaternion::from_quaternion(orientation),
+        match p.request {
+            Request::Goal { target, speed } => {
+                self.stream = None;
+                self.start_goal(p.sequence, p.send_ns, target, speed, now_ns);
+            }
+            Request::Joints(q) => {
+                self.stream = None;
+                self.start_joints(p.sequence, p.send_ns, q);
+            }
+            Request::Twist { task, frame, twist } => self.start_stream(
+                &p,
+                StreamVelocity::Twist { task, frame, twist },
             ),
-        };
-        let speed = if p.speed > 0.0 {
-            p.speed.min(self.cfg.cartesian_speed)
-        } else {
-            self.cfg.cartesian_speed
-        };
-        let path = Path::new(
-            tip.p,
-            goal_position,
-            current_rotation,
-            to_rotation,
-            PathBounds {
-                speed,
-                acceleration: CARTESIAN_ACCELERATION_PER_SPEED * speed,
-                jerk: CARTESIAN_JERK_PER_SPEED * speed,
-                smooth: self.cfg.jerk_limited,
-            },
-            self.cfg
-                .rotation_scale
-                .unwrap_or_else(|| self.model.length_scale()),
-            now_ns,
-        );
-        self.active = Some(Active {
-            sequence: p.sequence,
-            send_ns: p.send_ns,
-            target: p.target,
-            goal,
-            beyond_reach,
-            path,
-            start_q: self.q,
-            phase: Phase::Path,
-            searched_here: false,
-            at_goal: false,
-            window_error: f64::INFINITY,
-            window_tick: 0,
-            best_error: f64::INFINITY,
-            no_progress: 0,
-        });
+            Request::Jog(qd) => self.start_stream(&p, StreamVelocity::Jog(qd)),
+        }
         self.state = ControllerState::Tracking;
-    }
-
-    fn advance(&mut self, t: &Tick) {
-        let Some(mut a) = self.active else {
-            return;
-        };
-        let s = match a.phase {
-            _ if a.at_goal => 1.0,
-            Phase::Path => {
-                let s = a.path.progress(t.deadline_ns);
-                self.follow_path(&a, s);
-                s
-            }
-            Phase::Joint(goal_q) => {
-                motion::toward(&self.model, &mut self.q, &goal_q, &self.max_step);
-                1.0
-            }
-            Phase::Search => {
-                if let Some(search) = &mut self.search {
-                    search.run(&self.model, self.cfg.search_iterations_per_tick);
-                }
-                1.0
-            }
-        };
-        if s >= 1.0 {
-            self.settle(&mut a, t);
-        }
-        self.active = Some(a);
-    }
-
-    fn begin_search(&mut self, goal: &Goal, from: &JointVector) {
-        self.search = Some(motion::start_search(
-            &self.model,
-            goal,
-            from,
-            &self.cfg.tolerance,
-        ));
-        self.counters.searches += 1;
-    }
-
-    /// The search from the motion's start found nothing nearer, or its
-    /// posture fell short: a second search from where the arm stands (a
-    /// start the first may not have tried), then `unreachable`: no search
-    /// from either posture found anything nearer.
-    fn search_here_or_give_up(&mut self, a: &mut Active) {
-        if a.searched_here {
-            // Declared once the arm is at rest there (until then the next
-            // tick asks again).
-            if self.smoother.settled_at(&self.q) {
-                self.state = ControllerState::Unreachable;
-            }
-        } else {
-            a.searched_here = true;
-            let here = self.q;
-            self.begin_search(&a.goal, &here);
-            a.phase = Phase::Search;
-        }
-    }
-
-    /// One tick along the Cartesian path: a few IK steps toward the
-    /// waypoint at progress `s`, within the joint velocity limits.
-    fn follow_path(&mut self, a: &Active, s: f64) {
-        let waypoint = match a.goal {
-            Goal::Position(_) => Goal::Position(a.path.position_at(s)),
-            Goal::Pose { .. } => Goal::Pose {
-                position: a.path.position_at(s),
-                orientation: *a.path.rotation_at(s).quaternion(),
-            },
-        };
-        let opts = StepOptions {
-            max_joint_step: Some(self.max_step),
-            // Only along the path: at its end the task alone settles, and a
-            // pull toward the ready posture would fight a stretched arm.
-            null_space: (self.cfg.null_space_gain > 0.0 && s < 1.0).then_some(NullSpace {
-                objective: Objective::RestPosture(self.rest),
-                gain: self.cfg.null_space_gain,
-            }),
-            ..self.cfg.step
-        };
-        let inner = Tolerance {
-            position: 0.5 * self.cfg.tolerance.position,
-            orientation: 0.5 * self.cfg.tolerance.orientation,
-        };
-        let q0 = self.q;
-        for _ in 0..self.cfg.iterations_per_tick {
-            evaluate_into(&self.model, &waypoint, &self.q, &mut self.ev);
-            if inner.met(&self.ev) {
-                break;
-            }
-            step(&self.model, &waypoint, &self.ev, &mut self.q, &opts);
-        }
-        // The velocity limit holds for the tick as a whole.
-        motion::limit_step(&self.model, &q0, &mut self.q, &self.max_step);
-    }
-
-    /// At the path's end: converged, still settling, stuck (then a search
-    /// for a joint posture and a joint move to it), or unreachable.
-    fn settle(&mut self, a: &mut Active, t: &Tick) {
-        evaluate_into(&self.model, &a.goal, &self.q, &mut self.ev);
-        if self.cfg.tolerance.met(&self.ev) {
-            // The reference is there and stays; the arm settles on it, and
-            // the tick after it has (the reference still), this tick's
-            // output step lands the arm on the reference exactly.
-            let held = a.at_goal;
-            a.at_goal = true;
-            if !held || !self.smoother.settled_at(&self.q) {
-                return;
-            }
-            self.state = if a.beyond_reach {
-                ControllerState::Unreachable
-            } else {
-                ControllerState::Converged
-            };
-            return;
-        }
-        let error = motion::measure(&self.model, &self.ev);
-        if error < a.best_error * (1.0 - 1e-9) {
-            a.best_error = error;
-            a.no_progress = 0;
-        } else {
-            a.no_progress += 1;
-        }
-        let stuck = match a.phase {
-            Phase::Path => {
-                let window =
-                    motion::progress_window(&mut a.window_error, &mut a.window_tick, t.tick, error);
-                window || a.no_progress >= self.cfg.settle_ticks
-            }
-            Phase::Joint(goal_q) => self.q == goal_q,
-            Phase::Search => false,
-        };
-        match a.phase {
-            Phase::Path if stuck => {
-                // The path cannot be followed (a joint limit, a local
-                // minimum): search from where the motion began.
-                self.begin_search(&a.goal, &a.start_q);
-                a.phase = Phase::Search;
-            }
-            Phase::Search => {
-                if let Some(found) = self.search.as_ref().and_then(Search::solution) {
-                    let found_error = motion::solution_measure(&self.model, &a.goal, &found.q);
-                    if found_error < error * (1.0 - 1e-6) {
-                        a.phase = Phase::Joint(found.q);
-                        self.counters.joint_moves += 1;
-                        a.best_error = f64::INFINITY;
-                        a.no_progress = 0;
-                    } else {
-                        self.search_here_or_give_up(a);
-                    }
-                }
-            }
-            Phase::Joint(_) if stuck => {
-                // At the posture the search found, short of the goal.
-                self.search_here_or_give_up(a);
-            }
-            _ => {}
-        }
     }
 }

@@ -9,6 +9,7 @@ use super::{ControlCore, ShellFigures, Tick};
 impl ControlCore {
     pub(super) fn fill_command(&mut self, t: &Tick) {
         let n = self.model.dof();
+        let mode = self.mode();
         let c = &mut self.command;
         c.state = self.state as u32;
         c.tick = t.tick;
@@ -28,13 +29,21 @@ impl ControlCore {
         );
         c.trajectory_time_ns =
             first.saturating_add(t.tick.saturating_add(1).saturating_mul(self.cfg.period_ns));
-        let target = match &self.active {
-            Some(a) => {
+        c.mode = mode as u32;
+        c.slowing = self.slowing as u32;
+        c.speed_override = self.override_now;
+        let target = match (&self.stream, &self.active) {
+            (Some(s), _) => {
+                c.target_sequence = s.sequence;
+                c.target_send_ns = s.send_ns;
+                Goal::Position(self.model.tip_position(self.smoother.q()))
+            }
+            (None, Some(a)) => {
                 c.target_sequence = a.sequence;
                 c.target_send_ns = a.send_ns;
                 a.target
             }
-            None => Goal::Position(self.model.tip_position(self.smoother.q())),
+            (None, None) => Goal::Position(self.model.tip_position(self.smoother.q())),
         };
         evaluate_into(&self.model, &target, self.smoother.q(), &mut self.ev);
         // Length units and radians apart: one norm of both mixes units.
@@ -98,7 +107,13 @@ impl ControlCore {
             .counters
             .last_reject_reason
             .unwrap_or(RejectReason::None) as u32;
-        s.target_sequence = self.active.map(|a| a.sequence).unwrap_or(0);
+        s.target_sequence = self.command.target_sequence;
+        s.mode = self.command.mode;
+        s.slowing = self.command.slowing;
+        s.speed_override = self.override_now;
+        s.requested_override = self.override_target;
+        s.halts = self.counters.halts;
+        s.stream_timeouts = self.counters.stream_timeouts;
         s.target_age_ns = self
             .last_valid_ns
             .map(|t| now_ns.saturating_sub(t))

@@ -1,0 +1,358 @@
+//! Serving a goal: the straight Cartesian path (or joint-space line), and,
+//! when the path is stuck, the search and joint move of `motion.rs`.
+
+use nalgebra::UnitQuaternion;
+use rtik_kinematics::{
+    evaluate_into, step, Goal, JointVector, NullSpace, Objective, Search, StepOptions, Tolerance,
+};
+use rtik_shared_types::{ControllerState, Slowing};
+
+use super::{Active, ControlCore, Tick};
+use crate::motion::{self, Phase};
+use crate::path::{Path, PathBounds};
+
+/// The path's acceleration bound per unit of its speed bound (1/s): full
+/// speed in a quarter of a second or more.
+const CARTESIAN_ACCELERATION_PER_SPEED: f64 = 4.0;
+/// The path's jerk bound per unit of its speed bound (1/s^2).
+const CARTESIAN_JERK_PER_SPEED: f64 = 40.0;
+/// A joint-space line keeps this fraction of each joint's limits, so the
+/// reference itself is a motion the output stage can follow.
+const JOINT_LINE_MARGIN: f64 = 0.98;
+
+impl ControlCore {
+    /// A Cartesian goal: a straight path from the reference's tip. A goal
+    /// that replaces one being served carries the speed it had along the
+    /// old path into the new one (as far as the two lines agree), so a
+    /// streamed trajectory is followed without stopping at every sample.
+    pub(super) fn start_goal(
+        &mut self,
+        sequence: u64,
+        send_ns: u64,
+        target: Goal,
+        speed: f64,
+        now_ns: u64,
+    ) {
+        let (goal_position, beyond_reach) = self.model.reach_projection(&target.position());
+        let goal = match target {
+            Goal::Position(_) => Goal::Position(goal_position),
+            Goal::Pose { orientation, .. } => Goal::Pose {
+                position: goal_position,
+                orientation,
+            },
+        };
+        let speed = if speed > 0.0 {
+            speed.min(self.cfg.cartesian_speed)
+        } else {
+            self.cfg.cartesian_speed
+        };
+        let previous = self.active.filter(|a| {
+            a.joint_goal.is_none() && a.phase == Phase::Path && !a.at_goal
+        });
+        let path = self.cartesian_path(&goal);
+        let (v0, a0) = match previous {
+            Some(old) if self.state == ControllerState::Tracking => {
+                let c = old.path.alignment(&path).max(0.0);
+                (self.progress.speed() * c, self.progress.acceleration() * c)
+            }
+            _ => (0.0, 0.0),
+        };
+        self.progress.restart(path.length, v0, a0);
+        let _ = now_ns;
+        self.active = Some(Active {
+            sequence,
+            send_ns,
+            target,
+            goal,
+            joint_goal: None,
+            beyond_reach,
+            path,
+            bounds: PathBounds {
+                speed,
+                acceleration: CARTESIAN_ACCELERATION_PER_SPEED * speed,
+                jerk: CARTESIAN_JERK_PER_SPEED * speed,
+            },
+            start_q: self.q,
+            phase: Phase::Path,
+            searched_here: false,
+            at_goal: false,
+            window_error: f64::INFINITY,
+            window_tick: 0,
+            best_error: f64::INFINITY,
+            no_progress: 0,
+        });
+        self.search = None;
+    }
+
+    /// The straight path from the reference's tip to `goal` (for a position
+    /// goal, the orientation stays).
+    fn cartesian_path(&self, goal: &Goal) -> Path {
+        let tip = self.model.tip(&self.q);
+        let here = UnitQuaternion::from_matrix(&tip.r);
+        let to = match goal {
+            Goal::Position(_) => here,
+            Goal::Pose { orientation, .. } => UnitQuaternion::from_quaternion(*orientation),
+        };
+        let scale = self
+            .cfg
+            .rotation_scale
+            .unwrap_or_else(|| self.model.length_scale());
+        Path::new(tip.p, goal.position(), here, to, scale)
+    }
+
+    /// A joints goal: the straight joint-space line there.
+    pub(super) fn start_joints(&mut self, sequence: u64, send_ns: u64, q: JointVector) {
+        let tip = self.model.tip(&q);
+        let target = Goal::pose_of(&tip);
+        let path = Path::new(
+            tip.p,
+            tip.p,
+            UnitQuaternion::identity(),
+            UnitQuaternion::identity(),
+            1.0,
+        );
+        let mut a = Active {
+            sequence,
+            send_ns,
+            target,
+            goal: target,
+            joint_goal: Some(q),
+            beyond_reach: false,
+            path,
+            bounds: PathBounds {
+                speed: 1.0,
+                acceleration: 1.0,
+                jerk: 1.0,
+            },
+            start_q: self.q,
+            phase: Phase::Path,
+            searched_here: false,
+            at_goal: false,
+            window_error: f64::INFINITY,
+            window_tick: 0,
+            best_error: f64::INFINITY,
+            no_progress: 0,
+        };
+        let from = self.q;
+        self.begin_joint_move(&mut a, from, q);
+        self.active = Some(a);
+        self.search = None;
+    }
+
+    /// The joint-space line from `from` to `to`, paced so that no joint
+    /// passes (a margin inside) its velocity, acceleration or jerk limit.
+    pub(super) fn begin_joint_move(&mut self, a: &mut Active, from: JointVector, to: JointVector) {
+        let l = self.smoother.limits();
+        let mut b = PathBounds {
+            speed: f64::INFINITY,
+            acceleration: f64::INFINITY,
+            jerk: f64::INFINITY,
+        };
+        for i in 0..self.model.dof() {
+            let d = (to[i] - from[i]).abs();
+            if d > 0.0 {
+                b.speed = b.speed.min(JOINT_LINE_MARGIN * l.velocity[i] / d);
+                b.acceleration = b.acceleration.min(JOINT_LINE_MARGIN * l.acceleration[i] / d);
+                b.jerk = b.jerk.min(JOINT_LINE_MARGIN * l.jerk[i] / d);
+            }
+        }
+        let length = if b.speed.is_finite() { 1.0 } else { 0.0 };
+        if length == 0.0 {
+            b = PathBounds {
+                speed: 1.0,
+                acceleration: 1.0,
+                jerk: 1.0,
+            };
+        }
+        self.progress.restart(length, 0.0, 0.0);
+        a.bounds = b;
+        a.phase = Phase::Joint { from, to };
+    }
+
+    /// A halted goal taken up again from where the arm stopped: a new
+    /// Cartesian path, or the rest of the joint-space line.
+    pub(super) fn restart_goal(&mut self, a: &Active, now_ns: u64) {
+        match (a.joint_goal, a.phase) {
+            (Some(q), _) => self.start_joints(a.sequence, a.send_ns, q),
+            (None, Phase::Joint { to, .. }) => {
+                let mut a = *a;
+                let from = self.q;
+                self.begin_joint_move(&mut a, from, to);
+                self.active = Some(a);
+            }
+            (None, _) => {
+                self.start_goal(a.sequence, a.send_ns, a.target, a.bounds.speed, now_ns);
+            }
+        }
+    }
+
+    pub(super) fn advance(&mut self, t: &Tick) {
+        let Some(mut a) = self.active else {
+            return;
+        };
+        let o = self.override_now;
+        let done = match a.phase {
+            _ if a.at_goal => true,
+            Phase::Path => {
+                let s = self.progress.step(&a.bounds, o);
+                self.follow_path(&a, s);
+                self.progress.done()
+            }
+            Phase::Joint { from, to } => {
+                let s = self.progress.step(&a.bounds, o);
+                if self.progress.done() {
+                    self.q = to;
+                } else {
+                    self.q = from + (to - from) * s;
+                }
+                self.progress.done()
+            }
+            Phase::Search => {
+                if let Some(search) = &mut self.search {
+                    search.run(&self.model, self.cfg.search_iterations_per_tick);
+                }
+                true
+            }
+        };
+        if done {
+            self.settle(&mut a, t);
+        }
+        self.active = Some(a);
+    }
+
+    fn begin_search(&mut self, goal: &Goal, from: &JointVector) {
+        self.search = Some(motion::start_search(
+            &self.model,
+            goal,
+            from,
+            &self.cfg.tolerance,
+        ));
+        self.counters.searches += 1;
+    }
+
+    /// The search from the motion's start found nothing nearer, or its
+    /// posture fell short: a second search from where the arm stands (a
+    /// start the first may not have tried), then `unreachable`: no search
+    /// from either posture found anything nearer.
+    fn search_here_or_give_up(&mut self, a: &mut Active) {
+        if a.searched_here {
+            // Declared once the arm is at rest there (until then the next
+            // tick asks again).
+            if self.smoother.settled_at(&self.q) {
+                self.state = ControllerState::Unreachable;
+            }
+        } else {
+            a.searched_here = true;
+            let here = self.q;
+            self.begin_search(&a.goal, &here);
+            a.phase = Phase::Search;
+        }
+    }
+
+    /// One tick along the Cartesian path: a few IK steps toward the
+    /// waypoint at progress `s`, within the joint velocity limits.
+    fn follow_path(&mut self, a: &Active, s: f64) {
+        let waypoint = match a.goal {
+            Goal::Position(_) => Goal::Position(a.path.position_at(s)),
+            Goal::Pose { .. } => Goal::Pose {
+                position: a.path.position_at(s),
+                orientation: *a.path.rotation_at(s).quaternion(),
+            },
+        };
+        let opts = StepOptions {
+            max_joint_step: Some(self.max_step),
+            // Only along the path: at its end the task alone settles, and a
+            // pull toward the ready posture would fight a stretched arm.
+            null_space: (self.cfg.null_space_gain > 0.0 && s < 1.0).then_some(NullSpace {
+                objective: Objective::RestPosture(self.rest),
+                gain: self.cfg.null_space_gain,
+            }),
+            ..self.cfg.step
+        };
+        let inner = Tolerance {
+            position: 0.5 * self.cfg.tolerance.position,
+            orientation: 0.5 * self.cfg.tolerance.orientation,
+        };
+        let q0 = self.q;
+        for _ in 0..self.cfg.iterations_per_tick {
+            evaluate_into(&self.model, &waypoint, &self.q, &mut self.ev);
+            if inner.met(&self.ev) {
+                break;
+            }
+            step(&self.model, &waypoint, &self.ev, &mut self.q, &opts);
+        }
+        // The velocity limit holds for the tick as a whole.
+        if motion::limit_step(&self.model, &q0, &mut self.q, &self.max_step) {
+            self.slowing = Slowing::Limit;
+        }
+    }
+
+    /// At the path's end: converged, still settling, stuck (then a search
+    /// for a joint posture and a joint move to it), or unreachable.
+    fn settle(&mut self, a: &mut Active, t: &Tick) {
+        evaluate_into(&self.model, &a.goal, &self.q, &mut self.ev);
+        if self.cfg.tolerance.met(&self.ev) {
+            // The reference is there and stays; the arm settles on it, and
+            // the tick after it has (the reference still), this tick's
+            // output step lands the arm on the reference exactly.
+            let held = a.at_goal;
+            a.at_goal = true;
+            if !held || !self.smoother.settled_at(&self.q) {
+                return;
+            }
+            self.state = if a.beyond_reach {
+                ControllerState::Unreachable
+            } else {
+                ControllerState::Converged
+            };
+            return;
+        }
+        if a.joint_goal.is_some() {
+            // On the posture exactly once the line is done: nothing to search.
+            return;
+        }
+        let error = motion::measure(&self.model, &self.ev);
+        if error < a.best_error * (1.0 - 1e-9) {
+            a.best_error = error;
+            a.no_progress = 0;
+        } else {
+            a.no_progress += 1;
+        }
+        let stuck = match a.phase {
+            Phase::Path => {
+                let window =
+                    motion::progress_window(&mut a.window_error, &mut a.window_tick, t.tick, error);
+                window || a.no_progress >= self.cfg.settle_ticks
+            }
+            Phase::Joint { to, .. } => self.q == to,
+            Phase::Search => false,
+        };
+        match a.phase {
+            Phase::Path if stuck => {
+                // The path cannot be followed (a joint limit, a local
+                // minimum): search from where the motion began.
+                self.begin_search(&a.goal, &a.start_q);
+                a.phase = Phase::Search;
+            }
+            Phase::Search => {
+                if let Some(found) = self.search.as_ref().and_then(Search::solution) {
+                    let found_error = motion::solution_measure(&self.model, &a.goal, &found.q);
+                    if found_error < error * (1.0 - 1e-6) {
+                        let from = self.q;
+                        self.begin_joint_move(a, from, found.q);
+                        self.counters.joint_moves += 1;
+                        a.best_error = f64::INFINITY;
+                        a.no_progress = 0;
+                    } else {
+                        self.search_here_or_give_up(a);
+                    }
+                }
+            }
+            Phase::Joint { .. } if stuck => {
+                // At the posture the search found, short of the goal.
+                self.search_here_or_give_up(a);
+            }
+            _ => {}
+        }
+    }
+}

@@ -1,0 +1,195 @@
+//! The `u32` enumerations of the payloads: each has its wire values, its
+//! documented names, `ALL` in wire order and a checked `TryFrom<u32>` (an
+//! unknown value is an [`UnknownValue`], never a default).
+
+use crate::UnknownValue;
+
+/// Declares a `#[repr(u32)]` wire enumeration: `Variant = value => "name"`,
+/// with `ALL`, `name()` and `TryFrom<u32>` naming `field` in its error.
+macro_rules! wire_enum {
+    (
+        $(#[$meta:meta])*
+        $name:ident, field $field:literal {
+            $($(#[$vmeta:meta])* $variant:ident = $value:literal => $text:literal,)+
+        }
+    ) => {
+        $(#[$meta])*
+        #[repr(u32)]
+        #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+        pub enum $name {
+            $($(#[$vmeta])* $variant = $value,)+
+        }
+
+        impl $name {
+            /// Every value, in wire order.
+            pub const ALL: [$name; [$($value),+].len()] = [$($name::$variant),+];
+
+            /// The value's name as printed and documented.
+            pub fn name(self) -> &'static str {
+                match self {
+                    $($name::$variant => $text,)+
+                }
+            }
+        }
+
+        impl TryFrom<u32> for $name {
+            type Error = UnknownValue;
+            fn try_from(v: u32) -> Result<$name, UnknownValue> {
+                match v {
+                    $($value => Ok($name::$variant),)+
+                    _ => Err(UnknownValue { field: $field, value: v }),
+                }
+            }
+        }
+    };
+}
+
+wire_enum! {
+    /// Which part of the tip pose a Cartesian goal or twist concerns, in
+    /// [`Target::task`](crate::Target::task).
+    Task, field "task" {
+        /// Tip position only; orientation (and angular velocity) is free.
+        Position = 0 => "position",
+        /// Tip position and orientation.
+        Pose = 1 => "pose",
+    }
+}
+
+wire_enum! {
+    /// What a [`Target`](crate::Target) asks of the controller, in
+    /// [`Target::kind`](crate::Target::kind).
+    Kind, field "kind" {
+        /// Go to a tip position or pose (`task`, `position`, `orientation`)
+        /// along the straight line.
+        Goal = 0 => "goal",
+        /// Go to a joint posture (`joints`), all joints in step.
+        Joints = 1 => "joints",
+        /// Move the tip at a velocity (`twist`, in `frame`) until `timeout_ns`
+        /// passes without a newer twist.
+        Twist = 2 => "twist",
+        /// Move the joints at velocities (`joints`) until `timeout_ns`
+        /// passes without a newer jog.
+        Jog = 3 => "jog",
+        /// Stop within the motion limits and hold until `resume`.
+        Halt = 4 => "halt",
+        /// End a halt; an unfinished goal is taken up again from where the
+        /// arm stopped.
+        Resume = 5 => "resume",
+        /// Scale every motion by `speed_override` (0 to 1), changed smoothly.
+        Override = 6 => "override",
+    }
+}
+
+wire_enum! {
+    /// The frame a twist is given in, in [`Target::frame`](crate::Target::frame).
+    Frame, field "frame" {
+        /// The model's base frame.
+        Base = 0 => "base",
+        /// The tool (tip) frame, turning with the tip.
+        Tool = 1 => "tool",
+    }
+}
+
+wire_enum! {
+    /// What the controller is doing, in `JointCommand::state` and
+    /// `Status::state`.
+    ControllerState, field "state" {
+        /// Nothing to do: holding the start posture, or where the last
+        /// stream (twist, jog) brought the arm to rest.
+        Holding = 0 => "holding",
+        /// Moving: toward a goal, or at a streamed velocity.
+        Tracking = 1 => "tracking",
+        /// At the goal (within the tolerances, or on the joint posture), at
+        /// rest, holding.
+        Converged = 2 => "converged",
+        /// The goal is out of reach: holding at the nearest point reached.
+        Unreachable = 3 => "unreachable",
+        /// Shutting down: the last command and status.
+        Stopped = 4 => "stopped",
+        /// A halt: braking within the limits.
+        Halting = 5 => "halting",
+        /// Halted at rest, holding until `resume`.
+        Halted = 6 => "halted",
+    }
+}
+
+wire_enum! {
+    /// The kind of motion being served, in `JointCommand::mode` and
+    /// `Status::mode`.
+    Mode, field "mode" {
+        /// None yet, or the last one ended.
+        Idle = 0 => "idle",
+        /// A Cartesian goal (position or pose).
+        Cartesian = 1 => "cartesian",
+        /// A joint-posture goal.
+        Joint = 2 => "joint",
+        /// A streamed twist.
+        Twist = 3 => "twist",
+        /// A streamed jog.
+        Jog = 4 => "jog",
+    }
+}
+
+wire_enum! {
+    /// Why the arm moves slower than asked this tick, in
+    /// `JointCommand::slowing` and `Status::slowing`.
+    Slowing, field "slowing" {
+        /// It is not (or it is at rest).
+        None = 0 => "none",
+        /// A joint limit: a velocity asked beyond a joint's limit was
+        /// scaled down (jog, twist, path), or a joint stands at a position
+        /// limit.
+        Limit = 1 => "limit",
+        /// Near a singular posture (twist): the motion toward it is damped
+        /// by the smallest singular value.
+        Singularity = 2 => "singularity",
+        /// The speed override is below 1.
+        Override = 3 => "override",
+        /// A halt is stopping the arm.
+        Halt = 4 => "halt",
+        /// A twist or jog stream stopped (its timeout passed): ramping to
+        /// rest.
+        Timeout = 5 => "timeout",
+    }
+}
+
+wire_enum! {
+    /// Why the controller refused a target, in `Status::last_reject_reason`.
+    RejectReason, field "last_reject_reason" {
+        /// Nothing refused yet.
+        None = 0 => "none",
+        /// `layout_version` is not [`LAYOUT_VERSION`](crate::LAYOUT_VERSION).
+        LayoutVersion = 1 => "layout_version",
+        /// `task` is not a [`Task`] value.
+        UnknownTask = 2 => "unknown_task",
+        /// A NaN or infinite number.
+        NonFinite = 3 => "non_finite",
+        /// A pose goal whose quaternion is not unit (within
+        /// [`UNIT_QUATERNION_TOLERANCE`](crate::UNIT_QUATERNION_TOLERANCE)).
+        NonUnitQuaternion = 4 => "non_unit_quaternion",
+        /// A coordinate or velocity beyond any sensible workspace (|x| >
+        /// [`MAX_COORDINATE`](crate::MAX_COORDINATE)).
+        OutOfRange = 5 => "out_of_range",
+        /// `max_speed` negative, or above 0 but below
+        /// [`MIN_SPEED`](crate::MIN_SPEED).
+        BadSpeed = 6 => "bad_speed",
+        /// A pose goal or twist while the controller runs a position-only
+        /// method (`seed` or `dls`).
+        UnsupportedTask = 7 => "unsupported_task",
+        /// `kind` is not a [`Kind`] value.
+        UnknownKind = 8 => "unknown_kind",
+        /// `frame` is not a [`Frame`] value.
+        UnknownFrame = 9 => "unknown_frame",
+        /// `joint_count` is not the model's joint count.
+        JointCount = 10 => "joint_count",
+        /// A joint goal outside the model's position limits.
+        JointLimit = 11 => "joint_limit",
+        /// `timeout_ns` above [`MAX_TIMEOUT_NS`](crate::MAX_TIMEOUT_NS).
+        BadTimeout = 12 => "bad_timeout",
+        /// `speed_override` outside 0 to 1.
+        BadOverride = 13 => "bad_override",
+        /// A motion (goal, joints, twist, jog) while halted: send `resume`
+        /// first.
+        Halted = 14 => "halted",
+    }
+}
