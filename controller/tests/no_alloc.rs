@@ -1,5 +1,6 @@
-//! No heap allocation in FK, Jacobians, a step of any method, or a whole
-//! solve: a counting global allocator watches this thread while they run.
+//! No heap allocation in FK, Jacobians, a step of any method, a whole
+//! solve, or a tick of the control core in any of its modes: a counting
+//! global allocator watches this thread while they run.
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
@@ -157,4 +158,73 @@ fn an_iceoryx2_log_line_is_queued_without_allocating() {
         "Subscriber { id: 42 }: connection to publisher 42 failed: \"gone\""
     );
     assert_eq!(logger.dropped(), 7);
+}
+
+/// Every command kind through the core (goals stuck and searched, a joints
+/// goal, twists at and away from the singular home, jogs beyond the limits,
+/// halts, resumes, overrides, a stream's timeout, rejections): once the
+/// core exists, neither `offer` nor `tick` allocates.
+#[test]
+fn a_tick_of_the_control_core_in_every_mode_does_not_allocate() {
+    use rtik_control::{ControlCore, CoreConfig, Tick};
+    use rtik_shared_types::{Frame, Kind, Target, Task};
+    let arm = Model::seed_arm();
+    let mut core = ControlCore::new(arm.clone(), CoreConfig::default(), JointVector::zeros());
+    let ready = arm.ready();
+    let mut bad_twist = Target::twist(0, 0, Task::Pose, Frame::Tool, [1.0; 6], 0);
+    bad_twist.twist[2] = f64::NAN;
+    let script: Vec<(u64, Target)> = vec![
+        (
+            0,
+            Target::twist(
+                1,
+                0,
+                Task::Position,
+                Frame::Base,
+                [5.0, 5.0, 0.0, 0.0, 0.0, 0.0],
+                0,
+            ),
+        ),
+        (300, Target::position(2, 0, [0.0, 0.0, 0.0])),
+        (
+            900,
+            Target::pose(3, 0, [10.0, -30.0, 20.0], [0.8, 0.0, 0.6, 0.0]),
+        ),
+        (1500, Target::of_kind(Kind::Halt, 4, 0)),
+        (1600, Target::position(5, 0, [20.0, 20.0, 20.0])), // halted: rejected
+        (1700, Target::of_kind(Kind::Resume, 6, 0)),
+        (1800, Target::speed_override(7, 0, 0.3)),
+        (2000, Target::joints(8, 0, &ready.as_slice()[..8])),
+        (2600, Target::jog(9, 0, &[9.0; 8], 50_000_000)),
+        (2700, bad_twist),
+        (2800, Target::speed_override(10, 0, 2.0)), // rejected
+        (2900, Target::position(11, 0, [56.0, 56.0, 56.0])), // beyond reach
+        (
+            3000,
+            Target::twist(
+                12,
+                0,
+                Task::Pose,
+                Frame::Tool,
+                [2.0, 0.0, 0.0, 0.0, 0.0, 0.3],
+                0,
+            ),
+        ),
+    ];
+    let mut next = 0;
+    let n = allocations_during(|| {
+        for k in 0..5000u64 {
+            while next < script.len() && script[next].0 == k {
+                let _ = core.offer(&script[next].1, 0, k * 1_000_000);
+                next += 1;
+            }
+            core.tick(&Tick::at(k, k * 1_000_000));
+        }
+    });
+    assert_eq!(n, 0);
+    let c = core.counters();
+    assert!(
+        c.halts == 1 && c.rejected == 3 && c.stream_timeouts >= 1,
+        "{c:?}"
+    );
 }

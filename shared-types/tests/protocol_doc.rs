@@ -196,14 +196,25 @@ fn qos_version_and_enumerations_are_those_the_document_states() {
         );
         assert!(d.contains(&row), "missing or different: {row}");
     }
-    enumeration(&d, "Controller state", &ControllerState::ALL.map(|e| (e as u32, e.name())));
-    enumeration(&d, "Reject reason", &RejectReason::ALL.map(|e| (e as u32, e.name())));
+    enumeration(
+        &d,
+        "Controller state",
+        &ControllerState::ALL.map(|e| (e as u32, e.name())),
+    );
+    enumeration(
+        &d,
+        "Reject reason",
+        &RejectReason::ALL.map(|e| (e as u32, e.name())),
+    );
     enumeration(&d, "Command kind", &Kind::ALL.map(|e| (e as u32, e.name())));
     enumeration(&d, "Task", &Task::ALL.map(|e| (e as u32, e.name())));
     enumeration(&d, "Frame", &Frame::ALL.map(|e| (e as u32, e.name())));
     enumeration(&d, "Mode", &Mode::ALL.map(|e| (e as u32, e.name())));
     enumeration(&d, "Slowing", &Slowing::ALL.map(|e| (e as u32, e.name())));
-    assert_eq!(Kind::try_from(Kind::ALL.len() as u32).unwrap_err().field, "kind");
+    assert_eq!(
+        Kind::try_from(Kind::ALL.len() as u32).unwrap_err().field,
+        "kind"
+    );
     assert!(Frame::try_from(2).is_err() && Mode::try_from(5).is_err());
     assert!(Slowing::try_from(Slowing::ALL.len() as u32).is_err());
     assert!(
@@ -316,7 +327,14 @@ fn target_check_applies_the_documented_rules_in_order() {
     j.joints[2] = 0.0;
     j.joints[3] = f64::NAN; // beyond joint_count: ignored
     assert_eq!(j.check(), Ok(Kind::Joints));
-    let twist = Target::twist(3, 0, Task::Pose, Frame::Tool, [1.0, 0.0, 0.0, 0.0, 0.0, 0.5], 0);
+    let twist = Target::twist(
+        3,
+        0,
+        Task::Pose,
+        Frame::Tool,
+        [1.0, 0.0, 0.0, 0.0, 0.0, 0.5],
+        0,
+    );
     assert_eq!(twist.check(), Ok(Kind::Twist));
     assert_eq!(twist.timeout(), DEFAULT_TIMEOUT_NS);
     let mut tw = twist;
@@ -341,14 +359,21 @@ fn target_check_applies_the_documented_rules_in_order() {
     jg.timeout_ns = u64::MAX;
     assert_eq!(jg.check(), Err(R::BadTimeout));
     jg.joint_count = 0;
-    assert_eq!(jg.check(), Err(R::JointCount), "the joint count is checked first");
+    assert_eq!(
+        jg.check(),
+        Err(R::JointCount),
+        "the joint count is checked first"
+    );
     for f in [0.0, 0.5, 1.0] {
         assert_eq!(Target::speed_override(5, 0, f).check(), Ok(Kind::Override));
     }
     for f in [-0.1, 1.01] {
         assert_eq!(Target::speed_override(5, 0, f).check(), Err(R::BadOverride));
     }
-    assert_eq!(Target::speed_override(5, 0, f64::NAN).check(), Err(R::NonFinite));
+    assert_eq!(
+        Target::speed_override(5, 0, f64::NAN).check(),
+        Err(R::NonFinite)
+    );
     for k in [Kind::Halt, Kind::Resume] {
         let mut t = Target::of_kind(k, 6, 0);
         t.position = [f64::NAN; 3]; // unused by the kind

@@ -548,4 +548,3 @@ fn two_hundred_random_reachable_poses_converge_through_the_controller_on_every_s
         println!("{label}: {}", o.stdout.lines().next().unwrap_or(""));
     }
 }
-

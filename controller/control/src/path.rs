@@ -280,7 +280,13 @@ mod tests {
     fn a_path_is_a_straight_line_and_its_slerp() {
         let id = UnitQuaternion::identity();
         let turn = UnitQuaternion::from_euler_angles(0.0, 0.0, 1.0);
-        let p = Path::new(Vector3::zeros(), Vector3::new(3.0, 4.0, 0.0), id, turn, 10.0);
+        let p = Path::new(
+            Vector3::zeros(),
+            Vector3::new(3.0, 4.0, 0.0),
+            id,
+            turn,
+            10.0,
+        );
         assert_eq!(p.length, 10.0, "the rotation, 1 rad x 10, is the longer");
         assert_eq!(p.position_at(0.5), Vector3::new(1.5, 2.0, 0.0));
         assert!((p.rotation_at(0.5).angle() - 0.5).abs() < 1e-12);

@@ -252,6 +252,14 @@ impl JointSmoother {
             self.qd[i] = self.output.new_velocity[i];
             self.qdd[i] = self.output.new_acceleration[i];
         }
+        if self.at_rest() {
+            // The last rounding-sized rest of the stop (within the jerk
+            // limit, as in `step`'s landing).
+            for i in 0..self.dof {
+                self.qd[i] = 0.0;
+                self.qdd[i] = 0.0;
+            }
+        }
     }
 
     fn run(&mut self) -> bool {

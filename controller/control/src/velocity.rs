@@ -61,7 +61,13 @@ pub fn twist_velocity(
     chain.pose_jacobian_into(&mut jac);
     let n = model.dof();
     let (qd, sigma) = match task {
-        Task::Position => damped::<3>(n, &jac.fixed_rows::<3>(0).into_owned(), &(v / scale), scale, settings),
+        Task::Position => damped::<3>(
+            n,
+            &jac.fixed_rows::<3>(0).into_owned(),
+            &(v / scale),
+            scale,
+            settings,
+        ),
         Task::Pose => {
             let mut x = SVector::<f64, 6>::zeros();
             x.fixed_rows_mut::<3>(0).copy_from(&(v / scale));
@@ -80,7 +86,8 @@ pub fn twist_velocity(
                 ahead[i] += qd[i] * (1e-3 / peak);
             }
             if task_sigma(model, &ahead, task) < sigma {
-                let f = ((sigma - settings.sigma_stop) / (settings.sigma_slow - settings.sigma_stop))
+                let f = ((sigma - settings.sigma_stop)
+                    / (settings.sigma_slow - settings.sigma_stop))
                     .clamp(0.0, 1.0);
                 if f < 1.0 {
                     qd *= f;

@@ -149,7 +149,11 @@ fn drive(model: Model, seed: u64, n: usize, scale: f64) -> [f64; 3] {
         core.state()
     );
     assert_eq!(core.smoother().errors(), 0, "the generator refused a step");
-    assert_eq!(core.progress().errors(), 0, "the path generator refused a step");
+    assert_eq!(
+        core.progress().errors(),
+        0,
+        "the path generator refused a step"
+    );
     let c = core.counters();
     eprintln!(
         "{} ticks, {} halts, {} stream timeouts, {} rejected, {} searches",
@@ -197,13 +201,23 @@ fn random_command(model: &Model, rng: &mut SplitMix64, seq: u64, halted: bool) -
                 let unit = if i < 3 { s } else { 1.0 };
                 *x = (rng.next_f64() - 0.5) * 2.0 * unit;
             }
-            let task = if rng.next_f64() < 0.5 { Task::Pose } else { Task::Position };
-            let frame = if rng.next_f64() < 0.5 { Frame::Tool } else { Frame::Base };
+            let task = if rng.next_f64() < 0.5 {
+                Task::Pose
+            } else {
+                Task::Position
+            };
+            let frame = if rng.next_f64() < 0.5 {
+                Frame::Tool
+            } else {
+                Frame::Base
+            };
             halted_ok(Target::twist(seq, 0, task, frame, tw, 20_000_000))
         }
         4 => {
             // Up to three times the velocity limits: scaled down.
-            let qd: Vec<f64> = (0..n).map(|_| (rng.next_f64() - 0.5) * 6.0 * std::f64::consts::PI).collect();
+            let qd: Vec<f64> = (0..n)
+                .map(|_| (rng.next_f64() - 0.5) * 6.0 * std::f64::consts::PI)
+                .collect();
             halted_ok(Target::jog(seq, 0, &qd, 30_000_000))
         }
         5 => Target::of_kind(Kind::Halt, seq, 0),

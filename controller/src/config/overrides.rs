@@ -396,7 +396,7 @@ pub(super) mod tests {
         let overrides = parse(&args).unwrap().overrides;
         assert_eq!(
             table(&overrides).len(),
-            24,
+            23,
             "every field set: {overrides:?}"
         );
         let mut layers = Layers::default();

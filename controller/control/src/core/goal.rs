@@ -46,9 +46,9 @@ impl ControlCore {
         } else {
             self.cfg.cartesian_speed
         };
-        let previous = self.active.filter(|a| {
-            a.joint_goal.is_none() && a.phase == Phase::Path && !a.at_goal
-        });
+        let previous = self
+            .active
+            .filter(|a| a.joint_goal.is_none() && a.phase == Phase::Path && !a.at_goal);
         let path = self.cartesian_path(&goal);
         let (v0, a0) = match previous {
             Some(old) if self.state == ControllerState::Tracking => {
@@ -152,7 +152,9 @@ impl ControlCore {
             let d = (to[i] - from[i]).abs();
             if d > 0.0 {
                 b.speed = b.speed.min(JOINT_LINE_MARGIN * l.velocity[i] / d);
-                b.acceleration = b.acceleration.min(JOINT_LINE_MARGIN * l.acceleration[i] / d);
+                b.acceleration = b
+                    .acceleration
+                    .min(JOINT_LINE_MARGIN * l.acceleration[i] / d);
                 b.jerk = b.jerk.min(JOINT_LINE_MARGIN * l.jerk[i] / d);
             }
         }

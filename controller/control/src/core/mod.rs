@@ -15,8 +15,8 @@
 //! - the speed override scales the speed of each of these.
 
 use rtik_shared_types::{
-    ControllerState, Frame, JointCommand, Kind, Mode, RejectReason, Slowing, Status, Target,
-    Task, MAX_JOINTS as WIRE_MAX_JOINTS,
+    ControllerState, Frame, JointCommand, Kind, Mode, RejectReason, Slowing, Status, Target, Task,
+    MAX_JOINTS as WIRE_MAX_JOINTS,
 };
 
 use nalgebra::{Quaternion, Vector3};
@@ -107,9 +107,16 @@ pub struct Counters {
 /// A motion asked for, checked, waiting for the next tick.
 #[derive(Clone, Copy, Debug)]
 enum Request {
-    Goal { target: Goal, speed: f64 },
+    Goal {
+        target: Goal,
+        speed: f64,
+    },
     Joints(JointVector),
-    Twist { task: Task, frame: Frame, twist: [f64; 6] },
+    Twist {
+        task: Task,
+        frame: Frame,
+        twist: [f64; 6],
+    },
     Jog(JointVector),
 }
 
@@ -532,10 +539,9 @@ impl ControlCore {
                 self.stream = None;
                 self.start_joints(p.sequence, p.send_ns, q);
             }
-            Request::Twist { task, frame, twist } => self.start_stream(
-                &p,
-                StreamVelocity::Twist { task, frame, twist },
-            ),
+            Request::Twist { task, frame, twist } => {
+                self.start_stream(&p, StreamVelocity::Twist { task, frame, twist })
+            }
             Request::Jog(qd) => self.start_stream(&p, StreamVelocity::Jog(qd)),
         }
         self.state = ControllerState::Tracking;
