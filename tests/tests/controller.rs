@@ -285,7 +285,7 @@ fn the_controller_announces_its_model_to_clients_that_come_later() {
         &local.velocity_limits().as_slice()[..n],
         &vec![600f64.to_radians(); n],
         &vec![30_000f64.to_radians(); n],
-        false,
+        true,
     );
     assert_eq!(expected, info);
     let remote = Model::from_wire(&info).unwrap();

@@ -116,8 +116,23 @@ pub struct Progress {
     s: f64,
     v: f64,
     a: f64,
+    /// How far past the end the motion aims (a streamed goal the next
+    /// sample will replace), and for how long more, s; after that it aims
+    /// at the end.
+    lead: f64,
+    lead_s: f64,
+    leg: Leg,
     /// Steps the generator refused (never seen; the motion then holds).
     errors: u64,
+}
+
+/// The legs of a motion along a path.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Leg {
+    /// Toward a point `lead` past the end, at rest there.
+    Lead,
+    /// To the end (or back to it), at rest there.
+    Stop,
 }
 
 impl Progress {
@@ -131,17 +146,33 @@ impl Progress {
             s: 0.0,
             v: 0.0,
             a: 0.0,
+            lead: 0.0,
+            lead_s: 0.0,
+            leg: Leg::Stop,
             errors: 0,
         }
     }
 
     /// A new path of `length` (>= 0), from its start at speed `v0` and
-    /// acceleration `a0` along it.
+    /// acceleration `a0` along it, ending at rest.
     pub fn restart(&mut self, length: f64, v0: f64, a0: f64) {
+        self.restart_streamed(length, v0, a0, 0.0, 0.0);
+    }
+
+    /// A new path whose motion first aims at rest `lead` past its end, for
+    /// `lead_s` seconds (a streamed goal: the next sample is due by then,
+    /// and the stopping distance ahead keeps the motion at the stream's
+    /// speed, not braking for every sample), then at rest on the end: if
+    /// no new goal came, it comes back to it. Within the bounds throughout.
+    pub fn restart_streamed(&mut self, length: f64, v0: f64, a0: f64, lead: f64, lead_s: f64) {
         self.length = length.max(0.0);
         self.s = 0.0;
         self.v = if v0.is_finite() { v0 } else { 0.0 };
         self.a = if a0.is_finite() { a0 } else { 0.0 };
+        let streamed = lead.is_finite() && lead > 0.0 && lead_s > 0.0;
+        self.lead = if streamed { lead } else { 0.0 };
+        self.lead_s = if streamed { lead_s } else { 0.0 };
+        self.leg = if streamed { Leg::Lead } else { Leg::Stop };
     }
 
     /// Length travelled.
@@ -195,30 +226,24 @@ impl Progress {
             return self.fraction();
         }
         let speed = bounds.speed * speed_scale.clamp(BRAKE_SCALE, 1.0);
-        let i = &mut self.input;
-        i.control_interface = if brake {
-            ControlInterface::Velocity
+        let target = if self.leg == Leg::Lead {
+            self.lead_s -= self.otg.delta_time;
+            if self.lead_s <= 0.0 {
+                self.leg = Leg::Stop;
+            }
+            self.length + self.lead
         } else {
-            ControlInterface::Position
+            self.length
         };
-        i.current_position[0] = self.s;
-        i.current_velocity[0] = self.v;
-        // Rounding can leave it a hair beyond the bound, which validation
-        // refuses; a real excess (a lowered bound) is braked.
-        i.current_acceleration[0] = self.a.clamp(-bounds.acceleration, bounds.acceleration);
-        i.target_position[0] = self.length;
-        i.target_velocity[0] = 0.0;
-        i.target_acceleration[0] = 0.0;
-        i.max_velocity[0] = speed;
-        i.max_acceleration[0] = bounds.acceleration;
-        i.max_jerk[0] = bounds.jerk;
-        let finite = [self.s, self.v, self.a, self.length, speed]
-            .iter()
-            .all(|x| x.is_finite());
-        // Refused unchecked (a non-finite input would make the generator
-        // format an error message: an allocation).
-        let result = finite.then(|| self.otg.update(&self.input, &mut self.output));
+        let result = self.update(bounds, speed, target, brake);
         match result {
+            Some(Ok(RuckigResult::Finished)) if !brake && self.leg == Leg::Lead => {
+                // At rest past the end: now back to it.
+                self.s = target;
+                self.v = 0.0;
+                self.a = 0.0;
+                self.leg = Leg::Stop;
+            }
             Some(Ok(RuckigResult::Finished)) if !brake => {
                 self.s = self.length;
                 self.v = 0.0;
@@ -242,6 +267,39 @@ impl Progress {
             }
         }
         self.fraction()
+    }
+
+    /// One generator update from the current state (not yet taken).
+    fn update(
+        &mut self,
+        bounds: &PathBounds,
+        speed: f64,
+        target: f64,
+        brake: bool,
+    ) -> Option<Result<RuckigResult, RuckigError>> {
+        let i = &mut self.input;
+        i.control_interface = if brake {
+            ControlInterface::Velocity
+        } else {
+            ControlInterface::Position
+        };
+        i.current_position[0] = self.s;
+        i.current_velocity[0] = self.v;
+        // Rounding can leave it a hair beyond the bound, which validation
+        // refuses; a real excess (a lowered bound) is braked.
+        i.current_acceleration[0] = self.a.clamp(-bounds.acceleration, bounds.acceleration);
+        i.target_position[0] = target;
+        i.target_velocity[0] = 0.0;
+        i.target_acceleration[0] = 0.0;
+        i.max_velocity[0] = speed;
+        i.max_acceleration[0] = bounds.acceleration;
+        i.max_jerk[0] = bounds.jerk;
+        let finite = [self.s, self.v, self.a, target, speed]
+            .iter()
+            .all(|x| x.is_finite());
+        // Refused unchecked (a non-finite input would make the generator
+        // format an error message: an allocation).
+        finite.then(|| self.otg.update(&self.input, &mut self.output))
     }
 }
 
@@ -350,6 +408,31 @@ mod tests {
         run(&mut p, &BOUNDS, 0.0, 1000);
         assert!(p.position() - before < 1e-6 && p.position() > at);
         assert_eq!(p.errors(), 0);
+    }
+
+    #[test]
+    fn a_streamed_end_is_passed_and_left_for_the_end_at_rest_when_nothing_follows() {
+        let mut p = Progress::new(1e-3);
+        let b = PathBounds {
+            speed: 5.0,
+            acceleration: 30.0,
+            jerk: 700.0,
+        };
+        // 0.1 long at 4/s: stopping takes about 0.35.
+        p.restart_streamed(0.1, 4.0, 0.0, 0.5, 0.02);
+        let mut x = vec![0.0];
+        for _ in 0..3000 {
+            p.step(&b, 1.0);
+            x.push(p.position());
+        }
+        let peak = x.iter().fold(0.0f64, |m, &s| m.max(s));
+        // Past the end (it aimed 0.5 beyond for 20 ms), and back.
+        assert!(peak > 0.3 && peak < 0.6, "{peak}");
+        assert!(p.done() && p.position() == 0.1 && p.errors() == 0);
+        let v = d(&x[1..]);
+        let a = d(&v);
+        assert!(max(&v) <= 5.0 * (1.0 + 1e-9) && max(&a) <= 30.0 * (1.0 + 1e-6));
+        assert!(max(&d(&a)) <= 700.0 * (1.0 + 1e-3), "{}", max(&d(&a)));
     }
 
     #[test]

@@ -5,8 +5,10 @@
 //! joint move); this stage takes the commanded state (position, velocity,
 //! acceleration per joint) one period toward that reference with Ruckig's
 //! time-optimal jerk-limited step (`rsruckig`, each joint on its own:
-//! `Synchronization::None`), aiming at the reference at rest. A reference
-//! that moves within the limits is followed with a lag; one that jumps (a
+//! `Synchronization::None`), aiming at rest at the point a joint moving
+//! with the reference would need to stop (`v^2 / 2a + v a / 2j` ahead of
+//! it at its velocity): a reference that moves within the limits is
+//! followed closely, without the stopping-distance lag; one that jumps (a
 //! new target, a halt) is reached as fast as the limits allow, never
 //! faster.
 //!
@@ -179,13 +181,18 @@ impl JointSmoother {
             // (rounding can put it 1 ulp beyond, which validation refuses).
             self.input.current_velocity[i] = self.qd[i].clamp(-v_max, v_max);
             self.input.current_acceleration[i] = self.qdd[i].clamp(-a_max, a_max);
-            self.input.target_position[i] = self.target_of(reference[i], i);
-            // Aim at the reference at rest, no feed-forward: with the
-            // reference's velocity as the target's, a time-optimal step to a
-            // target just ahead backs off first for a run-up (seen: a joint
-            // driven into its limit while its reference rose); its
-            // acceleration (the second difference, carrying the IK's per-tick
-            // residual) made the output dither more (tried).
+            // Where the reference would be once the output, moving with
+            // it, could stop: v / 2a + a / 2j ahead at its velocity.
+            let v = reference_velocity[i].clamp(-v_max, v_max);
+            let lead = v * (v.abs() / (2.0 * a_max) + a_max / (2.0 * self.limits.jerk[i]));
+            self.input.target_position[i] = self.target_of(reference[i] + lead, i);
+            // At rest there, no velocity feed-forward: with the reference's
+            // velocity as the target's, a time-optimal step to a target
+            // just ahead backs off first for a run-up (seen: a joint driven
+            // into its limit; tried again with the smooth path: refused
+            // steps). Aiming at the reference itself lagged it by the
+            // stopping distance (the tip 0.24 units off a straight line, 1
+            // unit behind a streamed circle); the lead takes that out.
             self.input.target_velocity[i] = 0.0;
             self.input.target_acceleration[i] = 0.0;
         }

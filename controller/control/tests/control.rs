@@ -123,11 +123,11 @@ fn the_tip_follows_the_straight_path_within_the_configured_speed() {
         assert!(k < 20 * duration_ticks, "not converged after {k} ticks");
     }
     // The reference is on the line (the IK at each waypoint); the command
-    // follows it, each joint on its own jerk-limited profile, which takes
-    // the tip up to 0.17 units (of a 56-unit reach) off the line (measured;
-    // a synchronised profile would keep it closer at 2.5x the cost), and
-    // lets it dither back by < 1e-3.
-    assert!(worst_off < 0.25, "{worst_off} off the line");
+    // follows it, each joint on its own jerk-limited profile aiming a
+    // stopping distance ahead of the reference, which takes the tip up to
+    // 0.04 units (of a 56-unit reach) off the line (measured; 0.24 when it
+    // aimed at the reference itself), and lets it dither back by < 1e-3.
+    assert!(worst_off < 0.1, "{worst_off} off the line");
     assert!(back < 1e-3, "the tip went back by {back}");
     // The path's peak is `speed`; the command, catching up its lag, may
     // pass it by a little (measured 1.2%).

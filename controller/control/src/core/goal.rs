@@ -16,6 +16,9 @@ use crate::path::{Path, PathBounds};
 const CARTESIAN_ACCELERATION_PER_SPEED: f64 = 4.0;
 /// The path's jerk bound per unit of its speed bound (1/s^2).
 const CARTESIAN_JERK_PER_SPEED: f64 = 40.0;
+/// Goals sent at most this far apart are a stream (a trajectory sampled
+/// at 4 Hz or faster), ns.
+const STREAM_GAP_NS: u64 = 250_000_000;
 /// A joint-space line keeps this fraction of each joint's limits, so the
 /// reference itself is a motion the output stage can follow.
 const JOINT_LINE_MARGIN: f64 = 0.98;
@@ -50,15 +53,36 @@ impl ControlCore {
             .active
             .filter(|a| a.joint_goal.is_none() && a.phase == Phase::Path && !a.at_goal);
         let path = self.cartesian_path(&goal);
-        let (v0, a0) = match previous {
+        let bounds = PathBounds {
+            speed,
+            acceleration: CARTESIAN_ACCELERATION_PER_SPEED * speed,
+            jerk: CARTESIAN_JERK_PER_SPEED * speed,
+        };
+        let _ = now_ns;
+        match previous {
             Some(old) if self.state == ControllerState::Tracking => {
                 let c = old.path.alignment(&path).max(0.0);
-                (self.progress.speed() * c, self.progress.acceleration() * c)
+                let (v0, a0) = (self.progress.speed() * c, self.progress.acceleration() * c);
+                // A stream: the goal moves at the samples' velocity; the
+                // motion aims at rest as far past it as it needs to stop
+                // from that speed (so it keeps the speed instead of braking
+                // for every sample) until the next sample is due, a period
+                // and a half on; then at the goal itself.
+                let (lead, lead_s) = match self.stream_velocity(&old, &goal, send_ns) {
+                    Some((velocity, period_s)) => {
+                        let along: f64 = (0..6).map(|i| velocity[i] * path.direction[i]).sum();
+                        let v = along.clamp(0.0, speed);
+                        let stop = v * v / (2.0 * bounds.acceleration)
+                            + v * bounds.acceleration / (2.0 * bounds.jerk);
+                        (stop, 1.5 * period_s)
+                    }
+                    None => (0.0, 0.0),
+                };
+                self.progress
+                    .restart_streamed(path.length, v0, a0, lead, lead_s);
             }
-            _ => (0.0, 0.0),
-        };
-        self.progress.restart(path.length, v0, a0);
-        let _ = now_ns;
+            _ => self.progress.restart(path.length, 0.0, 0.0),
+        }
         self.active = Some(Active {
             sequence,
             send_ns,
@@ -67,11 +91,7 @@ impl ControlCore {
             joint_goal: None,
             beyond_reach,
             path,
-            bounds: PathBounds {
-                speed,
-                acceleration: CARTESIAN_ACCELERATION_PER_SPEED * speed,
-                jerk: CARTESIAN_JERK_PER_SPEED * speed,
-            },
+            bounds,
             start_q: self.q,
             phase: Phase::Path,
             searched_here: false,
@@ -82,6 +102,34 @@ impl ControlCore {
             no_progress: 0,
         });
         self.search = None;
+    }
+
+    /// The velocity of a stream of goals, from the one served to the new
+    /// one (in path space: length units, rotation x the rotation scale, per
+    /// second), and the stream's period: when both carry send times less
+    /// than [`STREAM_GAP_NS`] apart.
+    fn stream_velocity(&self, old: &Active, new: &Goal, send_ns: u64) -> Option<([f64; 6], f64)> {
+        let gap = send_ns.checked_sub(old.send_ns)?;
+        if old.send_ns == 0 || gap == 0 || gap > STREAM_GAP_NS {
+            return None;
+        }
+        let dt = gap as f64 * 1e-9;
+        let dp = (new.position() - old.goal.position()) / dt;
+        let scale = self
+            .cfg
+            .rotation_scale
+            .unwrap_or_else(|| self.model.length_scale());
+        let dr = match (old.goal, new) {
+            (Goal::Pose { orientation: a, .. }, Goal::Pose { orientation: b, .. }) => {
+                let (a, b) = (
+                    UnitQuaternion::from_quaternion(a),
+                    UnitQuaternion::from_quaternion(*b),
+                );
+                (b * a.inverse()).scaled_axis() * (scale / dt)
+            }
+            _ => nalgebra::Vector3::zeros(),
+        };
+        Some(([dp.x, dp.y, dp.z, dr.x, dr.y, dr.z], dt))
     }
 
     /// The straight path from the reference's tip to `goal` (for a position
