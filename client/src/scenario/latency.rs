@@ -15,8 +15,10 @@ use crate::stall::{report_figure, report_machine, split, CatchUp, StallLog, Stea
 /// The scenario's name: its subcommand and report folder.
 pub const NAME: &str = "latency";
 
-/// A target every 50 ms.
-const TARGET_INTERVAL_NS: u64 = 50_000_000;
+/// A target every 300 ms: a 2-unit step within the joint limits
+/// (acceleration and jerk too) settles in 0.1 to 0.2 s, and targets this
+/// far apart are goals of their own, not a stream.
+const TARGET_INTERVAL_NS: u64 = 300_000_000;
 
 /// Flags of `latency`.
 #[derive(clap::Args, Clone, Debug)]

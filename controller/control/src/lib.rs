@@ -40,4 +40,4 @@ pub use path::{Path, PathBounds, Progress};
 pub use schedule::{Schedule, WakeUp};
 pub use smoother::{JointSmoother, MotionLimits};
 pub use stats::{LatencyStats, Recorder};
-pub use velocity::{limit_velocity, task_sigma, twist_velocity, TwistSettings};
+pub use velocity::{joint_rate, limit_velocity, task_sigma, twist_velocity, TwistSettings};

@@ -16,7 +16,9 @@ use rtik_kinematics::{
     evaluate, Evaluation, Goal, JointVector, Method, Model, Search, SolveOptions, Tolerance,
 };
 
-/// How the current target is being approached.
+/// How the current target is being approached (in a `Copy` goal record:
+/// the joint move's two postures are its size).
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(crate) enum Phase {
     /// Along the straight Cartesian path.

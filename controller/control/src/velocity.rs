@@ -49,32 +49,15 @@ pub fn twist_velocity(
     twist: &[f64; 6],
     settings: &TwistSettings,
 ) -> (JointVector, Slowing) {
-    let chain = model.forward(q);
     let mut v = Vector3::new(twist[0], twist[1], twist[2]);
     let mut w = Vector3::new(twist[3], twist[4], twist[5]);
     if frame == Frame::Tool {
-        v = chain.tip.r * v;
-        w = chain.tip.r * w;
+        let r = model.tip(q).r;
+        v = r * v;
+        w = r * w;
     }
-    let scale = model.length_scale();
-    let mut jac = PoseJacobian::zeros();
-    chain.pose_jacobian_into(&mut jac);
     let n = model.dof();
-    let (qd, sigma) = match task {
-        Task::Position => damped::<3>(
-            n,
-            &jac.fixed_rows::<3>(0).into_owned(),
-            &(v / scale),
-            scale,
-            settings,
-        ),
-        Task::Pose => {
-            let mut x = SVector::<f64, 6>::zeros();
-            x.fixed_rows_mut::<3>(0).copy_from(&(v / scale));
-            x.fixed_rows_mut::<3>(3).copy_from(&w);
-            damped::<6>(n, &jac, &x, scale, settings)
-        }
-    };
+    let (qd, sigma) = joint_rate(model, q, task, &v, &w, settings);
     let mut slowing = Slowing::None;
     let mut qd = qd;
     if sigma < settings.sigma_slow {
@@ -97,6 +80,40 @@ pub fn twist_velocity(
         }
     }
     (qd, slowing)
+}
+
+/// The joint velocity that moves the tip at linear velocity `v` and angular
+/// velocity `w` (base frame; `w` ignored for [`Task::Position`]) from `q`, by
+/// the damped least squares above (no slowing), and the scaled Jacobian's
+/// smallest singular value there.
+pub fn joint_rate(
+    model: &Model,
+    q: &JointVector,
+    task: Task,
+    v: &Vector3<f64>,
+    w: &Vector3<f64>,
+    settings: &TwistSettings,
+) -> (JointVector, f64) {
+    let chain = model.forward(q);
+    let scale = model.length_scale();
+    let mut jac = PoseJacobian::zeros();
+    chain.pose_jacobian_into(&mut jac);
+    let n = model.dof();
+    match task {
+        Task::Position => damped::<3>(
+            n,
+            &jac.fixed_rows::<3>(0).into_owned(),
+            &(v / scale),
+            scale,
+            settings,
+        ),
+        Task::Pose => {
+            let mut x = SVector::<f64, 6>::zeros();
+            x.fixed_rows_mut::<3>(0).copy_from(&(v / scale));
+            x.fixed_rows_mut::<3>(3).copy_from(w);
+            damped::<6>(n, &jac, &x, scale, settings)
+        }
+    }
 }
 
 /// The scaled task Jacobian's smallest singular value at `q`.

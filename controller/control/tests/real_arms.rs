@@ -93,8 +93,8 @@ fn random_poses(model: Model, n: usize, seed: u64) -> ControlCore {
             }
             assert!(
                 k - first < 60_000,
-                "{}: target {n_target} still tracking after 60 s: errors {} {}, q {:?} ref {:?} qd {:?} smoother errors {} counters {:?}",
-                model.name, c.position_error, c.orientation_error, &c.q[..dof], &core.reference().as_slice()[..dof], &c.qdot[..dof], core.smoother().errors(), core.counters()
+                "{}: target {n_target} still tracking after 60 s: progress {:.4}/{:.4} at {:.3e}, errors {} {}, q {:?} ref {:?} qd {:?} smoother errors {} counters {:?}",
+                model.name, core.progress().position(), core.progress().length(), core.progress().speed(), c.position_error, c.orientation_error, &c.q[..dof], &core.reference().as_slice()[..dof], &c.qdot[..dof], core.smoother().errors(), core.counters()
             );
         }
     }

@@ -5,20 +5,26 @@ use nalgebra::UnitQuaternion;
 use rtik_kinematics::{
     evaluate_into, step, Goal, JointVector, NullSpace, Objective, Search, StepOptions, Tolerance,
 };
-use rtik_shared_types::{ControllerState, Slowing};
+use rtik_shared_types::{ControllerState, Slowing, Task};
 
 use super::{Active, ControlCore, Tick};
 use crate::motion::{self, Phase};
 use crate::path::{Path, PathBounds};
+use crate::velocity::joint_rate;
 
 /// The path's acceleration bound per unit of its speed bound (1/s): full
 /// speed in a quarter of a second or more.
 const CARTESIAN_ACCELERATION_PER_SPEED: f64 = 4.0;
 /// The path's jerk bound per unit of its speed bound (1/s^2).
 const CARTESIAN_JERK_PER_SPEED: f64 = 40.0;
+/// The share of each joint limit a Cartesian path may ask of a joint (the
+/// rest covers the sensitivity's change along the path).
+const JOINT_PATH_MARGIN: f64 = 0.7;
+/// The least share of its own bounds a Cartesian path keeps.
+const JOINT_PATH_FLOOR: f64 = 0.05;
 /// Goals sent at most this far apart are a stream (a trajectory sampled
-/// at 4 Hz or faster), ns.
-const STREAM_GAP_NS: u64 = 250_000_000;
+/// at 10 Hz or faster), ns.
+const STREAM_GAP_NS: u64 = 100_000_000;
 /// A joint-space line keeps this fraction of each joint's limits, so the
 /// reference itself is a motion the output stage can follow.
 const JOINT_LINE_MARGIN: f64 = 0.98;
@@ -100,6 +106,7 @@ impl ControlCore {
             window_tick: 0,
             best_error: f64::INFINITY,
             no_progress: 0,
+            joint_rate: JointVector::zeros(),
         });
         self.search = None;
     }
@@ -148,6 +155,52 @@ impl ControlCore {
         Path::new(tip.p, goal.position(), here, to, scale)
     }
 
+    /// The path's bounds, lowered so that the reference's joints, moving
+    /// as the path asks of them where the reference is (the damped
+    /// pseudo-inverse of the path's direction), stay within a margin of
+    /// their velocity, acceleration and jerk limits: the straight path
+    /// time-scaled to the joint limits, so the output stage need not lag it
+    /// (and leave the line) even when the Cartesian bounds ask for more than
+    /// the joints can give. (Curvature terms, the change of that rate along
+    /// the path, are left to the margin and, beyond it, to the output
+    /// stage, which keeps the limits whatever it is given.)
+    fn joint_bounded(&self, a: &mut Active) -> PathBounds {
+        let l = self.smoother.limits();
+        let mut b = a.bounds;
+        let p = &a.path;
+        if p.length <= 0.0 {
+            return b;
+        }
+        // The tip's motion per unit of path length, and the joints' for it.
+        let v = (p.to - p.from) / p.length;
+        let w = (p.to_rotation * p.from_rotation.inverse()).scaled_axis() / p.length;
+        let task = match a.goal {
+            Goal::Position(_) => Task::Position,
+            Goal::Pose { .. } => Task::Pose,
+        };
+        let (rate, _) = joint_rate(&self.model, &self.q, task, &v, &w, &self.cfg.twist);
+        for i in 0..self.model.dof() {
+            a.joint_rate[i] = a.joint_rate[i].max(rate[i].abs());
+            let g = a.joint_rate[i];
+            if g > 0.0 {
+                b.speed = b.speed.min(JOINT_PATH_MARGIN * l.velocity[i] / g);
+                b.acceleration = b
+                    .acceleration
+                    .min(JOINT_PATH_MARGIN * l.acceleration[i] / g);
+                b.jerk = b.jerk.min(JOINT_PATH_MARGIN * l.jerk[i] / g);
+            }
+        }
+        // Near a singular posture the sensitivity grows without bound (the
+        // stretched arm at the edge of its reach): the path keeps a floor
+        // of its own bounds and the output stage keeps the joint limits.
+        let floor = JOINT_PATH_FLOOR;
+        PathBounds {
+            speed: b.speed.max(floor * a.bounds.speed),
+            acceleration: b.acceleration.max(floor * a.bounds.acceleration),
+            jerk: b.jerk.max(floor * a.bounds.jerk),
+        }
+    }
+
     /// A joints goal: the straight joint-space line there.
     pub(super) fn start_joints(&mut self, sequence: u64, send_ns: u64, q: JointVector) {
         let tip = self.model.tip(&q);
@@ -180,6 +233,7 @@ impl ControlCore {
             window_tick: 0,
             best_error: f64::INFINITY,
             no_progress: 0,
+            joint_rate: JointVector::zeros(),
         };
         let from = self.q;
         self.begin_joint_move(&mut a, from, q);
@@ -196,9 +250,12 @@ impl ControlCore {
             acceleration: f64::INFINITY,
             jerk: f64::INFINITY,
         };
+        // A move below a nanoradian is no move (its bounds would overflow
+        // the generator).
+        let far = (0..self.model.dof()).any(|i| (to[i] - from[i]).abs() > 1e-9);
         for i in 0..self.model.dof() {
             let d = (to[i] - from[i]).abs();
-            if d > 0.0 {
+            if far && d > 0.0 {
                 b.speed = b.speed.min(JOINT_LINE_MARGIN * l.velocity[i] / d);
                 b.acceleration = b
                     .acceleration
@@ -244,7 +301,8 @@ impl ControlCore {
         let done = match a.phase {
             _ if a.at_goal => true,
             Phase::Path => {
-                let s = self.progress.step(&a.bounds, o);
+                let bounds = self.joint_bounded(&mut a);
+                let s = self.progress.step(&bounds, o);
                 self.follow_path(&a, s);
                 self.progress.done()
             }

@@ -159,6 +159,10 @@ struct Active {
     window_tick: u64,
     best_error: f64,
     no_progress: u64,
+    /// The most each joint has had to move per unit of path length so far
+    /// along the current path (see `goal.rs`, `joint_bounded`): the
+    /// path's bounds only fall along it, so they never oscillate.
+    joint_rate: JointVector,
 }
 
 /// A twist or jog stream being served.
