@@ -173,8 +173,8 @@ wire_enum! {
         /// `max_speed` negative, or above 0 but below
         /// [`MIN_SPEED`](crate::MIN_SPEED).
         BadSpeed = 6 => "bad_speed",
-        /// A pose goal or twist while the controller runs a position-only
-        /// method (`seed` or `dls`).
+        /// A pose goal while the controller runs a position-only method
+        /// (`seed` or `dls`).
         UnsupportedTask = 7 => "unsupported_task",
         /// `kind` is not a [`Kind`] value.
         UnknownKind = 8 => "unknown_kind",

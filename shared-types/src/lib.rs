@@ -125,8 +125,7 @@ pub struct JointCommand {
     pub sigma_min: f64,
     /// Tip position at `q`.
     pub tip: [f64; 3],
-    /// Joint accelerations of the commanded state, per second squared (0
-    /// when the controller is not `jerk_limited`: it bounds velocity only).
+    /// Joint accelerations of the commanded state, per second squared.
     pub qddot: [f64; MAX_JOINTS],
     /// The time along the trajectory this setpoint is for, CLOCK_MONOTONIC
     /// ns: the first tick's deadline plus one period per command since (so

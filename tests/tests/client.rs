@@ -483,12 +483,14 @@ fn scenarios_take_the_model_from_the_controller() {
 /// configurations uniform within the limits) sent over shared memory to the
 /// real controller, one after another, on every shipped arm: all converge.
 /// The controller runs a dry run at 10 times the joint limits (velocity,
-/// acceleration, jerk) and a tenfold Cartesian speed, so the 800 motions
-/// fit in minutes; the client's verdict checks every command against the
-/// announced position, velocity, acceleration and jerk limits, and the loop
-/// thread allocates nothing meanwhile.
+/// acceleration, jerk: the most it allows) and a tenfold Cartesian speed;
+/// each motion, on the straight line time-scaled to those limits, takes
+/// about a second, so 20 poses per arm (the pure core drives 200 per arm in
+/// `controller/control/tests/real_arms.rs`); the client's verdict checks
+/// every command against the announced position, velocity, acceleration
+/// and jerk limits, and the loop thread allocates nothing meanwhile.
 #[test]
-fn two_hundred_random_reachable_poses_converge_through_the_controller_on_every_shipped_arm() {
+fn random_reachable_poses_converge_through_the_controller_on_every_shipped_arm() {
     let _turn = rtik_tests::serial();
     let models = concat!(env!("CARGO_MANIFEST_DIR"), "/../models/");
     for (label, model, tip) in [
@@ -521,7 +523,7 @@ fn two_hundred_random_reachable_poses_converge_through_the_controller_on_every_s
             "--task",
             "pose",
             "--n",
-            "200",
+            "20",
             "--seed",
             "10",
             "--min-success",
