@@ -4,7 +4,7 @@ use std::path::Path;
 use std::time::Duration;
 
 use rtik_kinematics::{rng::SplitMix64, Model};
-use rtik_shared_types::{monotonic_ns, Target};
+use rtik_shared_types::{monotonic_ns, Frame, Kind, Target, Task};
 use serde_json::json;
 
 use super::Common;
@@ -39,24 +39,72 @@ pub struct Args {
     pub tolerate_restarts: Option<f64>,
 }
 
-/// The `k`-th target of the mix (50 Hz): mostly a circle, a random jump
-/// inside the workspace every 3 s, a bad target (NaN) 1.5 s after each jump.
-fn target(k: u64, seq: u64, at_ns: u64, model: &Model, rng: &mut SplitMix64) -> Target {
+/// Samples (at 50 Hz) in one cycle of the mix.
+const CYCLE: u64 = 500;
+
+/// The `k`-th sample of the mix (50 Hz), if one is due: a cycle of 10 s of
+/// every command kind. A streamed circle (goals, 3 s), a random jump inside
+/// the workspace, a bad target (NaN), a twist stream in a random direction
+/// (1 s, then its timeout ramps the arm to rest), a jog stream (0.5 s, some
+/// joints asked beyond their velocity limits), a random joints goal halted
+/// mid-motion and resumed, and a speed override changed and restored.
+fn target(k: u64, seq: u64, at_ns: u64, model: &Model, rng: &mut SplitMix64) -> Option<Target> {
     // The seed arm's circle, scaled to the model's reach.
     let s = super::workspace_scale(model);
-    if k % 150 == 75 {
-        Target::position(seq, at_ns, [f64::NAN, 0.0, 0.0])
-    } else if k.is_multiple_of(150) {
-        let p = model.tip_position(&model.random_configuration(rng));
-        Target::position(seq, at_ns, [p.x, p.y, p.z])
-    } else {
-        let a = k as f64 * 0.02;
-        Target::position(
-            seq,
-            at_ns,
-            [s * (20.0 + 10.0 * a.cos()), s * 10.0 * a.sin(), s * 30.0],
-        )
-    }
+    let n = model.dof();
+    let c = k % CYCLE;
+    let random = |rng: &mut SplitMix64, scale: f64| (rng.next_f64() - 0.5) * 2.0 * scale;
+    Some(match c {
+        0..=149 => {
+            let a = k as f64 * 0.02;
+            Target::position(
+                seq,
+                at_ns,
+                [s * (20.0 + 10.0 * a.cos()), s * 10.0 * a.sin(), s * 30.0],
+            )
+        }
+        150 => {
+            let p = model.tip_position(&model.random_configuration(rng));
+            Target::position(seq, at_ns, [p.x, p.y, p.z])
+        }
+        225 => Target::position(seq, at_ns, [f64::NAN, 0.0, 0.0]),
+        250..=299 => {
+            // One direction per stream (drawn at its first sample).
+            let mut stream = SplitMix64::new(k / CYCLE);
+            let l = 0.1 * model.length_scale();
+            let twist = [
+                random(&mut stream, l),
+                random(&mut stream, l),
+                random(&mut stream, l),
+                random(&mut stream, 0.3),
+                random(&mut stream, 0.3),
+                random(&mut stream, 0.3),
+            ];
+            let frame = if (k / CYCLE).is_multiple_of(2) {
+                Frame::Base
+            } else {
+                Frame::Tool
+            };
+            Target::twist(seq, at_ns, Task::Pose, frame, twist, 0)
+        }
+        325..=349 => {
+            let mut stream = SplitMix64::new(1000 + k / CYCLE);
+            let v = model.velocity_limits();
+            let qd: Vec<f64> = (0..n)
+                .map(|i| random(&mut stream, 1.5 * v[i].min(std::f64::consts::PI)))
+                .collect();
+            Target::jog(seq, at_ns, &qd, 0)
+        }
+        375 => {
+            let q = model.random_configuration(rng);
+            Target::joints(seq, at_ns, &q.as_slice()[..n])
+        }
+        400 => Target::of_kind(Kind::Halt, seq, at_ns),
+        425 => Target::of_kind(Kind::Resume, seq, at_ns),
+        450 => Target::speed_override(seq, at_ns, 0.2 + 0.8 * rng.next_f64()),
+        475 => Target::speed_override(seq, at_ns, 1.0),
+        _ => return None,
+    })
 }
 
 /// A mix for as long as asked: a streamed circle, random jumps inside the
@@ -113,7 +161,9 @@ pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, Cli
         let now = monotonic_ns();
         if now >= next_target {
             let seq = conn.next_sequence();
-            conn.send(target(k, seq, next_target, &model, &mut rng))?;
+            if let Some(t) = target(k, seq, next_target, &model, &mut rng) {
+                conn.send(t)?;
+            }
             k += 1;
             next_target += 20_000_000; // 50 Hz
         }
@@ -234,6 +284,26 @@ pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, Cli
             "  hypervisor steal on cpu {controller_cpu}: unknown (/proc/stat unreadable)"
         )),
     }
+    // The mix's commands, as the controller counted them.
+    let cycles = k.div_ceil(CYCLE);
+    r.line(format!(
+        "  the mix: {k} samples in {cycles} cycle(s) of goals, a NaN, twists, jogs, a joints goal, a halt and resume, overrides; the controller counted {} halt(s), {} stream timeout(s), {} rejected",
+        status.halts, status.stream_timeouts, status.targets_rejected
+    ));
+    let lc = limits.summary();
+    r.line(format!(
+        "  {} commands checked against the announced limits: {} violation(s) of position, velocity, acceleration or jerk",
+        lc["commands"], limits.violations()
+    ));
+    let full = k / CYCLE;
+    if status.halts < full || status.stream_timeouts < 2 * full {
+        r.fail(format!(
+            "the controller took {} halt(s) and {} stream timeout(s) over {full} full cycle(s): expected at least {full} and {}",
+            status.halts,
+            status.stream_timeouts,
+            2 * full
+        ));
+    }
     check_stream(&mut r, missed, bad);
     if violations > 0 {
         r.fail(format!("{violations} joint-limit violation(s)"));
@@ -282,6 +352,9 @@ pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, Cli
         r.line(format!("  controller outages survived: {}", outages.len()));
     }
     r.value("outages", json!(outages));
+    r.value("halts", json!(status.halts));
+    r.value("stream_timeouts", json!(status.stream_timeouts));
+    r.value("targets_rejected", json!(status.targets_rejected));
     r.value("commands", json!(commands));
     r.value("missed_ticks", json!(missed));
     r.value("non_finite", json!(bad));

@@ -20,6 +20,12 @@ const CARTESIAN_JERK_PER_SPEED: f64 = 40.0;
 /// The share of each joint limit a Cartesian path may ask of a joint (the
 /// rest covers the sensitivity's change along the path).
 const JOINT_PATH_MARGIN: f64 = 0.7;
+/// How much of the joints' rate per unit of path a tick keeps in mind: the
+/// path's bounds fall at once where the joints need it and rise again by at
+/// most 0.5% a tick (rising and falling at once, the generator chased them
+/// in a cycle; never rising, a path from a singular posture crawled all the
+/// way).
+const JOINT_RATE_DECAY: f64 = 0.995;
 /// The least share of its own bounds a Cartesian path keeps.
 const JOINT_PATH_FLOOR: f64 = 0.05;
 /// Goals sent at most this far apart are a stream (a trajectory sampled
@@ -180,7 +186,7 @@ impl ControlCore {
         };
         let (rate, _) = joint_rate(&self.model, &self.q, task, &v, &w, &self.cfg.twist);
         for i in 0..self.model.dof() {
-            a.joint_rate[i] = a.joint_rate[i].max(rate[i].abs());
+            a.joint_rate[i] = (JOINT_RATE_DECAY * a.joint_rate[i]).max(rate[i].abs());
             let g = a.joint_rate[i];
             if g > 0.0 {
                 b.speed = b.speed.min(JOINT_PATH_MARGIN * l.velocity[i] / g);

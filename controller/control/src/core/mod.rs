@@ -159,9 +159,9 @@ struct Active {
     window_tick: u64,
     best_error: f64,
     no_progress: u64,
-    /// The most each joint has had to move per unit of path length so far
-    /// along the current path (see `goal.rs`, `joint_bounded`): the
-    /// path's bounds only fall along it, so they never oscillate.
+    /// How far each joint has had to move per unit of path length lately
+    /// along the current path (see `goal.rs`, `joint_bounded`): the most,
+    /// fading by 0.5% a tick.
     joint_rate: JointVector,
 }
 
