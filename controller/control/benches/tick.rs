@@ -1,0 +1,67 @@
+//! One tick of the control core in each mode, on the seed arm (8 joints) at
+//! the defaults: a streamed Cartesian goal (a new one every 10 ticks, as
+//! `track` sends them), a twist stream, a jog stream, and a halted arm. The
+//! tick is the whole per-period work of the core (path, IK, output stage,
+//! the command), without the transport.
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use rtik_control::{ControlCore, CoreConfig, Tick};
+use rtik_kinematics::Model;
+use rtik_shared_types::{Frame, Kind, Target, Task};
+
+fn bench(c: &mut Criterion) {
+    let arm = Model::seed_arm();
+    let modes: [(&str, fn(u64, u64) -> Option<Target>); 4] = [
+        ("goal_stream", |k, now| {
+            let a = k as f64 * 0.002;
+            (k % 10 == 0).then(|| {
+                Target::position(k + 1, now, [20.0 + 10.0 * a.cos(), 10.0 * a.sin(), 30.0])
+            })
+        }),
+        ("twist", |k, now| {
+            let s = (k as f64 * 0.001).sin();
+            (k % 10 == 0).then(|| {
+                Target::twist(
+                    k + 1,
+                    now,
+                    Task::Pose,
+                    Frame::Tool,
+                    [2.0 * s, 1.0, 0.0, 0.0, 0.0, 0.1],
+                    0,
+                )
+            })
+        }),
+        ("jog", |k, now| {
+            let s = (k as f64 * 0.001).sin();
+            (k % 10 == 0).then(|| {
+                Target::jog(
+                    k + 1,
+                    now,
+                    &[0.2 * s, 0.1, -0.1, 0.1, 0.0, 0.1, 0.0, 0.1],
+                    0,
+                )
+            })
+        }),
+        ("halted", |k, now| {
+            (k == 0).then(|| Target::of_kind(Kind::Halt, 1, now))
+        }),
+    ];
+    for (name, script) in modes {
+        let mut core = ControlCore::new(arm.clone(), CoreConfig::default(), arm.ready());
+        let mut k = 0u64;
+        c.bench_function(&format!("tick_{name}_seed_arm"), |b| {
+            b.iter(|| {
+                let now = k * 1_000_000;
+                if let Some(t) = script(k, now) {
+                    let _ = core.offer(&t, 0, now);
+                }
+                core.tick(&Tick::at(k, now));
+                k += 1;
+                core.command().q[0]
+            })
+        });
+    }
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
