@@ -172,8 +172,13 @@ struct Stream {
     send_ns: u64,
     velocity: StreamVelocity,
     expires_ns: u64,
-    /// The timeout passed: the reference stopped and the arm comes to rest.
+    /// The timeout passed: the output brakes to rest (the reference with
+    /// it), as for a halt.
     timed_out: bool,
+    /// The reference's joint velocity: it follows the streamed one within
+    /// the joint acceleration limits, so the reference the output stage
+    /// leads is smooth (a jump made the output overshoot the jog by 36%).
+    qd: JointVector,
 }
 
 #[derive(Clone, Copy, Debug)]
@@ -481,12 +486,25 @@ impl ControlCore {
                 self.advance(t);
             }
         }
-        if self.state == ControllerState::Halting {
+        let timed_out = self.stream.is_some_and(|s| s.timed_out);
+        if self.state == ControllerState::Halting || timed_out {
+            // Braking to rest as fast as the limits allow, the reference
+            // following the output (stopping the reference instead, the
+            // output, level with it, passed it and came back).
             self.smoother.brake();
             self.q = *self.smoother.q();
-            self.slowing = Slowing::Halt;
+            self.slowing = if timed_out {
+                Slowing::Timeout
+            } else {
+                Slowing::Halt
+            };
             if self.smoother.at_rest() {
-                self.state = ControllerState::Halted;
+                if timed_out {
+                    self.stream = None;
+                    self.state = ControllerState::Holding;
+                } else {
+                    self.state = ControllerState::Halted;
+                }
             }
         } else {
             let velocity = (self.q - self.q_prev) / period_s;

@@ -1,12 +1,16 @@
 //! Serving a twist or jog stream: the reference moves at the streamed
 //! velocity (scaled by the override, damped near singular postures, within
-//! the joint velocity limits, stopped at the position limits) until the
-//! stream's timeout; then it stops and the arm comes to rest on it.
+//! the joint velocity limits, slowing before the position limits), reached
+//! within the joint acceleration limits, until the stream's timeout; then
+//! the output brakes to rest.
 
-use rtik_shared_types::{ControllerState, Slowing};
+use rtik_shared_types::Slowing;
 
 use super::{ControlCore, Pending, Stream, StreamVelocity, Tick};
 use crate::velocity::{limit_velocity, twist_velocity};
+
+/// The share of each joint's acceleration limit a stream's reference uses.
+const STREAM_MARGIN: f64 = 0.9;
 
 impl ControlCore {
     /// A new stream, or the next sample of the one being served: the
@@ -15,12 +19,19 @@ impl ControlCore {
     pub(super) fn start_stream(&mut self, p: &Pending, velocity: StreamVelocity) {
         self.active = None;
         self.search = None;
+        // The reference's velocity goes on from the stream's (a next
+        // sample), or from the arm's own (a new stream, a goal replaced).
+        let qd = match self.stream {
+            Some(s) if !s.timed_out => s.qd,
+            _ => *self.smoother.qd(),
+        };
         self.stream = Some(Stream {
             sequence: p.sequence,
             send_ns: p.send_ns,
             velocity,
             expires_ns: p.received_ns.saturating_add(p.timeout_ns),
             timed_out: false,
+            qd,
         });
     }
 
@@ -33,13 +44,8 @@ impl ControlCore {
             self.counters.stream_timeouts += 1;
         }
         if s.timed_out {
-            self.slowing = Slowing::Timeout;
-            if self.smoother.settled_at(&self.q) {
-                self.stream = None;
-                self.state = ControllerState::Holding;
-            } else {
-                self.stream = Some(s);
-            }
+            // The tick brakes the output (see `ControlCore::tick`).
+            self.stream = Some(s);
             return;
         }
         let n = self.model.dof();
@@ -57,10 +63,26 @@ impl ControlCore {
         }
         let period_s = self.cfg.period_ns as f64 * 1e-9;
         let (lower, upper) = (self.model.lower_limits(), self.model.upper_limits());
+        let a = self.smoother.limits().acceleration;
         for i in 0..n {
-            let next = self.q[i] + qd[i] * period_s;
+            // No faster toward a position limit than stopping there allows.
+            let room = if qd[i] > 0.0 {
+                upper[i] - self.q[i]
+            } else {
+                self.q[i] - lower[i]
+            };
+            let allowed = (2.0 * STREAM_MARGIN * a[i] * room.max(0.0)).sqrt();
+            if qd[i].abs() > allowed {
+                qd[i] = qd[i].signum() * allowed;
+                self.slowing = Slowing::Limit;
+            }
+            // The reference's velocity follows, within the acceleration limit.
+            let dv = STREAM_MARGIN * a[i] * period_s;
+            s.qd[i] += (qd[i] - s.qd[i]).clamp(-dv, dv);
+            let next = self.q[i] + s.qd[i] * period_s;
             self.q[i] = next.clamp(lower[i], upper[i]);
             if self.q[i] != next {
+                s.qd[i] = 0.0;
                 self.slowing = Slowing::Limit;
             }
         }
