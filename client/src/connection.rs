@@ -4,8 +4,8 @@ use std::time::Duration;
 
 use iceoryx2::prelude::*;
 use rtik_shared_types::{
-    monotonic_ns, node, ClientPorts, ControllerState, JointCommand, PortsError, Status, Target,
-    WaitError,
+    monotonic_ns, node, ClientPorts, ControllerState, Frame, JointCommand, Kind, PortsError,
+    Status, Target, Task, WaitError,
 };
 
 /// What can go wrong talking to a controller; each says what to do.
@@ -160,6 +160,91 @@ impl Connection {
             .send_copy(t)
             .map(|_| ())
             .map_err(|e| ClientError::Transport(format!("send target: {e:?}")))
+    }
+
+    /// Sends a joint-posture goal (one value per joint of the model); its
+    /// sequence number.
+    pub fn send_joints(&mut self, q: &[f64]) -> Result<u64, ClientError> {
+        let seq = self.next_sequence();
+        self.send(Target::joints(seq, monotonic_ns(), q))?;
+        Ok(seq)
+    }
+
+    /// Sends one sample of a twist stream (`[vx, vy, vz, wx, wy, wz]` in
+    /// `frame`; `timeout_ns` 0: the controller's default); its sequence
+    /// number. Send the next within the timeout or the arm ramps to rest.
+    pub fn send_twist(
+        &mut self,
+        task: Task,
+        frame: Frame,
+        twist: [f64; 6],
+        timeout_ns: u64,
+    ) -> Result<u64, ClientError> {
+        let seq = self.next_sequence();
+        self.send(Target::twist(
+            seq,
+            monotonic_ns(),
+            task,
+            frame,
+            twist,
+            timeout_ns,
+        ))?;
+        Ok(seq)
+    }
+
+    /// Sends one sample of a jog stream (joint velocities per second, one
+    /// per joint); its sequence number.
+    pub fn send_jog(&mut self, qdot: &[f64], timeout_ns: u64) -> Result<u64, ClientError> {
+        let seq = self.next_sequence();
+        self.send(Target::jog(seq, monotonic_ns(), qdot, timeout_ns))?;
+        Ok(seq)
+    }
+
+    /// Sends a halt: the arm brakes within its limits and holds until
+    /// [`Connection::send_resume`].
+    pub fn send_halt(&mut self) -> Result<u64, ClientError> {
+        let seq = self.next_sequence();
+        self.send(Target::of_kind(Kind::Halt, seq, monotonic_ns()))?;
+        Ok(seq)
+    }
+
+    /// Sends a resume: ends a halt (an unfinished goal goes on).
+    pub fn send_resume(&mut self) -> Result<u64, ClientError> {
+        let seq = self.next_sequence();
+        self.send(Target::of_kind(Kind::Resume, seq, monotonic_ns()))?;
+        Ok(seq)
+    }
+
+    /// Sends a speed override (0 to 1; the controller rejects others).
+    pub fn send_override(&mut self, factor: f64) -> Result<u64, ClientError> {
+        let seq = self.next_sequence();
+        self.send(Target::speed_override(seq, monotonic_ns(), factor))?;
+        Ok(seq)
+    }
+
+    /// Sends a joints goal and waits for the command that shows it
+    /// converged; `None` when none did within `patience_ns` of trajectory
+    /// time (the commands' `trajectory_time_ns`, so a stalled machine does
+    /// not cut it short): rejected, or not reached. `each` sees every
+    /// command on the way.
+    pub fn go_to_joints(
+        &mut self,
+        q: &[f64],
+        patience_ns: u64,
+        mut each: impl FnMut(&Received),
+    ) -> Result<Option<Received>, ClientError> {
+        let seq = self.send_joints(q)?;
+        let mut first = None::<u64>;
+        let done = self.wait_command(|c| {
+            each(c);
+            let t0 = *first.get_or_insert(c.command.trajectory_time_ns);
+            (c.command.target_sequence == seq && c.state == ControllerState::Converged)
+                || c.command.trajectory_time_ns.saturating_sub(t0) > patience_ns
+        })?;
+        Ok(
+            (done.command.target_sequence == seq && done.state == ControllerState::Converged)
+                .then_some(done),
+        )
     }
 
     /// The next command, if one is waiting; `ControllerGone` once the
