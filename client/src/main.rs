@@ -7,7 +7,8 @@ use clap::{Parser, Subcommand};
 use rtik_client::connection::Connection;
 use rtik_client::report::{Report, Verdict};
 use rtik_client::scenario::{
-    demo, faults, latency, monitor, pin, pingpong, random, soak, table1, track, Common, Run,
+    demo, faults, jog, latency, monitor, pin, pingpong, random, soak, table1, track, twist, Common,
+    Run,
 };
 
 #[derive(Parser)]
@@ -37,6 +38,12 @@ enum Cmd {
     Monitor(monitor::Args),
     /// Bad inputs: each must get its rejection while commands go on.
     Faults(faults::Args),
+    /// A streamed twist from the ready posture: tip velocity against the
+    /// one asked, the stop after the stream, every command within the limits.
+    Twist(twist::Args),
+    /// A streamed jog from the ready posture: joint velocities against the
+    /// jog, the stop after the stream, every command within the limits.
+    Jog(jog::Args),
     /// The main job: starts a controller if none serves the instance, runs
     /// table1, a short latency run and a short tracking run, writes the
     /// report folder, stops the controller it started.
@@ -87,6 +94,8 @@ fn main() -> ExitCode {
         Cmd::Track(a) => report(&a.common, track::NAME, track::run, &a),
         Cmd::Soak(a) => report(&a.common, soak::NAME, soak::run, &a),
         Cmd::Faults(a) => report(&a.common, faults::NAME, faults::run, &a),
+        Cmd::Twist(a) => report(&a.common, twist::NAME, twist::run, &a),
+        Cmd::Jog(a) => report(&a.common, jog::NAME, jog::run, &a),
     };
     match result {
         Ok(v) => ExitCode::from(v.exit_code()),

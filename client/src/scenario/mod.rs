@@ -5,7 +5,7 @@
 //! use std::path::Path;
 //! use rtik_client::connection::{ClientError, Connection};
 //! use rtik_client::report::Report;
-//! use rtik_client::scenario::{faults, latency, random, soak, table1, track, Run};
+//! use rtik_client::scenario::{faults, jog, latency, random, soak, table1, track, twist, Run};
 //!
 //! let run: fn(&mut Connection, &table1::Args, &Path) -> Result<Report, ClientError> =
 //!     table1::run;
@@ -15,6 +15,8 @@
 //! let _: Run<track::Args> = track::run;
 //! let _: Run<soak::Args> = soak::run;
 //! let _: Run<faults::Args> = faults::run;
+//! let _: Run<twist::Args> = twist::run;
+//! let _: Run<jog::Args> = jog::run;
 //! ```
 //!
 //! which drives the scenario over `conn`, fills a [`Report`](crate::report::Report)
@@ -26,13 +28,16 @@
 
 pub mod demo;
 pub mod faults;
+pub mod jog;
 pub mod latency;
 pub mod monitor;
 pub mod pingpong;
 pub mod random;
 pub mod soak;
+pub mod streams;
 pub mod table1;
 pub mod track;
+pub mod twist;
 
 use std::path::{Path, PathBuf};
 
