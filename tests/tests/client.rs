@@ -214,7 +214,10 @@ fn faults_get_their_rejections_while_commands_go_on() {
     assert_eq!(o.code, Some(0), "{}\n{}", o.stdout, o.stderr);
     let s = summary(&dir);
     let checks = s["values"]["checks"].as_array().unwrap();
-    assert_eq!(checks.len(), 10);
+    // Ten bad goals, a NaN twist and two overrides outside 0..1, then the
+    // four checks of the command kinds (tests/tests/streams.rs looks at
+    // those closer).
+    assert_eq!(checks.len(), 17);
     assert!(checks.iter().all(|c| c["ok"] == true), "{checks:?}");
     assert!(s["values"]["burst_superseded"].as_u64().unwrap() >= 1);
 }

@@ -1,10 +1,11 @@
-//! Bad inputs: each must get its rejection while commands go on.
+//! Bad inputs: each must get its rejection while commands go on; then the
+//! command kinds' faults (`faults_kinds.rs`).
 
 use std::path::Path;
 
 use nalgebra::Vector3;
 use rtik_shared_types::{
-    monotonic_ns, ControllerState, RejectReason as R, Status, Target, LAYOUT_VERSION,
+    monotonic_ns, ControllerState, Frame, RejectReason as R, Status, Target, Task, LAYOUT_VERSION,
 };
 use serde_json::json;
 
@@ -19,7 +20,7 @@ pub const NAME: &str = "faults";
 /// commands keep coming (the heartbeat catches a dead controller sooner):
 /// fifty status periods at the default 10 Hz, so only a controller that did
 /// not react fails it, not a slow machine.
-const STATUS_WINDOW_NS: u64 = 5_000_000_000;
+pub(super) const STATUS_WINDOW_NS: u64 = 5_000_000_000;
 
 /// Flags of `faults`.
 #[derive(clap::Args, Clone, Debug)]
@@ -77,6 +78,25 @@ fn cases(conn: &mut Connection) -> Vec<(&'static str, Target, R)> {
     odd("unknown task", |t| t.task = 9, R::UnknownTask);
     odd("negative speed", |t| t.max_speed = -5.0, R::BadSpeed);
     odd("vanishing speed", |t| t.max_speed = 1e-300, R::BadSpeed);
+    cases.push((
+        "twist with NaN",
+        Target::twist(
+            conn.next_sequence(),
+            monotonic_ns(),
+            Task::Position,
+            Frame::Base,
+            [0.0, f64::NAN, 0.0, 0.0, 0.0, 0.0],
+            0,
+        ),
+        R::NonFinite,
+    ));
+    for (name, factor) in [("override above 1", 1.5), ("override below 0", -0.5)] {
+        cases.push((
+            name,
+            Target::speed_override(conn.next_sequence(), monotonic_ns(), factor),
+            R::BadOverride,
+        ));
+    }
     cases
 }
 
@@ -154,6 +174,11 @@ pub fn run(conn: &mut Connection, _args: &Args, out: &Path) -> Result<Report, Cl
     ));
     if !burst_ok {
         r.fail("a burst did not supersede older targets or serve the newest");
+    }
+    // The command kinds: a jog above the limits, an override, a motion
+    // while halted, a halt during a fast motion.
+    for c in super::faults_kinds::run(conn, &mut r)? {
+        checks.push(c.to_json());
     }
     // An unreachable target: reported, the stream goes on.
     let far = conn.next_sequence();

@@ -28,6 +28,7 @@
 
 pub mod demo;
 pub mod faults;
+mod faults_kinds;
 pub mod jog;
 pub mod latency;
 pub mod monitor;
