@@ -522,7 +522,23 @@ pub fn report(
         "  {what} relative error over {} commands (after a ramp-up of {:.1} ms, {} commands): p50 {:.4}, p90 {:.4}, p99 {:.4}, max {:.4} (tolerance on the median {tolerance})",
         e.n, v.ramp_ns as f64 * 1e-6, v.ramp, e.p50, e.p90, e.p99, e.max
     ));
-    r.line(format!("  slowed, not judged: {slowed} ({reasons})"));
+    let above: Vec<u64> = v
+        .judged
+        .iter()
+        .filter(|(_, x)| *x > tolerance)
+        .map(|(t, _)| *t)
+        .collect();
+    r.line(format!(
+        "  above the tolerance: {} commands{}; slowed, not judged: {slowed} ({reasons})",
+        above.len(),
+        above
+            .last()
+            .map(|t| format!(
+                ", the last {:.1} ms after the stream's first command",
+                *t as f64 * 1e-6
+            ))
+            .unwrap_or_default()
+    ));
     if e.n == 0 {
         r.fail(format!(
             "no command to judge the {what} on: every one of the stream was slowed ({reasons}) or in the ramp-up"
@@ -571,6 +587,8 @@ pub fn report(
             "ramp_commands": v.ramp,
             "slowed": v.slowed,
             "tolerance": tolerance,
+            "above_tolerance": above.len(),
+            "last_above_tolerance_ns": above.last(),
         }),
     );
     r.value("stop", stop.to_json());
