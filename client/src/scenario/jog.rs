@@ -32,7 +32,7 @@ pub struct Args {
     pub fraction: f64,
     /// Every joint's velocity, per second (one per joint of the model),
     /// instead of --joint and --fraction.
-    #[arg(long, value_parser = streams::numbers, allow_hyphen_values = true)]
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
     pub velocities: Option<Vec<f64>>,
 }
 
@@ -62,6 +62,11 @@ pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, Cli
                 "--velocities gives {} values; the model `{}` has {n} joints",
                 v.len(),
                 model.name
+            )))
+        }
+        Some(v) if !v.iter().all(|x| x.is_finite()) => {
+            return Err(ClientError::Unsupported(format!(
+                "--velocities {v:?}: every value must be finite"
             )))
         }
         Some(v) => v.clone(),

@@ -171,7 +171,31 @@ impl Recording {
             .iter()
             .position(|c| c.target_sequence == self.last_seq)
     }
+
+    /// The index of the first command of the final stop: the one after the
+    /// last command that moved on the stream (not ramping to rest on a
+    /// timeout). A stop mid-way (the client's samples stalled past the
+    /// timeout) is not the final one.
+    fn final_stop(&self) -> Option<usize> {
+        self.commands
+            .iter()
+            .rposition(|c| self.serves(c) && streaming(c) && c.slowing != Slowing::Timeout as u32)
+            .map(|i| i + 1)
+    }
 }
+
+/// A command serving a twist or jog stream.
+fn streaming(c: &JointCommand) -> bool {
+    c.mode == Mode::Twist as u32 || c.mode == Mode::Jog as u32
+}
+
+/// A command of a stream that stopped: ramping to rest on its timeout, or
+/// no stream served any more.
+fn stopping(c: &JointCommand) -> bool {
+    !streaming(c) || c.slowing == Slowing::Timeout as u32
+}
+
+impl Recording {}
 
 /// Everything a scenario sees of the command stream, kept as it comes.
 pub struct Watch {
@@ -356,7 +380,10 @@ pub fn analyse_stop(
     // the setpoint time of its command.
     let taken_ns = taken.map(|i| rec.commands[i].trajectory_time_ns.saturating_sub(period_ns));
     let after = |i: usize| taken_ns.map(|t| rec.commands[i].trajectory_time_ns.saturating_sub(t));
-    let from = taken.unwrap_or(rec.commands.len());
+    let from = rec
+        .final_stop()
+        .unwrap_or(rec.commands.len())
+        .max(taken.unwrap_or(rec.commands.len()));
     let timeout_at = (from..rec.commands.len()).find(|&i| {
         rec.commands[i].target_sequence == rec.last_seq
             && rec.commands[i].slowing == Slowing::Timeout as u32
@@ -441,7 +468,9 @@ impl Velocity {
 /// Judges each pair of consecutive commands of the stream (`error(prev,
 /// cur)`, the relative error of what moved from `prev` to `cur`) from
 /// `ramp_ns` after the stream's first command up to the ramp to rest at its
-/// end. `slowing` of `cur` other than none: counted, not judged.
+/// end; the ramp-up starts again where the stream had stopped mid-way (a
+/// timeout: those commands count as slowed by it). `slowing` of `cur`
+/// other than none: counted, not judged.
 pub fn judge_velocity(
     rec: &Recording,
     ramp_ns: u64,
@@ -455,22 +484,32 @@ pub fn judge_velocity(
         return v;
     };
     let t0 = rec.commands[first].trajectory_time_ns;
-    let end = rec
-        .last_taken()
-        .and_then(|from| {
-            (from..rec.commands.len()).find(|&i| rec.commands[i].slowing == Slowing::Timeout as u32)
-        })
-        .unwrap_or(rec.commands.len());
+    let end = rec.final_stop().unwrap_or(rec.commands.len());
+    // Where the current stretch of the stream began: its first command, or
+    // the first after the stream had stopped mid-way (its timeout passed
+    // when the client's samples stalled): each stretch ramps up anew.
+    let mut stretch = t0;
     for k in (first + 1)..end {
         let (prev, cur) = (&rec.commands[k - 1], &rec.commands[k]);
-        if !rec.serves(cur) || cur.tick != prev.tick + 1 {
+        if !rec.serves(cur) {
             continue;
         }
-        let t = cur.trajectory_time_ns.saturating_sub(t0);
-        if t < ramp_ns {
+        if stopping(prev) && !stopping(cur) {
+            stretch = cur.trajectory_time_ns;
+        }
+        if cur.tick != prev.tick + 1 {
+            continue;
+        }
+        if !streaming(cur) {
+            // At rest after a stream that stopped mid-way.
+            *v.slowed.entry(Slowing::Timeout.name()).or_insert(0) += 1;
+            continue;
+        }
+        if cur.trajectory_time_ns.saturating_sub(stretch) < ramp_ns {
             v.ramp += 1;
             continue;
         }
+        let t = cur.trajectory_time_ns.saturating_sub(t0);
         match Slowing::try_from(cur.slowing) {
             Ok(Slowing::None) => v.judged.push((t, error(prev, cur))),
             Ok(s) => *v.slowed.entry(s.name()).or_insert(0) += 1,
@@ -721,6 +760,18 @@ mod tests {
         assert_eq!(s.timeout_after_ns, Some(101_000_000));
         assert_eq!(s.rest_after_ns, Some(251_000_000));
         assert!(s.stayed_at_rest && s.ok());
+        // A stop mid-way (the samples stalled past the timeout, the arm at
+        // rest a while) is not the final one.
+        let mut rec = stream(150, None);
+        for c in &mut rec.commands[60..70] {
+            c.slowing = Slowing::Timeout as u32;
+        }
+        for c in &mut rec.commands[70..80] {
+            c.qdot[0] = 0.0;
+            c.mode = Mode::Idle as u32;
+            c.state = ControllerState::Holding as u32;
+        }
+        assert_eq!(analyse_stop(&rec, &l, 1_000_000, 100_000_000), s);
         // Too slow a stop fails.
         let slow = analyse_stop(&stream(400, None), &l, 1_000_000, 100_000_000);
         assert!(!slow.ok(), "{slow:?}");
@@ -751,6 +802,21 @@ mod tests {
         let v = judge_velocity(&rec, 20_000_000, |_, _| 0.0);
         assert_eq!(v.slowed.get("limit"), Some(&10));
         assert_eq!(v.judged.len(), 90);
+        // A stream that stopped mid-way (ticks 60..70 ramping to rest,
+        // 70..80 at rest): those count as timeout, and ticks 80..=99 ramp up
+        // again.
+        let mut rec = stream(150, None);
+        for c in &mut rec.commands[60..70] {
+            c.slowing = Slowing::Timeout as u32;
+        }
+        for c in &mut rec.commands[70..80] {
+            c.mode = Mode::Idle as u32;
+            c.state = ControllerState::Holding as u32;
+        }
+        let v = judge_velocity(&rec, 20_000_000, |_, _| 0.0);
+        assert_eq!(v.slowed.get("timeout"), Some(&20));
+        assert_eq!(v.ramp, 19 + 20);
+        assert_eq!(v.judged.len(), 100 - 20 - 20);
     }
 
     #[test]
