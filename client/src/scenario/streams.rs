@@ -341,6 +341,12 @@ pub struct Stop {
     pub stopping_ns: u64,
     /// The largest |qdot| each joint had while the stream was served.
     pub peak_velocity: Vec<f64>,
+    /// How far each joint went past the posture it came to rest at, in the
+    /// direction it moved when the stop began (0: it never passed it).
+    pub overshoot: Vec<f64>,
+    /// The joints whose velocity turned against the motion during the stop
+    /// (they went past the rest posture and came back).
+    pub reversed: Vec<usize>,
 }
 
 impl Stop {
@@ -357,6 +363,8 @@ impl Stop {
             "stopping_ns": self.stopping_ns,
             "stayed_at_rest": self.stayed_at_rest,
             "peak_velocity": self.peak_velocity,
+            "overshoot": self.overshoot,
+            "reversed_joints": self.reversed,
         })
     }
 }
@@ -401,6 +409,25 @@ pub fn analyse_stop(
         let rest = &rec.commands[i..];
         rest.len() > REST_CONFIRM && rest.iter().all(|c| at_rest(c) && c.q == q)
     });
+    // The stop's path: from the last command moving on the stream to rest.
+    let (mut overshoot, mut reversed) = (vec![0.0; n], Vec::new());
+    if let (Some(rest), Some(start)) = (rest_at, from.checked_sub(1)) {
+        let (q_rest, c0) = (rec.commands[rest].q, &rec.commands[start]);
+        for i in 0..n {
+            let d = c0.qdot[i].signum();
+            if c0.qdot[i] == 0.0 {
+                continue;
+            }
+            let path = &rec.commands[start..=rest];
+            overshoot[i] = path
+                .iter()
+                .map(|c| (c.q[i] - q_rest[i]) * d)
+                .fold(0.0, f64::max);
+            if path.iter().any(|c| c.qdot[i] * d < 0.0) {
+                reversed.push(i);
+            }
+        }
+    }
     Stop {
         timeout_after_ns: timeout_at.and_then(after),
         rest_after_ns: rest_at.and_then(after),
@@ -408,6 +435,8 @@ pub fn analyse_stop(
         bound_ns: timeout_ns + stopping_ns + BOUND_PERIODS * period_ns,
         stopping_ns,
         peak_velocity: peak,
+        overshoot,
+        reversed,
     }
 }
 
@@ -600,6 +629,16 @@ pub fn report(
         stop.stopping_ns as f64 * 1e-6,
         stop.stayed_at_rest
     ));
+    if !stop.reversed.is_empty() {
+        r.line(format!(
+            "  stop: joint(s) {:?} went past the posture they came to rest at and back (by {:?})",
+            stop.reversed,
+            stop.reversed
+                .iter()
+                .map(|&i| format!("{:.2e}", stop.overshoot[i]))
+                .collect::<Vec<_>>()
+        ));
+    }
     match stop.rest_after_ns {
         None => r.fail(format!(
             "the arm never came to rest (every qdot 0, holding, idle) after the stream, within {:.0} s of trajectory time",
@@ -760,6 +799,7 @@ mod tests {
         assert_eq!(s.timeout_after_ns, Some(101_000_000));
         assert_eq!(s.rest_after_ns, Some(251_000_000));
         assert!(s.stayed_at_rest && s.ok());
+        assert!(s.reversed.is_empty() && s.overshoot == vec![0.0], "{s:?}");
         // A stop mid-way (the samples stalled past the timeout, the arm at
         // rest a while) is not the final one.
         let mut rec = stream(150, None);
@@ -772,6 +812,16 @@ mod tests {
             c.state = ControllerState::Holding as u32;
         }
         assert_eq!(analyse_stop(&rec, &l, 1_000_000, 100_000_000), s);
+        // A stop that goes past its rest posture and comes back.
+        let mut back = stream(150, None);
+        let q_end = back.commands[279].q[0];
+        for k in 250..280 {
+            back.commands[k].qdot[0] = -0.5;
+            back.commands[k].q[0] = q_end + 0.001 * (280 - k) as f64;
+        }
+        let s = analyse_stop(&back, &l, 1_000_000, 100_000_000);
+        assert_eq!(s.reversed, vec![0]);
+        assert!((s.overshoot[0] - 0.030).abs() < 1e-9, "{s:?}");
         // Too slow a stop fails.
         let slow = analyse_stop(&stream(400, None), &l, 1_000_000, 100_000_000);
         assert!(!slow.ok(), "{slow:?}");
