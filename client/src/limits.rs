@@ -71,6 +71,27 @@ impl LimitCheck {
         })
     }
 
+    /// Writes the checks into a report: a line of the counts, the values
+    /// `limit_violations` and `limit_checks`; a violation fails the verdict.
+    pub fn report(&self, r: &mut crate::report::Report) {
+        r.line(format!(
+            "  {} commands checked: {} outside the position limits, {} above the velocity limits, {} above the acceleration limits, {} above the jerk limits{}",
+            self.commands, self.position, self.velocity, self.acceleration, self.jerk,
+            if self.limits.jerk_limited { "" } else { " (the controller limits velocity only: acceleration and jerk not checked)" }
+        ));
+        let violations = self.violations();
+        if violations > 0 {
+            r.fail(format!(
+                "{violations} command(s) beyond the announced joint limits"
+            ));
+        }
+        r.value("limit_violations", serde_json::json!(violations));
+        r.value("limit_checks", self.summary());
+    }
+
+    /// Violations found: commands outside the position limits, plus those
+    /// above the velocity, acceleration and jerk limits (a command that
+    /// breaks two counts twice).
     pub fn violations(&self) -> u64 {
         self.position + self.velocity + self.acceleration + self.jerk
     }

@@ -249,6 +249,11 @@ impl Report {
         self.values.insert(key.to_string(), v);
     }
 
+    /// A value set with [`Report::value`].
+    pub fn value_of(&self, key: &str) -> Option<&Value> {
+        self.values.get(key)
+    }
+
     /// A failed check: the verdict becomes `fail`.
     pub fn fail(&mut self, reason: impl Into<String>) {
         self.reasons.push(reason.into());

@@ -115,11 +115,23 @@ fn start_controller(c: &Common, base: &Path) -> Result<Started, DemoError> {
     Ok(Started(child))
 }
 
-/// Writes a part's report; its verdict and, unless it passed, why.
-fn finish(mut r: Report) -> Result<(Verdict, String), DemoError> {
+/// A part's outcome: its verdict, why (unless it passed), and its limit
+/// checks (`limit_violations`, `limit_checks`).
+type Part = (Verdict, String, (u64, serde_json::Value));
+
+/// Writes a part's report; its outcome.
+fn finish(mut r: Report) -> Result<Part, DemoError> {
     let why = r.why();
+    let limits = (
+        r.value_of("limit_violations")
+            .and_then(serde_json::Value::as_u64)
+            .unwrap_or(0),
+        r.value_of("limit_checks")
+            .cloned()
+            .unwrap_or(serde_json::Value::Null),
+    );
     let v = write(&mut r)?;
-    Ok((v, why))
+    Ok((v, why, limits))
 }
 
 fn write(r: &mut Report) -> Result<Verdict, DemoError> {
@@ -179,7 +191,7 @@ pub fn run(args: &Args) -> Result<Report, DemoError> {
     drop(conn);
     drop(started);
     let mut summary = Report::new(&base, NAME, &c.instance);
-    let shown = |(v, _): &(Verdict, String)| match v {
+    let shown = |(v, _, _): &Part| match v {
         Verdict::Pass => "pass",
         Verdict::Fail => "FAIL",
         Verdict::Inconclusive => "INCONCLUSIVE (the machine stalled)",
@@ -200,9 +212,33 @@ pub fn run(args: &Args) -> Result<Report, DemoError> {
         shown(&trk_pass),
         base.display()
     ));
+    // Every command each part saw, against the announced limits (a
+    // violation already fails its part).
+    let parts = [
+        ("table1", &t1_pass),
+        ("latency", &lat_pass),
+        ("track", &trk_pass),
+    ];
+    let violations: u64 = parts.iter().map(|(_, p)| p.2 .0).sum();
+    let commands: u64 = parts
+        .iter()
+        .map(|(_, p)| p.2 .1["commands"].as_u64().unwrap_or(0))
+        .sum();
+    summary.line(format!(
+        "  joint limits: {commands} commands of the three parts checked against the announced position, velocity, acceleration and jerk limits, {violations} violation(s)"
+    ));
+    summary.value("limit_violations", serde_json::json!(violations));
+    summary.value(
+        "limit_checks",
+        parts
+            .iter()
+            .map(|(name, p)| (name.to_string(), p.2 .1.clone()))
+            .collect::<serde_json::Map<_, _>>()
+            .into(),
+    );
     // The demo passes only when every part passes; it says which part
     // failed or could not be judged, and why.
-    for (part, (v, why)) in [
+    for (part, (v, why, _)) in [
         ("track", &trk_pass),
         ("table1", &t1_pass),
         ("latency", &lat_pass),

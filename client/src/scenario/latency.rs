@@ -52,6 +52,8 @@ pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, Cli
         latency_histogram(),
     );
     let mut stalls = StallLog::new(super::period_ns(conn));
+    // Every command against the limits the controller announced.
+    let mut limits = super::limit_check(conn);
     let steal = Steal::start(args.common.controller_cpu, args.common.cpu);
     let (mut reaction_at, mut settle_at) = (Vec::new(), Vec::new());
     let start = monotonic_ns();
@@ -81,6 +83,7 @@ pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, Cli
         commands += 1;
         record(&mut ipc, rcv.receive_ns.saturating_sub(c.publish_ns));
         ticks.see(c.tick);
+        limits.push(&c);
         stalls.command(c.deadline_ns, c.publish_ns);
         // The client off its core: commands wait in its buffer.
         stalls.late(c.publish_ns, rcv.receive_ns);
@@ -130,6 +133,7 @@ pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, Cli
         "  ipc p50 / baseline p50 = {ratio:.2} (goal: within 2x)"
     ));
     check_stream(&mut r, missed, 0);
+    limits.report(&mut r);
     if reaction.is_empty() {
         r.fail("no target was served");
     }

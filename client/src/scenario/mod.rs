@@ -39,6 +39,7 @@ use std::path::{Path, PathBuf};
 use rtik_shared_types::ControllerState;
 
 use crate::connection::{ClientError, Connection, Received};
+use crate::limits::LimitCheck;
 use crate::report::Report;
 
 /// The shape of a scenario's `run` (all but [`monitor`] and [`demo`]):
@@ -89,14 +90,17 @@ pub fn pin(cpu: usize) {
 }
 
 /// Waits for the first command that has finished with target `seq`:
-/// converged or unreachable. Every command on the way goes to `stalls`.
+/// converged or unreachable. Every command on the way goes to `stalls`
+/// and to the limit check.
 fn wait_finished(
     conn: &mut Connection,
     seq: u64,
     stalls: &mut crate::stall::StallLog,
+    limits: &mut LimitCheck,
 ) -> Result<Received, ClientError> {
     conn.wait_command(|c| {
         stalls.command(c.command.deadline_ns, c.command.publish_ns);
+        limits.push(&c.command);
         c.command.target_sequence == seq
             && matches!(
                 c.state,
@@ -109,6 +113,13 @@ fn wait_finished(
 /// reach over the seed arm's 56 units.
 pub fn workspace_scale(model: &rtik_kinematics::Model) -> f64 {
     model.reach() / rtik_kinematics::Model::seed_arm().reach()
+}
+
+/// A check of every command against the limits the controller announced,
+/// at its loop period.
+fn limit_check(conn: &mut Connection) -> LimitCheck {
+    let period_s = period_ns(conn) as f64 * 1e-9;
+    LimitCheck::new(conn.limits().clone(), period_s)
 }
 
 /// The controller's loop period from its Status (1 ms if none came yet).

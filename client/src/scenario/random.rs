@@ -109,17 +109,7 @@ pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, Cli
     let f = split_spans(&settles, stalls.stalls(), CatchUp::default());
     report_figure(&mut r, "settle", "ms", &f, None);
     report_machine(&mut r, &stalls, &steal);
-    let violations = check.violations();
-    r.line(format!(
-        "  {} commands checked: {} outside the position limits, {} above the velocity limits, {} above the acceleration limits, {} above the jerk limits{}",
-        check.commands, check.position, check.velocity, check.acceleration, check.jerk,
-        if conn.limits().jerk_limited { "" } else { " (the controller limits velocity only: acceleration and jerk not checked)" }
-    ));
-    if violations > 0 {
-        r.fail(format!(
-            "{violations} command(s) beyond the announced joint limits"
-        ));
-    }
+    check.report(&mut r);
     if rate < min_success {
         r.fail(format!(
             "success {:.2}% below {:.2}%",
@@ -130,8 +120,6 @@ pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, Cli
     r.value("n", json!(n));
     r.value("seed", json!(seed));
     r.value("task", json!(args.task));
-    r.value("limit_violations", json!(violations));
-    r.value("limit_checks", check.summary());
     r.value("success_rate", json!(rate));
     r.value("not_converged", json!(other));
     r.histogram_plotted(

@@ -40,6 +40,8 @@ pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, Cli
     let mut stalls = StallLog::new(super::period_ns(conn));
     let steal = Steal::start(args.common.controller_cpu, args.common.cpu);
     let mut settles: Vec<(u64, u64, f64)> = Vec::new();
+    // Every command against the limits the controller announced.
+    let mut limits = super::limit_check(conn);
     let offline = rtik_kinematics::table1::run_all(
         &Model::seed_arm(),
         &SolveOptions::with_method(Method::Seed),
@@ -67,7 +69,7 @@ pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, Cli
         let seq = conn.next_sequence();
         let sent = monotonic_ns();
         conn.send(Target::position(seq, sent, run.target))?;
-        let done = wait_finished(conn, seq, &mut stalls)?;
+        let done = wait_finished(conn, seq, &mut stalls, &mut limits)?;
         let settle_ns = done.receive_ns - sent;
         record(&mut settle, settle_ns);
         settles.push((sent, done.receive_ns, settle_ns as f64 * 1e-6));
@@ -156,6 +158,7 @@ pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, Cli
     let f = split_spans(&settles, stalls.stalls(), CatchUp::default());
     report_figure(&mut r, "settle", "ms", &f, None);
     report_machine(&mut r, &stalls, &steal);
+    limits.report(&mut r);
     Ok(r)
 }
 
