@@ -208,7 +208,7 @@ pub fn run(args: &Args) -> Result<Report, DemoError> {
         base.display()
     ));
     summary.line(format!(
-        "  track: {} (a 10-unit circle at 20 units/s streamed at 100 Hz; error over time in {}/track/tracking_error.svg)",
+        "  track: {} (a 10-unit circle at 20 units/s streamed at 100 Hz; error over time in {}/track/tracking_error.svg, each joint's motion against its limits in joint_*.svg)",
         shown(&trk_pass),
         base.display()
     ));
