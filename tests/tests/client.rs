@@ -31,6 +31,22 @@ fn assert_passed_or_stalled(o: &Finished, s: &serde_json::Value) {
     }
 }
 
+/// Every command the scenario saw was checked against the four limits the
+/// controller announced (it is jerk limited) and none broke one; returns
+/// how many were checked.
+fn assert_limits_kept(s: &serde_json::Value) -> u64 {
+    let v = &s["values"];
+    assert_eq!(v["limit_violations"], 0, "{s}");
+    let checks = &v["limit_checks"];
+    for kind in ["position", "velocity", "acceleration", "jerk"] {
+        assert_eq!(checks[kind], 0, "{kind}: {s}");
+    }
+    assert_eq!(checks["acceleration_and_jerk_checked"], true, "{s}");
+    let commands = checks["commands"].as_u64().unwrap();
+    assert!(commands > 0, "{s}");
+    commands
+}
+
 fn out_dir(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("rtik-client-test-{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
@@ -70,6 +86,8 @@ fn table1_over_ipc_passes_and_writes_its_report() {
     assert!(dir.join("settle_time.hgrm").exists());
     let svg = std::fs::read_to_string(dir.join("arm_poses.svg")).unwrap();
     assert!(svg.starts_with("<svg") && svg.matches("run ").count() >= 13);
+    // At least a tick per run, every one within the limits.
+    assert!(assert_limits_kept(&s) >= 13);
 }
 
 #[test]
@@ -104,6 +122,11 @@ fn latency_reports_ipc_reaction_settle_and_its_own_baseline() {
         assert!(dir.join(format!("{h}.hgrm")).exists(), "{h}.hgrm");
     }
     assert_eq!(s["values"]["missed_ticks"], 0);
+    // Every command received was checked.
+    assert_eq!(
+        assert_limits_kept(&s),
+        s["values"]["commands"].as_u64().unwrap()
+    );
     assert!(std::fs::read_to_string(dir.join("latency.svg"))
         .unwrap()
         .contains("<polyline"));
@@ -161,6 +184,31 @@ fn demo_starts_a_controller_runs_and_stops_it() {
     assert_eq!(summary(&dir.join("table1"))["verdict"], "pass");
     assert_eq!(summary(&dir.join("latency"))["verdict"], "pass");
     assert_ne!(summary(&dir.join("track"))["verdict"], "fail");
+    // Each part checked its commands against the limits; the demo sums them.
+    let demo = summary(&dir);
+    let mut parts = 0;
+    for part in ["table1", "latency", "track"] {
+        let commands = assert_limits_kept(&summary(&dir.join(part)));
+        assert_eq!(
+            demo["values"]["limit_checks"][part]["commands"], commands,
+            "{demo}"
+        );
+        parts += commands;
+    }
+    assert_eq!(demo["values"]["limit_violations"], 0, "{demo}");
+    assert!(parts > 0);
+    for plot in [
+        "tracking_error",
+        "joint_position",
+        "joint_velocity",
+        "joint_acceleration",
+        "joint_jerk",
+    ] {
+        assert!(
+            dir.join("track").join(format!("{plot}.svg")).exists(),
+            "{plot}"
+        );
+    }
     let log = std::fs::read_to_string(dir.join("controller.log")).unwrap();
     assert!(
         log.contains("stopped after"),
@@ -193,6 +241,7 @@ fn random_reachable_targets_all_converge() {
     assert_eq!(s["values"]["success_rate"], 1.0);
     assert_eq!(s["histograms"]["settle_time"]["count"], 20);
     assert!(dir.join("settle_time.svg").exists());
+    assert_limits_kept(&s);
 }
 
 #[test]
@@ -242,17 +291,57 @@ fn a_streamed_trajectory_is_tracked_within_bounds_for_every_shape() {
         ]);
         let s = summary(&dir);
         assert_passed_or_stalled(&o, &s);
-        assert_eq!(
-            s["histograms"]["tracking_error"]["unit"],
-            "1e-9 length units"
-        );
-        assert!(s["histograms"]["tracking_error"]["count"].as_u64().unwrap() > 100);
+        let v = &s["values"];
+        for h in ["tracking_error", "error_to_newest_sample"] {
+            assert_eq!(s["histograms"][h]["unit"], "1e-9 length units", "{h}");
+            assert!(s["histograms"][h]["count"].as_u64().unwrap() > 100, "{h}");
+        }
+        // The judged error is the tip's distance to the continuous
+        // reference, one per command of the stream; on the seed arm its
+        // bound is 1 unit.
+        assert_eq!(v["max_error"], 1.0);
+        let e = &v["tracking_error"];
+        let (all, undisturbed) = (&e["all"], &e["undisturbed"]);
+        let n = all["n"].as_u64().unwrap();
+        assert_eq!(s["histograms"]["tracking_error"]["count"], n);
+        let judged = undisturbed["n"].as_u64().unwrap();
+        if judged >= 100 && 2 * judged >= n {
+            assert!(
+                undisturbed["p99"].as_f64().unwrap() <= 1.0,
+                "{shape}: tracking error p99 above the bound: {s}"
+            );
+        }
+        // Beside it, the same with the best-fitting constant lag removed
+        // (over the same commands), and the old error to the newest sample.
+        assert_eq!(v["lag_compensated_error"]["all"]["n"], n);
+        let lag = v["lag_ms"].as_f64().unwrap();
+        assert!((0.0..=1000.0).contains(&lag), "{lag}");
+        assert!(v["error_to_newest_sample"]["all"]["n"].as_u64().unwrap() > 100);
+        // Every command, the approach to the shape's start included, within
+        // the four limits.
+        assert!(assert_limits_kept(&s) > n);
         // 180 deg/s at 1 kHz: the controller's default joint velocity limit
         assert!(
-            s["values"]["max_joint_step_rad"].as_f64().unwrap()
+            v["max_joint_step_rad"].as_f64().unwrap()
                 <= std::f64::consts::PI / 1000.0 * (1.0 + 1e-9)
         );
-        assert!(dir.join("tracking_error.svg").exists());
+        let svg = std::fs::read_to_string(dir.join("tracking_error.svg")).unwrap();
+        assert!(svg.contains("continuous reference") && svg.contains(">bound 1.000<"));
+        // Each joint's motion against its two limits, one panel per joint
+        // of the seed arm's 8.
+        for plot in [
+            "joint_position",
+            "joint_velocity",
+            "joint_acceleration",
+            "joint_jerk",
+        ] {
+            let svg = std::fs::read_to_string(dir.join(format!("{plot}.svg")))
+                .unwrap_or_else(|e| panic!("{plot}.svg: {e}"));
+            assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"));
+            assert!(svg.matches("<polyline").count() >= 8, "{plot}");
+            assert_eq!(svg.matches(">limit ").count(), 16, "{plot}");
+            assert!(!svg.contains("NaN") && !svg.contains("inf"), "{plot}");
+        }
     }
     let o = client(&["track", "--instance", &name, "--shape", "spiral"]);
     assert_eq!(o.code, Some(2));
@@ -410,6 +499,8 @@ fn a_controller_the_machine_stops_is_not_blamed_for_the_tracking_error() {
     );
     assert_eq!(s["verdict"], "inconclusive");
     assert!(o.stdout.contains("INCONCLUSIVE"), "{}", o.stdout);
+    // Stopped or not, every command keeps the limits.
+    assert_limits_kept(&s);
 }
 
 #[test]
