@@ -676,10 +676,19 @@ pub fn report(
         crate::plot::time_plot(
             &format!("{what} relative error over time"),
             "relative error",
-            &v.judged
-                .iter()
-                .map(|(t, e)| (*t as f64 * 1e-9, *e))
-                .collect::<Vec<_>>(),
+            &[crate::plot::Curve {
+                label: "judged commands",
+                points: &v
+                    .judged
+                    .iter()
+                    .map(|(t, e)| (*t as f64 * 1e-9, *e))
+                    .collect::<Vec<_>>(),
+            }],
+            &[crate::plot::Level {
+                label: "tolerance (median)".into(),
+                value: tolerance,
+            }],
+            None,
         ),
     );
 }
