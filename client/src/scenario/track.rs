@@ -91,7 +91,7 @@ impl Shape {
     fn lap(self) -> f64 {
         match self {
             Shape::Circle => std::f64::consts::TAU * 10.0,
-            Shape::Line => 60.0,
+            Shape::Line => 30.0 * std::f64::consts::PI,
             Shape::Figure8 => 61.0,
         }
     }
@@ -105,10 +105,10 @@ impl Shape {
                 [cx + r * a.cos(), cy + r * a.sin(), cz]
             }
             Shape::Line => {
-                // back and forth over 30 units
-                let u = d.rem_euclid(60.0);
-                let y = if u < 30.0 { u } else { 60.0 - u } - 15.0;
-                [cx - 10.0, y, cz]
+                // back and forth over 30 units, turning smoothly at the
+                // ends (a reversal at full speed asks an infinite
+                // acceleration); at most `speed` fast, in the middle
+                [cx - 10.0, -15.0 * (d / 15.0).cos(), cz]
             }
             Shape::Figure8 => {
                 // a lemniscate of Gerono in the y-z plane; its length is ~6.1 r
@@ -120,9 +120,16 @@ impl Shape {
 }
 
 /// The continuous path the streamed samples are drawn from: the shape at
-/// the distance `speed * t`, `t` seconds after the stream's start, on the
-/// seed arm's geometry scaled by `scale`; before the start, its first point
-/// (where the arm waits).
+/// the distance travelled `t` seconds after the stream's start, on the seed
+/// arm's geometry scaled by `scale`; before the start, its first point
+/// (where the arm waits). The speed rises from 0 to `speed` over the first
+/// [`RAMP_S`] (a half cosine, so acceleration too starts and ends at 0):
+/// a trajectory that starts at full speed asks an infinite acceleration,
+/// and any arm within its limits starts behind it (1.4 units on the seed
+/// arm at 20 units/s, measured).
+/// The time the streamed trajectory takes to reach its speed, s.
+pub const RAMP_S: f64 = 0.5;
+
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Reference {
     pub shape: Shape,
@@ -132,7 +139,19 @@ pub struct Reference {
 
 impl Reference {
     pub fn at(&self, t_s: f64) -> [f64; 3] {
-        self.shape.at_scaled(self.speed * t_s.max(0.0), self.scale)
+        self.shape.at_scaled(self.distance(t_s), self.scale)
+    }
+
+    /// The distance travelled `t_s` seconds after the start.
+    pub fn distance(&self, t_s: f64) -> f64 {
+        let (t, r) = (t_s.max(0.0), RAMP_S);
+        if t < r {
+            self.speed
+                * (t / 2.0
+                    - r / (2.0 * std::f64::consts::PI) * (std::f64::consts::PI * t / r).sin())
+        } else {
+            self.speed * (t - r / 2.0)
+        }
     }
 
     /// The time one lap takes, seconds.
@@ -618,13 +637,21 @@ mod tests {
     }
 
     #[test]
-    fn the_reference_waits_at_its_start_and_then_moves_at_its_speed() {
+    fn the_reference_waits_at_its_start_then_ramps_up_to_its_speed() {
         let r = circle();
         assert_eq!(r.at(-1.0), r.at(0.0));
         assert_eq!(r.at(0.0), [30.0, 0.0, 30.0]);
-        // 0.1 s at 20 units/s: an arc of 2 units on the radius-10 circle.
-        let chord = r.error(0.1, &r.at(0.0));
-        assert!((chord - 20.0 * (0.1f64).sin()).abs() < 1e-12, "{chord}");
+        // The ramp: half the distance of full speed over it, speed and
+        // acceleration continuous at its end.
+        assert!((r.distance(RAMP_S) - 20.0 * RAMP_S / 2.0).abs() < 1e-12);
+        let v = |t: f64| (r.distance(t + 1e-6) - r.distance(t - 1e-6)) / 2e-6;
+        assert!(v(1e-6) < 1e-3 && (v(RAMP_S / 2.0) - 10.0).abs() < 1e-6);
+        assert!((v(RAMP_S) - 20.0).abs() < 1e-6 && (v(RAMP_S + 1.0) - 20.0).abs() < 1e-6);
+        // 0.1 s at 20 units/s after the ramp: an arc of 2 units on the
+        // radius-10 circle.
+        let t = RAMP_S + 1.0;
+        let chord = r.error(t + 0.1, &r.at(t));
+        assert!((chord - 20.0 * (0.1f64).sin()).abs() < 1e-9, "{chord}");
         assert!((r.lap_s() - std::f64::consts::PI).abs() < 1e-12);
     }
 

@@ -11,7 +11,8 @@ use rtik_shared_types::{Frame, Kind, Target, Task};
 
 fn bench(c: &mut Criterion) {
     let arm = Model::seed_arm();
-    let modes: [(&str, fn(u64, u64) -> Option<Target>); 4] = [
+    type Script = fn(u64, u64) -> Option<Target>;
+    let modes: [(&str, Script); 4] = [
         ("goal_stream", |k, now| {
             let a = k as f64 * 0.002;
             (k % 10 == 0).then(|| {

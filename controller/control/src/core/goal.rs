@@ -13,10 +13,20 @@ use crate::path::{Path, PathBounds};
 use crate::velocity::joint_rate;
 
 /// The path's acceleration bound per unit of its speed bound (1/s): full
-/// speed in a quarter of a second or more.
+/// speed in a quarter of a second or more (the joints' limits lower it
+/// where they need: `joint_bounded`).
 const CARTESIAN_ACCELERATION_PER_SPEED: f64 = 4.0;
 /// The path's jerk bound per unit of its speed bound (1/s^2).
 const CARTESIAN_JERK_PER_SPEED: f64 = 40.0;
+/// The same for a streamed goal, whose motion aims a stopping distance past
+/// each sample: with 4 and 40 that distance (it grows as v/a and a/j) made
+/// a streamed line and figure-8 overshoot their turns by 1.4 and 1.8
+/// units; with these, 0.5 and 0.7 (the seed arm at 20 units/s). For a
+/// single goal they let the commanded tip pass `cartesian_speed` by 8.6%
+/// (the output catching up a harder start), so a goal of its own keeps the
+/// gentler ones.
+const STREAM_ACCELERATION_PER_SPEED: f64 = 10.0;
+const STREAM_JERK_PER_SPEED: f64 = 200.0;
 /// The share of each joint limit a Cartesian path may ask of a joint (the
 /// rest covers the sensitivity's change along the path).
 const JOINT_PATH_MARGIN: f64 = 0.7;
@@ -65,7 +75,7 @@ impl ControlCore {
             .active
             .filter(|a| a.joint_goal.is_none() && a.phase == Phase::Path && !a.at_goal);
         let path = self.cartesian_path(&goal);
-        let bounds = PathBounds {
+        let mut bounds = PathBounds {
             speed,
             acceleration: CARTESIAN_ACCELERATION_PER_SPEED * speed,
             jerk: CARTESIAN_JERK_PER_SPEED * speed,
@@ -82,6 +92,8 @@ impl ControlCore {
                 // and a half on; then at the goal itself.
                 let (lead, lead_s) = match self.stream_velocity(&old, &goal, send_ns) {
                     Some((velocity, period_s)) => {
+                        bounds.acceleration = STREAM_ACCELERATION_PER_SPEED * speed;
+                        bounds.jerk = STREAM_JERK_PER_SPEED * speed;
                         let along: f64 = (0..6).map(|i| velocity[i] * path.direction[i]).sum();
                         let v = along.clamp(0.0, speed);
                         let stop = v * v / (2.0 * bounds.acceleration)
