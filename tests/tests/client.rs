@@ -220,9 +220,21 @@ fn demo_starts_a_controller_runs_and_stops_it() {
 fn random_reachable_targets_all_converge() {
     let _turn = rtik_tests::serial();
     let name = instance("c-random");
+    // A dry run at 10x the joint limits: at the limits themselves a random
+    // target takes seconds (docs/measurements.md), 20 of them past the
+    // client's one-minute hang guard.
     let _c = Controller::start(
         &name,
-        &["--cpu", "1", "--start", "ready", "--duration", "300"],
+        &[
+            "--cpu",
+            "1",
+            "--start",
+            "ready",
+            "--velocity-scale",
+            "10",
+            "--duration",
+            "300",
+        ],
     );
     let dir = out_dir("random");
     let o = client(&[
