@@ -31,9 +31,11 @@
 use iceoryx2::prelude::*;
 
 mod enums;
+mod joint_state;
 mod model;
 mod target;
 pub use enums::{ControllerState, Frame, Kind, Mode, RejectReason, Slowing, Task};
+pub use joint_state::*;
 pub use model::{JointKindWire, ModelInfo};
 pub use target::*;
 
@@ -48,7 +50,7 @@ pub use services::*;
 
 /// Version of the byte layout of every payload below. A receiver refuses a
 /// payload whose version differs.
-pub const LAYOUT_VERSION: u32 = 7;
+pub const LAYOUT_VERSION: u32 = 8;
 
 /// Joint slots in [`JointCommand`]: the controller's model has at most this
 /// many joints; `joint_count` says how many are used.

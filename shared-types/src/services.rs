@@ -80,6 +80,17 @@ pub const MODEL_QOS: Qos = Qos {
     history: 1,
 };
 
+/// The measured joint state: a robot driver (or a simulator) publishes,
+/// the controller subscribes (and observers may); no history (a stale
+/// state is worse than none).
+pub const JOINT_STATE_QOS: Qos = Qos {
+    max_publishers: 2,
+    max_subscribers: 8,
+    max_nodes: 16,
+    subscriber_buffer: 16,
+    history: 0,
+};
+
 /// Why a service could not be opened: says which, and what to do.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum ServiceError {
@@ -191,6 +202,11 @@ pub fn status_service_name(instance: &str) -> String {
 /// `<instance>/model`.
 pub fn model_service_name(instance: &str) -> String {
     format!("{instance}/model")
+}
+
+/// `<instance>/joint_state`.
+pub fn joint_state_service_name(instance: &str) -> String {
+    format!("{instance}/joint_state")
 }
 
 macro_rules! open_service {

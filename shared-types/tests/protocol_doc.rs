@@ -122,6 +122,14 @@ fn payload_sizes_alignments_and_offsets_are_those_the_document_states() {
         qddot: "[f64; 16]", trajectory_time_ns: "u64",
         mode: "u32", slowing: "u32", speed_override: "f64"),
     );
+    check::<JointState>(
+        &d,
+        "JointState",
+        fields!(JointState:
+        layout_version: "u32", joint_count: "u32", sequence: "u64", stamp_ns: "u64",
+        valid: "u32", reserved: "u32", position: "[f64; 16]", velocity: "[f64; 16]",
+        effort: "[f64; 16]"),
+    );
     check::<Percentiles>(
         &d,
         "Percentiles",
@@ -189,6 +197,7 @@ fn qos_version_and_enumerations_are_those_the_document_states() {
         ("command", "JointCommand", COMMAND_QOS),
         ("status", "Status", STATUS_QOS),
         ("model", "ModelInfo", MODEL_QOS),
+        ("joint_state", "JointState", JOINT_STATE_QOS),
     ] {
         let row = format!(
             "| `I/{svc}` | `rtik::{ty}` | {} | {} | {} | {} | {} | yes |",
@@ -251,6 +260,13 @@ fn qos_version_and_enumerations_are_those_the_document_states() {
     assert_eq!(command_service_name("rtik"), "rtik/command");
     assert_eq!(status_service_name("rtik"), "rtik/status");
     assert_eq!(model_service_name("rtik"), "rtik/model");
+    assert_eq!(joint_state_service_name("rtik"), "rtik/joint_state");
+    assert_eq!(
+        (STATE_POSITION, STATE_VELOCITY, STATE_EFFORT),
+        (1, 2, 4),
+        "the valid bits as documented"
+    );
+    assert!(d.contains("1 = position, 2 = velocity, 4 = effort"));
     assert!(d.contains("| 0 | revolute |") && d.contains("| 1 | prismatic |"));
     assert_eq!(JointKindWire::try_from(0), Ok(JointKindWire::Revolute));
     assert!(JointKindWire::try_from(2).is_err());
