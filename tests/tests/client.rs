@@ -216,6 +216,72 @@ fn demo_starts_a_controller_runs_and_stops_it() {
     );
 }
 
+/// The processes whose command line is `rtik-controller run --instance
+/// <name> ...` (from /proc).
+fn controllers_of(name: &str) -> Vec<i32> {
+    let mut out = Vec::new();
+    for e in std::fs::read_dir("/proc").unwrap().flatten() {
+        let Ok(pid) = e.file_name().to_string_lossy().parse::<i32>() else {
+            continue;
+        };
+        let Ok(cmd) = std::fs::read(format!("/proc/{pid}/cmdline")) else {
+            continue;
+        };
+        let args: Vec<String> = cmd
+            .split(|&b| b == 0)
+            .map(|a| String::from_utf8_lossy(a).into_owned())
+            .collect();
+        let zombie = std::fs::read_to_string(format!("/proc/{pid}/stat"))
+            .map(|st| st.split(") ").nth(1).is_some_and(|r| r.starts_with('Z')))
+            .unwrap_or(true);
+        if !zombie
+            && args.first().is_some_and(|a| a.ends_with("rtik-controller"))
+            && args
+                .windows(2)
+                .any(|w| w[0] == "--instance" && w[1] == name)
+        {
+            out.push(pid);
+        }
+    }
+    out
+}
+
+/// A demo killed outright (SIGKILL: no chance to clean up) takes the
+/// controller it started with it: the controller gets SIGTERM when its
+/// parent dies and exits, instead of running on, unowned.
+#[test]
+fn a_killed_demo_takes_its_controller_with_it() {
+    let _turn = rtik_tests::serial();
+    let name = instance("c-demo-kill");
+    let dir = out_dir("demo-kill");
+    let mut demo = rtik_tests::Proc::start(
+        "rtik-client",
+        &["demo", "--instance", &name, "--out", dir.to_str().unwrap()],
+    );
+    let t0 = std::time::Instant::now();
+    let pid = loop {
+        if let Some(&pid) = controllers_of(&name).first() {
+            break pid;
+        }
+        assert!(
+            demo.is_running(),
+            "the demo ended before starting a controller"
+        );
+        assert!(t0.elapsed() < rtik_tests::PATIENCE, "no controller started");
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    };
+    demo.signal(libc::SIGKILL);
+    let _ = demo.wait_within(std::time::Duration::ZERO);
+    let t0 = std::time::Instant::now();
+    while !controllers_of(&name).is_empty() {
+        assert!(
+            t0.elapsed() < rtik_tests::PATIENCE,
+            "the killed demo's controller {pid} still runs"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+}
+
 #[test]
 fn random_reachable_targets_all_converge() {
     let _turn = rtik_tests::serial();

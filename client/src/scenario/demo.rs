@@ -98,7 +98,8 @@ fn start_controller(c: &Common, base: &Path) -> Result<Started, DemoError> {
         controller.display(),
         log_path.display()
     );
-    let child = Command::new(&controller)
+    let mut command = Command::new(&controller);
+    command
         .args([
             "run",
             "--instance",
@@ -109,7 +110,19 @@ fn start_controller(c: &Common, base: &Path) -> Result<Started, DemoError> {
             "home",
         ])
         .stdout(log.try_clone().map_err(io(&log_path))?)
-        .stderr(log)
+        .stderr(log);
+    // The controller the demo started stops with it, however the demo ends
+    // (killed too): SIGTERM when this process dies (a killed demo once left
+    // its controller running, cleaning other processes' dead nodes).
+    // SAFETY: prctl is async-signal-safe and touches only the child.
+    unsafe {
+        use std::os::unix::process::CommandExt;
+        command.pre_exec(|| {
+            libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM);
+            Ok(())
+        });
+    }
+    let child = command
         .spawn()
         .map_err(|error| DemoError::Start { controller, error })?;
     Ok(Started(child))
