@@ -408,3 +408,23 @@ fn a_halt_and_a_goal_in_one_tick_take_effect_in_the_order_sent() {
     assert_eq!(r.core.command().target_sequence, 5);
     r.until(S::Converged, 30_000);
 }
+
+#[test]
+fn a_path_the_joints_cannot_follow_at_its_speed_says_it_is_slowed_by_a_limit() {
+    let slowed = |max_speed: f64| {
+        let mut r = Run::seed_ready();
+        let mut t = Target::position(1, 0, [-30.0, -20.0, 20.0]);
+        t.max_speed = max_speed;
+        r.offer(t).unwrap();
+        let mut limit = 0;
+        while r.core.state() != S::Converged {
+            r.tick();
+            limit += u32::from(r.core.slowing() == Slowing::Limit);
+            assert!(r.k < 60_000);
+        }
+        limit
+    };
+    // 100 units/s (the default) asks more of the joints than their limits.
+    assert!(slowed(0.0) > 100, "the fast path was slowed by the joints");
+    assert_eq!(slowed(5.0), 0, "a slow path is not");
+}

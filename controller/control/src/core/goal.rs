@@ -320,6 +320,10 @@ impl ControlCore {
             _ if a.at_goal => true,
             Phase::Path => {
                 let bounds = self.joint_bounded(&mut a);
+                if bounds != a.bounds {
+                    // The joints' limits, not the path's own bounds, pace it.
+                    self.slowing = Slowing::Limit;
+                }
                 let s = self.progress.step(&bounds, o);
                 self.follow_path(&a, s);
                 self.progress.done()
