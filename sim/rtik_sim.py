@@ -1,0 +1,667 @@
+#!/usr/bin/env python3
+"""rtik_sim: a MuJoCo-simulated arm as rtik's robot driver (issue 12, docs/sim.md).
+
+It subscribes `<instance>/command` (the controller's JointCommand, every tick),
+drives position and velocity actuators with the newest command's q and qdot,
+steps MuJoCo at 1 kHz on CLOCK_MONOTONIC absolute deadlines and publishes the
+measured state on `<instance>/joint_state` (JointState) every step.
+
+    sim/.venv/bin/python sim/rtik_sim.py --instance NAME --model seed
+    sim/.venv/bin/python sim/rtik_sim.py --instance NAME --model models/panda.urdf --tip-link panda_link8
+"""
+
+import argparse
+import ctypes
+import json
+import math
+import os
+import random
+import signal
+import sys
+import tempfile
+import time
+import xml.etree.ElementTree as ET
+from collections import deque
+from dataclasses import dataclass, field
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+REPO = os.path.dirname(HERE)
+sys.path.insert(0, HERE)
+
+import rtik_wire as wire  # noqa: E402
+
+try:
+    import mujoco
+    import numpy as np
+except ImportError as e:  # pragma: no cover - the message is the point
+    sys.exit(f"rtik_sim: {e}: run sim/setup.sh, then use sim/.venv/bin/python")
+
+SEED_MJCF = os.path.join(REPO, "models", "seed-arm.xml")
+PERIOD_NS = 1_000_000  # the 1 kHz physics step
+MOVABLE = ("revolute", "continuous", "prismatic")
+
+# Gains for a URDF model (the seed's MJCF states its own, by the same rules):
+# kp = KP_PER_NM x the joint's torque limit (full torque at 1/60 rad of error),
+# kv = 2 sqrt(kp M_ii) at the ready posture (critical damping there).
+KP_PER_NM = 60.0
+URDF_ARMATURE = 0.1   # kg m^2, a geared motor's reflected inertia (MuJoCo Menagerie's Panda)
+URDF_DAMPING = 1.0    # N m s/rad, gear friction (ditto)
+DEFAULT_EFFORT = 50.0  # N m, for a URDF joint without an effort limit
+
+
+class SimError(Exception):
+    """A bad option or model: printed as one line, exit 2."""
+
+
+# ---------------------------------------------------------------- the model
+
+@dataclass
+class Arm:
+    """A compiled MuJoCo arm: the controller's joints, in its order."""
+    model: "mujoco.MjModel"
+    name: str
+    joint_names: list
+    qpos_adr: list
+    dof_adr: list
+    lower: "np.ndarray"
+    upper: "np.ndarray"
+    torque_limit: "np.ndarray"
+    kp: "np.ndarray"
+    kv: "np.ndarray"
+    home: "np.ndarray"
+    ready: "np.ndarray"
+    pos_act: list = field(default_factory=list)   # position actuator per joint
+    vel_act: list = field(default_factory=list)   # velocity actuator per joint
+    source: str = ""
+
+    @property
+    def n(self):
+        return len(self.joint_names)
+
+
+def _urdf_chain(root, tip_link):
+    """The movable joints from the URDF's root to its tip link, base first."""
+    joints = root.findall("joint")
+    by_child = {j.find("child").get("link"): j for j in joints}
+    children = {}
+    for j in joints:
+        children.setdefault(j.find("parent").get("link"), []).append(j.find("child").get("link"))
+    links = [link.get("name") for link in root.findall("link")]
+    roots = [name for name in links if name not in by_child]
+    if len(roots) != 1:
+        raise SimError(f"the URDF has {len(roots)} root links ({', '.join(roots)}): one is needed")
+    if tip_link is None:
+        leaves = [name for name in links if name not in children]
+        if len(leaves) != 1:
+            raise SimError("the URDF has several leaf links; give --tip-link (the controller's): "
+                           + ", ".join(leaves))
+        tip_link = leaves[0]
+    if tip_link not in links:
+        raise SimError(f"--tip-link {tip_link}: no such link in the URDF (links: {', '.join(links)})")
+    chain = []
+    link = tip_link
+    while link in by_child:
+        j = by_child[link]
+        if j.get("type") in MOVABLE:
+            chain.append(j)
+        link = j.find("parent").get("link")
+    chain.reverse()
+    if not chain:
+        raise SimError(f"no movable joint between {roots[0]} and {tip_link}")
+    return chain, tip_link
+
+
+def _mjcf_from_urdf(path, tip_link):
+    """The URDF as MJCF text, with only the chain's joints movable (others
+    fixed: a gripper's fingers keep their mass), and the chain's effort limits."""
+    try:
+        tree = ET.parse(path)
+    except (OSError, ET.ParseError) as e:
+        raise SimError(f"--model {path}: {e}")
+    root = tree.getroot()
+    if root.tag != "robot":
+        raise SimError(f"--model {path}: not a URDF (<robot> root element)")
+    chain, tip_link = _urdf_chain(root, tip_link)
+    chain_names = [j.get("name") for j in chain]
+    efforts = []
+    for j in root.findall("joint"):
+        if j.get("type") in MOVABLE and j.get("name") not in chain_names:
+            j.set("type", "fixed")
+        if j.get("type") == "continuous":
+            # rtik gives a continuous joint [-2 pi, 2 pi]; so does the sim
+            j.set("type", "revolute")
+            lim = j.find("limit") if j.find("limit") is not None else ET.SubElement(j, "limit")
+            lim.set("lower", repr(-2 * math.pi))
+            lim.set("upper", repr(2 * math.pi))
+    for j in chain:
+        lim = j.find("limit")
+        e = float(lim.get("effort", "0")) if lim is not None else 0.0
+        efforts.append(e if e > 0 else DEFAULT_EFFORT)
+    for old in root.findall("mujoco"):
+        root.remove(old)
+    mj = ET.SubElement(root, "mujoco")
+    ET.SubElement(mj, "compiler", discardvisual="false", fusestatic="false",
+                  balanceinertia="true", strippath="true")
+    urdf_text = ET.tostring(root, encoding="unicode")
+    try:
+        m0 = mujoco.MjModel.from_xml_string(urdf_text)
+    except ValueError as e:
+        raise SimError(f"--model {path}: MuJoCo cannot load it: {e}")
+    with tempfile.TemporaryDirectory() as tmp:
+        out = os.path.join(tmp, "arm.xml")
+        mujoco.mj_saveLastXML(out, m0)
+        with open(out) as f:
+            mjcf = ET.fromstring(f.read())
+    return mjcf, chain_names, efforts, tip_link
+
+
+def _add_actuation(mjcf, joint_names, efforts):
+    """Gravity, the 1 kHz step, armature, gravity compensation through the
+    motors, torque limits and a position and a velocity actuator per joint."""
+    opt = mjcf.find("option")
+    if opt is None:
+        opt = ET.SubElement(mjcf, "option")
+    opt.set("timestep", "0.001")
+    opt.set("integrator", "implicitfast")
+    opt.set("gravity", "0 0 -9.81")
+    for body in mjcf.iter("body"):
+        body.set("gravcomp", "1")
+    for geom in mjcf.iter("geom"):
+        geom.set("contype", "0")
+        geom.set("conaffinity", "0")
+    by_name = {j.get("name"): j for j in mjcf.iter("joint")}
+    for name, effort in zip(joint_names, efforts):
+        j = by_name[name]
+        j.set("armature", repr(URDF_ARMATURE))
+        j.set("damping", repr(URDF_DAMPING))
+        j.set("frictionloss", "0")
+        j.set("actuatorgravcomp", "true")
+        j.set("actuatorfrcrange", f"{-effort!r} {effort!r}")
+    act = mjcf.find("actuator")
+    if act is None:
+        act = ET.SubElement(mjcf, "actuator")
+    for name, effort in zip(joint_names, efforts):
+        ET.SubElement(act, "position", name=f"{name}_kp", joint=name, kp=repr(KP_PER_NM * effort))
+    for name in joint_names:
+        ET.SubElement(act, "velocity", name=f"{name}_kv", joint=name, kv="1")  # set below
+
+
+def _arm_from_model(m, name, joint_names, source, ready=None, set_kv=False):
+    """Checks the compiled model and gathers what the loop needs."""
+    n = len(joint_names)
+    if n > wire.MAX_JOINTS:
+        raise SimError(f"{n} joints: rtik carries at most {wire.MAX_JOINTS}")
+    jids = []
+    for jn in joint_names:
+        jid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, jn)
+        if jid < 0:
+            raise SimError(f"joint {jn} is not in the MuJoCo model")
+        if int(m.jnt_type[jid]) not in (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE)):
+            raise SimError(f"joint {jn}: only hinge and slide joints are simulated")
+        jids.append(jid)
+    lower = np.array([m.jnt_range[j][0] if m.jnt_limited[j] else -math.inf for j in jids])
+    upper = np.array([m.jnt_range[j][1] if m.jnt_limited[j] else math.inf for j in jids])
+    torque = np.array([m.jnt_actfrcrange[j][1] if m.jnt_actfrclimited[j] else math.inf for j in jids])
+    pos_act, vel_act = [None] * n, [None] * n
+    for a in range(m.nu):
+        if int(m.actuator_trntype[a]) != int(mujoco.mjtTrn.mjTRN_JOINT):
+            continue
+        jid = int(m.actuator_trnid[a][0])
+        if jid not in jids:
+            continue
+        i = jids.index(jid)
+        # position: bias -kp q; velocity: bias -kv qdot (MuJoCo's shortcuts)
+        if m.actuator_biasprm[a][1] != 0:
+            pos_act[i] = a
+        elif m.actuator_biasprm[a][2] != 0:
+            vel_act[i] = a
+    for i, jn in enumerate(joint_names):
+        if pos_act[i] is None or vel_act[i] is None:
+            raise SimError(f"joint {jn} needs a position and a velocity actuator in the model")
+    home = np.clip(np.zeros(n), lower, upper)
+    ready = home.copy() if ready is None else np.asarray(ready, dtype=float)
+    qpos_adr = [int(m.jnt_qposadr[j]) for j in jids]
+    dof_adr = [int(m.jnt_dofadr[j]) for j in jids]
+    if set_kv:
+        d = mujoco.MjData(m)
+        d.qpos[qpos_adr] = ready
+        mujoco.mj_forward(m, d)
+        full = np.zeros((m.nv, m.nv))
+        mujoco.mj_fullM(m, d, full)
+        for i in range(n):
+            kp = m.actuator_gainprm[pos_act[i]][0]
+            kv = 2.0 * math.sqrt(kp * full[dof_adr[i], dof_adr[i]])
+            m.actuator_gainprm[vel_act[i]][0] = kv
+            m.actuator_biasprm[vel_act[i]][2] = -kv
+    kp = np.array([m.actuator_gainprm[a][0] for a in pos_act])
+    kv = np.array([m.actuator_gainprm[a][0] for a in vel_act])
+    return Arm(model=m, name=name, joint_names=list(joint_names), qpos_adr=qpos_adr,
+               dof_adr=dof_adr, lower=lower, upper=upper, torque_limit=torque, kp=kp, kv=kv,
+               home=home, ready=ready, pos_act=pos_act, vel_act=vel_act, source=source)
+
+
+def load_arm(model_arg, tip_link=None):
+    """`seed`, an MJCF file (.xml, with its actuators) or a URDF (.urdf)."""
+    path = SEED_MJCF if model_arg == "seed" else model_arg
+    if not os.path.isfile(path):
+        raise SimError(f"--model {model_arg}: no such file (give `seed`, an .xml MJCF or a .urdf)")
+    if path.endswith(".xml"):
+        if tip_link is not None:
+            raise SimError("--tip-link is for a URDF model; an MJCF's chain is all its joints")
+        try:
+            m = mujoco.MjModel.from_xml_path(path)
+        except ValueError as e:
+            raise SimError(f"--model {path}: MuJoCo cannot load it: {e}")
+        names = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, j) for j in range(m.njnt)]
+        kid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_KEY, "ready")
+        ready = None
+        if kid >= 0:
+            ready = [m.key_qpos[kid][m.jnt_qposadr[j]] for j in range(m.njnt)]
+        name = "seed-arm" if model_arg == "seed" else os.path.splitext(os.path.basename(path))[0]
+        return _arm_from_model(m, name, names, path, ready=ready)
+    if path.endswith(".urdf"):
+        mjcf, names, efforts, tip = _mjcf_from_urdf(path, tip_link)
+        _add_actuation(mjcf, names, efforts)
+        try:
+            m = mujoco.MjModel.from_xml_string(ET.tostring(mjcf, encoding="unicode"))
+        except ValueError as e:
+            raise SimError(f"--model {path}: the generated MJCF does not compile: {e}")
+        arm = _arm_from_model(m, mjcf.get("model", "arm"), names, f"{path} (tip {tip})",
+                              set_kv=True)
+        return arm
+    raise SimError(f"--model {model_arg}: give `seed`, an MJCF .xml or a URDF .urdf "
+                   f"(a TOML model has no masses: use the seed's MJCF with --model seed)")
+
+
+def parse_start(arg, arm):
+    if arg == "home":
+        return arm.home.copy()
+    if arg == "ready":
+        return arm.ready.copy()
+    try:
+        deg = [float(x) for x in arg.split(",")]
+    except ValueError:
+        raise SimError(f"--start {arg}: home, ready, or one angle per joint in degrees, comma separated")
+    if len(deg) != arm.n:
+        raise SimError(f"--start {arg}: {len(deg)} values for {arm.n} joints")
+    q = np.radians(deg)
+    for i, v in enumerate(q):
+        if not (arm.lower[i] <= v <= arm.upper[i]) or not math.isfinite(v):
+            raise SimError(f"--start: joint {arm.joint_names[i]} = {deg[i]} deg is outside its limits "
+                           f"[{math.degrees(arm.lower[i]):.2f}, {math.degrees(arm.upper[i]):.2f}] deg")
+    return q
+
+
+# ---------------------------------------------------------------- pacing
+
+class _Timespec(ctypes.Structure):
+    _fields_ = [("tv_sec", ctypes.c_long), ("tv_nsec", ctypes.c_long)]
+
+
+_libc = ctypes.CDLL(None, use_errno=True)
+_CLOCK_MONOTONIC = time.CLOCK_MONOTONIC
+_TIMER_ABSTIME = 1
+
+
+def sleep_until(deadline_ns):
+    """clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME): an absolute deadline, so
+    sleeps never accumulate error. Returns early on a signal (the loop rechecks)."""
+    ts = _Timespec(deadline_ns // 1_000_000_000, deadline_ns % 1_000_000_000)
+    _libc.clock_nanosleep(_CLOCK_MONOTONIC, _TIMER_ABSTIME, ctypes.byref(ts), None)
+
+
+def now_ns():
+    return time.clock_gettime_ns(_CLOCK_MONOTONIC)
+
+
+def percentiles(values):
+    if len(values) == 0:
+        return {"p50_ns": None, "p99_ns": None, "max_ns": None}
+    a = np.asarray(values)
+    return {"p50_ns": int(np.percentile(a, 50)), "p99_ns": int(np.percentile(a, 99)),
+            "max_ns": int(a.max())}
+
+
+# ---------------------------------------------------------------- the simulator
+
+class Sim:
+    def __init__(self, args, arm):
+        self.args = args
+        self.arm = arm
+        self.m = arm.model
+        if getattr(args, "gravcomp", "on") == "off":
+            self.m.body_gravcomp[:] = 0.0
+        self.d = mujoco.MjData(self.m)
+        self.start = parse_start(args.start, arm)
+        self.d.qpos[arm.qpos_adr] = self.start
+        self.target_q = self.start.copy()
+        self.target_qd = np.zeros(arm.n)
+        self.d.ctrl[arm.pos_act] = self.target_q
+        self.d.ctrl[arm.vel_act] = 0.0
+        mujoco.mj_forward(self.m, self.d)
+        self.rng = random.Random(args.seed)
+        self.push_dof = None
+        if args.push_at is not None:
+            self.push_dof = arm.dof_adr[self._push_joint(args.push_joint)]
+        self.stop = False
+        # counters
+        self.steps = 0
+        self.missed = 0            # deadlines passed without a step of their own (caught up)
+        self.lateness = []
+        self.step_cost = []
+        self.saturated = np.zeros(arm.n, dtype=np.int64)
+        self.commands = 0
+        self.commands_bad = 0
+        self.last_command_state = None
+        self.first_command_step = None
+        self.published = 0
+        self.dropped = 0
+        self.frozen_sample = None
+        self.pending = deque()
+        self.sequence = 0
+        self.track_err = []        # max |measured - commanded| over joints, per step after the first command
+        self.warned = set()
+
+    def _push_joint(self, spec):
+        if spec in self.arm.joint_names:
+            return self.arm.joint_names.index(spec)
+        try:
+            i = int(spec) - 1
+        except ValueError:
+            i = -1
+        if not 0 <= i < self.arm.n:
+            raise SimError(f"--push-joint {spec}: a joint name ({', '.join(self.arm.joint_names)}) "
+                           f"or a number from 1 to {self.arm.n}")
+        return i
+
+    def _warn_once(self, key, text):
+        if key not in self.warned:
+            self.warned.add(key)
+            print(f"rtik_sim: {text}", file=sys.stderr, flush=True)
+
+    def open_ports(self):
+        import iceoryx2 as iox2
+        iox2.set_log_level_from_env_or(iox2.LogLevel.Error)
+        try:
+            self.node = (iox2.NodeBuilder.new()
+                         .name(iox2.NodeName.new(f"rtik-sim-{os.getpid()}"))
+                         .signal_handling_mode(iox2.SignalHandlingMode.Disabled)
+                         .create(iox2.ServiceType.Ipc))
+        except Exception as e:
+            raise SimError(f"cannot create an iceoryx2 node: {e!r} (check that /dev/shm and "
+                           f"/tmp/iceoryx2 are writable by this user)")
+        self.command_service = wire.open_service(self.node, self.args.instance, "command")
+        self.state_service = wire.open_service(self.node, self.args.instance, "joint_state")
+        self.sub = self.command_service.subscriber_builder().create()
+        self.pub = self.state_service.publisher_builder().create()
+
+    def take_commands(self):
+        """Drains the command buffer; the newest valid one sets the targets."""
+        newest = None
+        while True:
+            sample = self.sub.receive()
+            if sample is None:
+                break
+            c = sample.payload().contents
+            if c.layout_version != wire.LAYOUT_VERSION or c.joint_count != self.arm.n:
+                self.commands_bad += 1
+                self._warn_once("bad", f"ignoring a JointCommand with layout_version "
+                                f"{c.layout_version} and joint_count {c.joint_count} (this arm: "
+                                f"layout {wire.LAYOUT_VERSION}, {self.arm.n} joints): is the "
+                                f"controller running the same model?")
+                continue
+            self.commands += 1
+            newest = (np.array(c.q[:self.arm.n]), np.array(c.qdot[:self.arm.n]), c.state)
+        if newest is not None:
+            q, qd, state = newest
+            if np.all(np.isfinite(q)) and np.all(np.isfinite(qd)):
+                self.target_q, self.target_qd = q, qd
+            else:
+                self.commands_bad += 1
+                self._warn_once("nan", "ignoring a JointCommand with a non-finite q or qdot")
+            self.last_command_state = state
+            if self.first_command_step is None:
+                self.first_command_step = self.steps
+                print(f"rtik_sim: first JointCommand at step {self.steps} "
+                      f"(state {wire.STATE_NAMES.get(state, state)})", flush=True)
+
+    def physics_step(self, t_s):
+        arm, d = self.arm, self.d
+        d.ctrl[arm.pos_act] = self.target_q
+        d.ctrl[arm.vel_act] = self.target_qd
+        if self.push_dof is not None:
+            on = self.args.push_at <= t_s < self.args.push_at + self.args.push_duration
+            d.qfrc_applied[self.push_dof] = self.args.push_torque if on else 0.0
+        mujoco.mj_step(self.m, d)
+        effort = d.qfrc_actuator[arm.dof_adr]
+        self.saturated += np.abs(effort) >= arm.torque_limit * (1 - 1e-9)
+        self.steps += 1
+
+    def measure(self, t_s):
+        """The JointState of this step (None while the sample is dropped)."""
+        arm, d = self.arm, self.d
+        stamp = now_ns()
+        self.sequence += 1
+        q = d.qpos[arm.qpos_adr].copy()
+        if self.first_command_step is not None:
+            self.track_err.append(float(np.max(np.abs(q - self.target_q))))
+        if self.args.noise > 0:
+            q += np.array([self.rng.gauss(0.0, self.args.noise) for _ in range(arm.n)])
+        s = wire.JointState()
+        s.layout_version = wire.LAYOUT_VERSION
+        s.joint_count = arm.n
+        s.sequence = self.sequence
+        s.stamp_ns = stamp
+        s.valid = wire.VALID_POSITION | wire.VALID_VELOCITY | wire.VALID_EFFORT
+        s.position[:arm.n] = q.tolist()
+        s.velocity[:arm.n] = d.qvel[arm.dof_adr].tolist()
+        s.effort[:arm.n] = d.qfrc_actuator[arm.dof_adr].tolist()
+        if self.args.freeze_after is not None and t_s >= self.args.freeze_after:
+            if self.frozen_sample is None:
+                self.frozen_sample = s
+                print(f"rtik_sim: freezing: publishing sample {s.sequence} from now on", flush=True)
+            return self.frozen_sample
+        if self.args.drop > 0 and self.rng.random() < self.args.drop:
+            self.dropped += 1
+            return None
+        return s
+
+    def publish_due(self, now):
+        while self.pending and self.pending[0][0] <= now:
+            _, s = self.pending.popleft()
+            self.pub.send_copy(s)
+            self.published += 1
+
+    def run(self):
+        args = self.args
+        latency_ns = int(args.latency_ms * 1e6)
+        duration_ns = None if args.duration is None else int(args.duration * 1e9)
+        no_command_warn_ns = int(2e9)
+        t0 = now_ns() + PERIOD_NS
+        k = 0
+        while not self.stop:
+            deadline = t0 + k * PERIOD_NS
+            sleep_until(deadline)
+            if self.stop:
+                break
+            woke = now_ns()
+            if woke < deadline:    # a signal cut the sleep short
+                continue
+            self.lateness.append(woke - deadline)
+            # catch up: one physics step per deadline passed (at most 10 a wake-up),
+            # so simulated time keeps to the wall clock
+            behind = (woke - deadline) // PERIOD_NS
+            if behind > 10:
+                skip = behind - 10
+                self.missed += skip
+                k += skip
+                behind = 10
+            self.take_commands()
+            for _ in range(behind + 1):
+                t_s = (k + 1) * PERIOD_NS / 1e9
+                self.physics_step(t_s)
+                k += 1
+            self.missed += behind
+            s = self.measure(t_s)
+            if s is not None:
+                self.pending.append((s.stamp_ns + latency_ns, s))
+            self.publish_due(now_ns())
+            self.step_cost.append(now_ns() - woke)
+            elapsed = k * PERIOD_NS
+            if self.first_command_step is None and elapsed >= no_command_warn_ns:
+                self._warn_once("nocmd", f"no JointCommand on {args.instance}/command after 2 s: "
+                                f"is `rtik-controller run --instance {args.instance}` running "
+                                f"(with this model)? holding the start posture")
+                if args.require_controller is not None and elapsed >= args.require_controller * 1e9:
+                    raise SimError(f"no JointCommand on {args.instance}/command within "
+                                   f"{args.require_controller} s (--require-controller): start "
+                                   f"`rtik-controller run --instance {args.instance}` first")
+            if duration_ns is not None and elapsed >= duration_ns:
+                break
+
+    def report(self):
+        arm = self.arm
+        q = self.d.qpos[arm.qpos_adr]
+        track = self.track_err
+        rep = {
+            "model": arm.name,
+            "source": arm.source,
+            "instance": self.args.instance,
+            "joints": arm.joint_names,
+            "steps": self.steps,
+            "simulated_s": self.steps * PERIOD_NS / 1e9,
+            "wakeups": len(self.lateness),
+            "missed_deadlines": self.missed,
+            "lateness": percentiles(self.lateness),
+            "step_cost": percentiles(self.step_cost),
+            "torque_limit_nm": arm.torque_limit.tolist(),
+            "saturated_steps": dict(zip(arm.joint_names, self.saturated.tolist())),
+            "commands_received": self.commands,
+            "commands_ignored": self.commands_bad,
+            "last_command_state": (None if self.last_command_state is None
+                                   else wire.STATE_NAMES.get(self.last_command_state,
+                                                             self.last_command_state)),
+            "states_published": self.published,
+            "states_dropped": self.dropped,
+            "states_pending_at_exit": len(self.pending),
+            "tracking_error_rad": ({
+                "p50": float(np.percentile(track, 50)), "p99": float(np.percentile(track, 99)),
+                "max": float(np.max(track)), "last": track[-1]} if track else None),
+            "final_position_rad": q.tolist(),
+            "final_target_rad": self.target_q.tolist(),
+        }
+        return rep
+
+
+def print_report(rep, out=sys.stdout):
+    def us(v):
+        return "-" if v is None else f"{v / 1000:.1f} us"
+    lat, cost = rep["lateness"], rep["step_cost"]
+    p = lambda *a: print(*a, file=out)  # noqa: E731
+    p(f"rtik_sim report: {rep['model']} on instance {rep['instance']}")
+    p(f"  steps                {rep['steps']} ({rep['simulated_s']:.3f} s simulated), "
+      f"{rep['wakeups']} wake-ups, {rep['missed_deadlines']} deadlines caught up late")
+    p(f"  wake-up lateness     p50 {us(lat['p50_ns'])}  p99 {us(lat['p99_ns'])}  max {us(lat['max_ns'])}")
+    p(f"  step cost            p50 {us(cost['p50_ns'])}  p99 {us(cost['p99_ns'])}  max {us(cost['max_ns'])}")
+    p(f"  commands received    {rep['commands_received']} (ignored {rep['commands_ignored']}), "
+      f"last state {rep['last_command_state']}")
+    p(f"  states published     {rep['states_published']} (dropped {rep['states_dropped']}, "
+      f"pending at exit {rep['states_pending_at_exit']})")
+    sat = ", ".join(f"{k} {v}" for k, v in rep["saturated_steps"].items())
+    p(f"  torque saturation    steps per joint: {sat}")
+    t = rep["tracking_error_rad"]
+    if t:
+        p(f"  tracking |q - q_cmd| p50 {t['p50']:.2e}  p99 {t['p99']:.2e}  max {t['max']:.2e}  "
+          f"last {t['last']:.2e} rad (max over joints, each step after the first command)")
+
+
+def build_parser():
+    ap = argparse.ArgumentParser(
+        prog="rtik_sim.py", description="A MuJoCo-simulated arm as rtik's robot driver: "
+        "subscribes <instance>/command, publishes <instance>/joint_state at 1 kHz (docs/sim.md).")
+    ap.add_argument("--instance", default="rtik", help="the controller's instance (default rtik)")
+    ap.add_argument("--model", default="seed",
+                    help="`seed` (models/seed-arm.xml), an MJCF .xml with actuators, or a .urdf")
+    ap.add_argument("--tip-link", help="a URDF's tip link (default: its one leaf), as the controller's")
+    ap.add_argument("--start", default="home",
+                    help="home, ready, or Q1,...,Qn in degrees (default home, as the controller)")
+    ap.add_argument("--duration", type=float, help="stop after this many simulated seconds")
+    ap.add_argument("--latency-ms", type=float, default=0.0, help="publish each state this much later")
+    ap.add_argument("--drop", type=float, default=0.0, help="drop this fraction of states (seeded)")
+    ap.add_argument("--freeze-after", type=float, help="after this many seconds publish the same sample")
+    ap.add_argument("--noise", type=float, default=0.0, help="gaussian noise on positions, RAD (std dev)")
+    ap.add_argument("--push-at", type=float, help="apply an external torque from this time (s)")
+    ap.add_argument("--push-torque", type=float, default=0.0, help="the push, N m")
+    ap.add_argument("--push-joint", default="2", help="the joint pushed: name or number (default 2)")
+    ap.add_argument("--push-duration", type=float, default=0.2, help="how long the push lasts, s")
+    ap.add_argument("--gravcomp", choices=["on", "off"], default="on",
+                    help="the motors carry the arm's weight (on, default) or plain PD (off)")
+    ap.add_argument("--seed", type=int, default=1, help="random seed for --drop and --noise")
+    ap.add_argument("--require-controller", type=float, metavar="SECONDS",
+                    help="exit 2 when no command came within this time")
+    ap.add_argument("--json-out", help="write the report as JSON to this file")
+    return ap
+
+
+def check_args(args):
+    wire.check_instance(args.instance)
+    bad = []
+    if args.duration is not None and not args.duration > 0:
+        bad.append("--duration must be above 0")
+    if not (math.isfinite(args.latency_ms) and 0 <= args.latency_ms <= 10_000):
+        bad.append("--latency-ms must be from 0 to 10000")
+    if not 0 <= args.drop < 1:
+        bad.append("--drop is a fraction from 0 to below 1")
+    if args.freeze_after is not None and not args.freeze_after >= 0:
+        bad.append("--freeze-after must be 0 or more seconds")
+    if not (math.isfinite(args.noise) and args.noise >= 0):
+        bad.append("--noise must be 0 or more radians")
+    if args.push_at is not None:
+        if not args.push_at >= 0:
+            bad.append("--push-at must be 0 or more seconds")
+        if not (math.isfinite(args.push_torque) and args.push_torque != 0):
+            bad.append("--push-at needs a non-zero --push-torque (N m)")
+        if not args.push_duration > 0:
+            bad.append("--push-duration must be above 0")
+    elif args.push_torque != 0:
+        bad.append("--push-torque needs --push-at")
+    if bad:
+        raise SimError("; ".join(bad))
+
+
+def main(argv=None):
+    args = build_parser().parse_args(argv)
+    try:
+        check_args(args)
+        arm = load_arm(args.model, args.tip_link)
+        sim = Sim(args, arm)
+        sim.open_ports()
+    except (SimError, ValueError, RuntimeError) as e:
+        print(f"rtik_sim: {e}", file=sys.stderr)
+        return 2
+
+    def on_signal(signum, _frame):
+        sim.stop = True
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+    print(f"rtik_sim: {arm.name} ({arm.n} joints: {', '.join(arm.joint_names)}) from {arm.source}; "
+          f"publishing {args.instance}/joint_state at 1 kHz, subscribed to {args.instance}/command",
+          flush=True)
+    code = 0
+    try:
+        sim.run()
+    except SimError as e:
+        print(f"rtik_sim: {e}", file=sys.stderr)
+        code = 2
+    rep = sim.report()
+    print_report(rep)
+    sys.stdout.flush()
+    if args.json_out:
+        with open(args.json_out, "w") as f:
+            json.dump(rep, f, indent=2)
+            f.write("\n")
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,149 @@
+"""rtik's wire contract (docs/protocol.md) for Python: the ctypes payloads the
+simulator and its tests use, the services' QoS and a helper that opens a service
+with exactly those QoS. Layout version 8, iceoryx2 0.10.0."""
+
+import ctypes
+from ctypes import c_double, c_uint32, c_uint64
+
+LAYOUT_VERSION = 8
+MAX_JOINTS = 16
+ICEORYX2_VERSION = "0.10.0"
+
+# JointState.valid bits
+VALID_POSITION = 1
+VALID_VELOCITY = 2
+VALID_EFFORT = 4
+
+# controller states (docs/protocol.md, "Controller state")
+STATE_NAMES = {0: "holding", 1: "tracking", 2: "converged", 3: "unreachable",
+               4: "stopped", 5: "halting", 6: "halted"}
+KIND_GOAL, KIND_JOINTS = 0, 1
+
+
+class JointCommand(ctypes.Structure):
+    """`rtik::JointCommand`, 512 bytes, alignment 8."""
+    _fields_ = [
+        ("layout_version", c_uint32),
+        ("state", c_uint32),
+        ("tick", c_uint64),
+        ("deadline_ns", c_uint64),
+        ("publish_ns", c_uint64),
+        ("target_sequence", c_uint64),
+        ("target_send_ns", c_uint64),
+        ("joint_count", c_uint32),
+        ("reserved", c_uint32),
+        ("q", c_double * MAX_JOINTS),
+        ("qdot", c_double * MAX_JOINTS),
+        ("position_error", c_double),
+        ("orientation_error", c_double),
+        ("sigma_min", c_double),
+        ("tip", c_double * 3),
+        ("qddot", c_double * MAX_JOINTS),
+        ("trajectory_time_ns", c_uint64),
+        ("mode", c_uint32),
+        ("slowing", c_uint32),
+        ("speed_override", c_double),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        return "rtik::JointCommand"
+
+
+class JointState(ctypes.Structure):
+    """`rtik::JointState`, 416 bytes, alignment 8."""
+    _fields_ = [
+        ("layout_version", c_uint32),
+        ("joint_count", c_uint32),
+        ("sequence", c_uint64),
+        ("stamp_ns", c_uint64),
+        ("valid", c_uint32),
+        ("reserved", c_uint32),
+        ("position", c_double * MAX_JOINTS),
+        ("velocity", c_double * MAX_JOINTS),
+        ("effort", c_double * MAX_JOINTS),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        return "rtik::JointState"
+
+
+class Target(ctypes.Structure):
+    """`rtik::Target`, 296 bytes, alignment 8 (the tests send goals with it)."""
+    _fields_ = [
+        ("layout_version", c_uint32),
+        ("task", c_uint32),
+        ("sequence", c_uint64),
+        ("send_time_ns", c_uint64),
+        ("position", c_double * 3),
+        ("orientation", c_double * 4),
+        ("max_speed", c_double),
+        ("kind", c_uint32),
+        ("frame", c_uint32),
+        ("joint_count", c_uint32),
+        ("reserved", c_uint32),
+        ("joints", c_double * MAX_JOINTS),
+        ("twist", c_double * 6),
+        ("timeout_ns", c_uint64),
+        ("speed_override", c_double),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        return "rtik::Target"
+
+
+# The layouts of docs/protocol.md: (type, size, {field: offset}) checked at import.
+_LAYOUTS = [
+    (JointCommand, 512, {"q": 56, "qdot": 184, "position_error": 312, "tip": 336,
+                         "qddot": 360, "trajectory_time_ns": 488, "mode": 496,
+                         "speed_override": 504}),
+    (JointState, 416, {"sequence": 8, "stamp_ns": 16, "valid": 24, "position": 32,
+                       "velocity": 160, "effort": 288}),
+    (Target, 296, {"position": 24, "orientation": 48, "max_speed": 80, "kind": 88,
+                   "joint_count": 96, "joints": 104, "twist": 232, "timeout_ns": 280,
+                   "speed_override": 288}),
+]
+for _t, _size, _offsets in _LAYOUTS:
+    assert ctypes.sizeof(_t) == _size and ctypes.alignment(_t) == 8, _t
+    for _f, _o in _offsets.items():
+        assert getattr(_t, _f).offset == _o, (_t, _f)
+
+# service -> (payload, max_publishers, max_subscribers, max_nodes, subscriber buffer, history)
+QOS = {
+    "target": (Target, 4, 4, 16, 64, 0),
+    "command": (JointCommand, 1, 8, 16, 1024, 0),
+    "joint_state": (JointState, 2, 8, 16, 16, 0),
+}
+
+
+def open_service(node, instance: str, which: str):
+    """Opens (or creates) `<instance>/<which>` with exactly the documented QoS."""
+    import iceoryx2 as iox2
+
+    payload, pubs, subs, nodes, buffer, history = QOS[which]
+    name = f"{instance}/{which}"
+    try:
+        return (node.service_builder(iox2.ServiceName.new(name))
+                .publish_subscribe(payload)
+                .max_publishers(pubs)
+                .max_subscribers(subs)
+                .max_nodes(nodes)
+                .subscriber_max_buffer_size(buffer)
+                .history_size(history)
+                .enable_safe_overflow(True)
+                .open_or_create())
+    except Exception as e:  # iceoryx2 raises its own exception types
+        raise RuntimeError(
+            f"cannot open iceoryx2 service `{name}`: {e!r} (another payload type or "
+            f"layout version means another rtik build on this instance; a version "
+            f"mismatch means a process not on iceoryx2 {ICEORYX2_VERSION}; "
+            f"try another --instance)") from e
+
+
+def check_instance(instance: str) -> None:
+    ok = 1 <= len(instance) <= 64 and all(c.isalnum() or c in "-_." for c in instance)
+    if not ok:
+        raise ValueError(f"instance name `{instance}`: use letters, digits, `-`, `_` "
+                         f"or `.` (1 to 64 characters)")
