@@ -310,6 +310,15 @@ def sleep_until(deadline_ns):
     _libc.clock_nanosleep(_CLOCK_MONOTONIC, _TIMER_ABSTIME, ctypes.byref(ts), None)
 
 
+def tighten_timer_slack():
+    """prctl(PR_SET_TIMERSLACK, 1): wake-ups within 1 ns of the deadline asked
+    instead of the default 50 us slack a normal thread gets."""
+    try:
+        _libc.prctl(29, ctypes.c_ulong(1), 0, 0, 0)
+    except (AttributeError, OSError):
+        pass
+
+
 def now_ns():
     return time.clock_gettime_ns(_CLOCK_MONOTONIC)
 
@@ -477,6 +486,7 @@ class Sim:
         latency_ns = int(args.latency_ms * 1e6)
         duration_ns = None if args.duration is None else int(args.duration * 1e9)
         no_command_warn_ns = int(2e9)
+        tighten_timer_slack()
         t0 = now_ns() + PERIOD_NS
         k = 0
         while not self.stop:
