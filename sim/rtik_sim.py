@@ -485,7 +485,7 @@ class Sim:
         args = self.args
         latency_ns = int(args.latency_ms * 1e6)
         duration_ns = None if args.duration is None else int(args.duration * 1e9)
-        no_command_warn_ns = int(2e9)
+        no_command_warn_ns = int(1e9)
         tighten_timer_slack()
         t0 = now_ns() + PERIOD_NS
         k = 0
@@ -519,7 +519,7 @@ class Sim:
             self.step_cost.append(now_ns() - woke)
             elapsed = k * PERIOD_NS
             if self.first_command_step is None and elapsed >= no_command_warn_ns:
-                self._warn_once("nocmd", f"no JointCommand on {args.instance}/command after 2 s: "
+                self._warn_once("nocmd", f"no JointCommand on {args.instance}/command after 1 s: "
                                 f"is `rtik-controller run --instance {args.instance}` running "
                                 f"(with this model)? holding the start posture")
                 if args.require_controller is not None and elapsed >= args.require_controller * 1e9:
