@@ -123,6 +123,12 @@ def _mjcf_from_urdf(path, tip_link):
         raise SimError(f"--model {path}: not a URDF (<robot> root element)")
     chain, tip_link = _urdf_chain(root, tip_link)
     chain_names = [j.get("name") for j in chain]
+    no_mass = [j.find("child").get("link") for j in chain
+               if root.find(f"link[@name='{j.find('child').get('link')}']/inertial") is None]
+    if no_mass:
+        raise SimError(f"--model {path}: link(s) {', '.join(no_mass)} on the chain have no "
+                       f"<inertial> (mass and inertia): a physics simulation needs them "
+                       f"(models/panda.urdf and models/ur5e.urdf have them)")
     efforts = []
     for j in root.findall("joint"):
         if j.get("type") in MOVABLE and j.get("name") not in chain_names:

@@ -124,6 +124,8 @@ def test_bad_models_and_options_are_clear():
         rs.load_arm(os.path.join(REPO, "models", "panda.urdf"))
     with pytest.raises(rs.SimError, match="no such link"):
         rs.load_arm(os.path.join(REPO, "models", "panda.urdf"), "panda_link99")
+    with pytest.raises(rs.SimError, match="have no <inertial>"):
+        rs.load_arm(os.path.join(REPO, "models", "iiwa14.urdf"), "tool0")
     with pytest.raises(rs.SimError, match="TOML model has no masses"):
         rs.load_arm(os.path.join(REPO, "models", "seed-arm.toml"))
     arm = rs.load_arm("seed")
@@ -134,3 +136,13 @@ def test_bad_models_and_options_are_clear():
     for bad in (["--drop", "1.5"], ["--push-at", "1"], ["--latency-ms", "-1"], ["--instance", "a b"]):
         with pytest.raises((rs.SimError, ValueError)):
             rs.check_args(rs.build_parser().parse_args(bad))
+
+
+def test_ur5e_from_urdf_loads_and_holds():
+    path = os.path.join(REPO, "models", "ur5e.urdf")
+    arm = rs.load_arm(path, "tool0")
+    assert arm.n == 6 and arm.joint_names[0] == "shoulder_pan_joint"
+    sim = rs.Sim(rs.build_parser().parse_args(["--start", "ready"]), arm)
+    for k in range(1000):
+        sim.physics_step(k / 1000)
+    assert np.abs(sim.d.qpos[arm.qpos_adr] - sim.start).max() <= 1e-6
