@@ -34,7 +34,8 @@
      full torque at 1/60 rad = 0.95 deg of error) and a velocity actuator
      (kv = 2 sqrt(kp M_ii), M_ii the joint's diagonal of the mass matrix with
      armature at the ready posture: critical damping there). The simulator sets
-     their targets to the command's q and qdot (docs/sim.md). -->
+     their targets to the command's q and qdot, and a motor actuator (torque = ctrl)
+     to the inertia feed-forward M(q) qddot of the command's qddot (docs/sim.md). -->
 <mujoco model="seed-arm">
     <compiler angle="radian" autolimits="true"/>
     <option timestep="0.001" integrator="implicitfast" gravity="0 0 -9.81"/>
@@ -102,6 +103,14 @@
         <velocity name="sphere3_kv" joint="sphere3" kv="11.3"/>
         <velocity name="cone4_kv" joint="cone4" kv="3.4"/>
         <velocity name="sphere4_kv" joint="sphere4" kv="4"/>
+        <motor name="cone1_ff" joint="cone1" gear="1"/>
+        <motor name="sphere1_ff" joint="sphere1" gear="1"/>
+        <motor name="cone2_ff" joint="cone2" gear="1"/>
+        <motor name="sphere2_ff" joint="sphere2" gear="1"/>
+        <motor name="cone3_ff" joint="cone3" gear="1"/>
+        <motor name="sphere3_ff" joint="sphere3" gear="1"/>
+        <motor name="cone4_ff" joint="cone4" gear="1"/>
+        <motor name="sphere4_ff" joint="sphere4" gear="1"/>
     </actuator>
     <keyframe>
         <!-- rtik's "ready" posture: every sphere joint at 30 deg -->

@@ -72,6 +72,7 @@ class Arm:
     ready: "np.ndarray"
     pos_act: list = field(default_factory=list)   # position actuator per joint
     vel_act: list = field(default_factory=list)   # velocity actuator per joint
+    ff_act: list = field(default_factory=list)    # motor (torque) actuator per joint: the feed-forward
     source: str = ""
 
     @property
@@ -190,6 +191,8 @@ def _add_actuation(mjcf, joint_names, efforts):
         ET.SubElement(act, "position", name=f"{name}_kp", joint=name, kp=repr(KP_PER_NM * effort))
     for name in joint_names:
         ET.SubElement(act, "velocity", name=f"{name}_kv", joint=name, kv="1")  # set below
+    for name in joint_names:
+        ET.SubElement(act, "motor", name=f"{name}_ff", joint=name, gear="1")
 
 
 def _arm_from_model(m, name, joint_names, source, ready=None, set_kv=False):
@@ -208,7 +211,7 @@ def _arm_from_model(m, name, joint_names, source, ready=None, set_kv=False):
     lower = np.array([m.jnt_range[j][0] if m.jnt_limited[j] else -math.inf for j in jids])
     upper = np.array([m.jnt_range[j][1] if m.jnt_limited[j] else math.inf for j in jids])
     torque = np.array([m.jnt_actfrcrange[j][1] if m.jnt_actfrclimited[j] else math.inf for j in jids])
-    pos_act, vel_act = [None] * n, [None] * n
+    pos_act, vel_act, ff_act = [None] * n, [None] * n, [None] * n
     for a in range(m.nu):
         if int(m.actuator_trntype[a]) != int(mujoco.mjtTrn.mjTRN_JOINT):
             continue
@@ -221,9 +224,12 @@ def _arm_from_model(m, name, joint_names, source, ready=None, set_kv=False):
             pos_act[i] = a
         elif m.actuator_biasprm[a][2] != 0:
             vel_act[i] = a
+        elif m.actuator_gainprm[a][0] == 1 and not any(m.actuator_biasprm[a][:3]):
+            ff_act[i] = a   # a motor: force = ctrl
     for i, jn in enumerate(joint_names):
-        if pos_act[i] is None or vel_act[i] is None:
-            raise SimError(f"joint {jn} needs a position and a velocity actuator in the model")
+        if pos_act[i] is None or vel_act[i] is None or ff_act[i] is None:
+            raise SimError(f"joint {jn} needs a position, a velocity and a motor actuator "
+                           f"in the model")
     home = np.clip(np.zeros(n), lower, upper)
     ready = home.copy() if ready is None else np.asarray(ready, dtype=float)
     qpos_adr = [int(m.jnt_qposadr[j]) for j in jids]
@@ -243,7 +249,8 @@ def _arm_from_model(m, name, joint_names, source, ready=None, set_kv=False):
     kv = np.array([m.actuator_gainprm[a][0] for a in vel_act])
     return Arm(model=m, name=name, joint_names=list(joint_names), qpos_adr=qpos_adr,
                dof_adr=dof_adr, lower=lower, upper=upper, torque_limit=torque, kp=kp, kv=kv,
-               home=home, ready=ready, pos_act=pos_act, vel_act=vel_act, source=source)
+               home=home, ready=ready, pos_act=pos_act, vel_act=vel_act, ff_act=ff_act,
+               source=source)
 
 
 def load_arm(model_arg, tip_link=None):
@@ -351,8 +358,13 @@ class Sim:
         self.d.qpos[arm.qpos_adr] = self.start
         self.target_q = self.start.copy()
         self.target_qd = np.zeros(arm.n)
+        self.target_qdd = np.zeros(arm.n)
+        self.feedforward = getattr(args, "feedforward", "on") == "on"
+        self._qacc = np.zeros(self.m.nv)
+        self._tau = np.zeros(self.m.nv)
         self.d.ctrl[arm.pos_act] = self.target_q
         self.d.ctrl[arm.vel_act] = 0.0
+        self.d.ctrl[arm.ff_act] = 0.0
         mujoco.mj_forward(self.m, self.d)
         self.rng = random.Random(args.seed)
         self.push_dof = None
@@ -426,11 +438,12 @@ class Sim:
                                 f"controller running the same model?")
                 continue
             self.commands += 1
-            newest = (np.array(c.q[:self.arm.n]), np.array(c.qdot[:self.arm.n]), c.state)
+            newest = (np.array(c.q[:self.arm.n]), np.array(c.qdot[:self.arm.n]),
+                      np.array(c.qddot[:self.arm.n]), c.state)
         if newest is not None:
-            q, qd, state = newest
-            if np.all(np.isfinite(q)) and np.all(np.isfinite(qd)):
-                self.target_q, self.target_qd = q, qd
+            q, qd, qdd, state = newest
+            if np.all(np.isfinite(q)) and np.all(np.isfinite(qd)) and np.all(np.isfinite(qdd)):
+                self.target_q, self.target_qd, self.target_qdd = q, qd, qdd
             else:
                 self.commands_bad += 1
                 self._warn_once("nan", "ignoring a JointCommand with a non-finite q or qdot")
@@ -444,6 +457,14 @@ class Sim:
         arm, d = self.arm, self.d
         d.ctrl[arm.pos_act] = self.target_q
         d.ctrl[arm.vel_act] = self.target_qd
+        if self.feedforward:
+            # the inertia feed-forward M(q) qddot_cmd (M with armature, from the last step)
+            self._qacc[:] = 0.0
+            self._qacc[arm.dof_adr] = self.target_qdd
+            mujoco.mj_mulM(self.m, d, self._tau, self._qacc)
+            d.ctrl[arm.ff_act] = self._tau[arm.dof_adr]
+        else:
+            d.ctrl[arm.ff_act] = 0.0
         if self.push_dof is not None:
             on = self.args.push_at <= t_s < self.args.push_at + self.args.push_duration
             d.qfrc_applied[self.push_dof] = self.args.push_torque if on else 0.0
@@ -612,6 +633,8 @@ def build_parser():
     ap.add_argument("--push-duration", type=float, default=0.2, help="how long the push lasts, s")
     ap.add_argument("--gravcomp", choices=["on", "off"], default="on",
                     help="the motors carry the arm's weight (on, default) or plain PD (off)")
+    ap.add_argument("--feedforward", choices=["on", "off"], default="on",
+                    help="add the inertia feed-forward M(q) qddot of the command (on, default)")
     ap.add_argument("--seed", type=int, default=1, help="random seed for --drop and --noise")
     ap.add_argument("--require-controller", type=float, metavar="SECONDS",
                     help="exit 2 when no command came within this time")
