@@ -11,7 +11,7 @@ python="${PYTHON:-python3}"
 
 fail() { echo "sim/setup.sh: $*" >&2; exit 1; }
 
-command -v "$python" >/dev/null 2>&1 || fail "no '$python' on PATH: install Python 3.11 or newer (or set PYTHON=/path/to/python3)"
+command -v "$python" >/dev/null 2>&1 || fail "no '$python' on PATH: install Python 3.10 or newer (or set PYTHON=/path/to/python3)"
 "$python" -c 'import sys; sys.exit(0 if sys.version_info >= (3, 10) else 1)' \
     || fail "$("$python" --version 2>&1) is too old: Python 3.10 or newer is needed"
 [ -f "$req" ] || fail "missing $req"
