@@ -421,6 +421,28 @@ class Sim:
         self.state_service = wire.open_service(self.node, self.args.instance, "joint_state")
         self.sub = self.command_service.subscriber_builder().create()
         self.pub = self.state_service.publisher_builder().create()
+        self.model_sub = (wire.open_service(self.node, self.args.instance, "model")
+                          .subscriber_builder().create())
+        self.controller_model = None
+
+    def check_controller_model(self):
+        """The controller's ModelInfo (history 1): its joints must be ours."""
+        sample = self.model_sub.receive()
+        if sample is None:
+            return
+        info = sample.payload().contents
+        if info.layout_version != wire.LAYOUT_VERSION:
+            return
+        names = info.names()
+        self.controller_model = info.model_name()
+        if names != self.arm.joint_names:
+            raise SimError(f"the controller on {self.args.instance} runs model "
+                           f"`{self.controller_model}` with joints {', '.join(names)}; this "
+                           f"simulator has {', '.join(self.arm.joint_names)}: give both the same "
+                           f"model (and --tip-link)")
+        print(f"rtik_sim: the controller's model `{self.controller_model}` has this arm's "
+              f"{len(names)} joints", flush=True)
+        self.model_sub = None
 
     def take_commands(self):
         """Drains the command buffer; the newest valid one sets the targets."""
@@ -533,6 +555,8 @@ class Sim:
                 self.missed += skip
                 k += skip
                 behind = 10
+            if self.model_sub is not None:
+                self.check_controller_model()
             self.take_commands()
             for _ in range(behind + 1):
                 t_s = (k + 1) * PERIOD_NS / 1e9
@@ -573,6 +597,7 @@ class Sim:
             "step_cost": percentiles(self.step_cost),
             "torque_limit_nm": arm.torque_limit.tolist(),
             "saturated_steps": dict(zip(arm.joint_names, self.saturated.tolist())),
+            "controller_model": self.controller_model,
             "commands_received": self.commands,
             "commands_ignored": self.commands_bad,
             "last_command_state": (None if self.last_command_state is None

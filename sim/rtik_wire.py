@@ -94,6 +94,50 @@ class Target(ctypes.Structure):
         return "rtik::Target"
 
 
+F16 = c_double * MAX_JOINTS
+
+
+class ModelInfo(ctypes.Structure):
+    """`rtik::ModelInfo`, 4032 bytes, alignment 8 (the simulator checks the
+    controller's joint names against its own)."""
+    _fields_ = [
+        ("layout_version", c_uint32),
+        ("joint_count", c_uint32),
+        ("name", ctypes.c_uint8 * 32),
+        ("hash", c_uint64),
+        ("reach", c_double),
+        ("base", c_double * 12),
+        ("tool", c_double * 12),
+        ("joint_names", (ctypes.c_uint8 * 32) * MAX_JOINTS),
+        ("kinds", c_uint32 * MAX_JOINTS),
+        ("origins", (c_double * 12) * MAX_JOINTS),
+        ("axes", (c_double * 3) * MAX_JOINTS),
+        ("offsets", F16),
+        ("lower", F16),
+        ("upper", F16),
+        ("max_velocity", F16),
+        ("ready", F16),
+        ("max_acceleration", F16),
+        ("max_jerk", F16),
+        ("command_max_velocity", F16),
+        ("command_max_acceleration", F16),
+        ("command_max_jerk", F16),
+        ("jerk_limited", c_uint32),
+        ("reserved", c_uint32),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        return "rtik::ModelInfo"
+
+    def names(self):
+        return [bytes(self.joint_names[i]).rstrip(b"\0").decode("utf-8", "replace")
+                for i in range(self.joint_count)]
+
+    def model_name(self):
+        return bytes(self.name).rstrip(b"\0").decode("utf-8", "replace")
+
+
 # The layouts of docs/protocol.md: (type, size, {field: offset}) checked at import.
 _LAYOUTS = [
     (JointCommand, 512, {"q": 56, "qdot": 184, "position_error": 312, "tip": 336,
@@ -101,6 +145,10 @@ _LAYOUTS = [
                          "speed_override": 504}),
     (JointState, 416, {"sequence": 8, "stamp_ns": 16, "valid": 24, "position": 32,
                        "velocity": 160, "effort": 288}),
+    (ModelInfo, 4032, {"name": 8, "hash": 40, "base": 56, "tool": 152, "joint_names": 248,
+                       "kinds": 760, "origins": 824, "axes": 2360, "offsets": 2744,
+                       "lower": 2872, "ready": 3256, "command_max_jerk": 3896,
+                       "jerk_limited": 4024}),
     (Target, 296, {"position": 24, "orientation": 48, "max_speed": 80, "kind": 88,
                    "joint_count": 96, "joints": 104, "twist": 232, "timeout_ns": 280,
                    "speed_override": 288}),
@@ -115,6 +163,7 @@ QOS = {
     "target": (Target, 4, 4, 16, 64, 0),
     "command": (JointCommand, 1, 8, 16, 1024, 0),
     "joint_state": (JointState, 2, 8, 16, 16, 0),
+    "model": (ModelInfo, 1, 8, 16, 1, 1),
 }
 
 

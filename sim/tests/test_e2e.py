@@ -153,9 +153,34 @@ def test_simulated_panda_follows_the_controller(tmp_path):
         for k in ("p50_ns", "p99_ns", "max_ns"):
             assert isinstance(rep["lateness"][k], int)
         assert "wake-up lateness" in sim_out
+        assert "the controller's model `panda` has this arm's 7 joints" in sim_out
+        assert rep["controller_model"] == "panda"
         assert rep["commands_received"] > 0 and rep["commands_ignored"] == 0
         assert set(rep["saturated_steps"]) == {f"panda_joint{i}" for i in range(1, 8)}
         assert rep["states_published"] > 0
+    finally:
+        for p in procs.values():
+            stop(p)
+
+
+def test_simulator_refuses_another_model_than_the_controllers():
+    need_controller()
+    instance = f"simmis{os.getpid()}"
+    procs = {}
+    try:
+        procs["rtik-controller"] = subprocess.Popen(
+            [CONTROLLER, "run", "--instance", instance, "--cpu", "1",
+             "--model", PANDA, "--tip-link", "panda_link8"],
+            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        w = Wire(instance)
+        w.wait("a first JointCommand from the controller", lambda: w.last_cmd is not None, procs)
+        sim = subprocess.run(
+            [sys.executable, os.path.join(SIM, "rtik_sim.py"), "--instance", instance,
+             "--model", "seed", "--duration", "30"],
+            capture_output=True, text=True, timeout=HANG_GUARD_S)
+        assert sim.returncode == 2, sim.stdout + sim.stderr
+        assert "runs model `panda` with joints panda_joint1" in sim.stderr, sim.stderr
+        assert "give both the same model" in sim.stderr
     finally:
         for p in procs.values():
             stop(p)
