@@ -1,11 +1,11 @@
 """rtik's wire contract (docs/protocol.md) for Python: the ctypes payloads the
 simulator and its tests use, the services' QoS and a helper that opens a service
-with exactly those QoS. Layout version 8, iceoryx2 0.10.0."""
+with exactly those QoS. Layout version 9, iceoryx2 0.10.0."""
 
 import ctypes
 from ctypes import c_double, c_uint32, c_uint64
 
-LAYOUT_VERSION = 8
+LAYOUT_VERSION = 9
 MAX_JOINTS = 16
 ICEORYX2_VERSION = "0.10.0"
 

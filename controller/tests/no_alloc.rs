@@ -218,6 +218,16 @@ fn a_tick_of_the_control_core_in_every_mode_does_not_allocate() {
                 let _ = core.offer(&script[next].1, 0, k * 1_000_000);
                 next += 1;
             }
+            if k % 7 == 0 {
+                let mut st = rtik_shared_types::JointState {
+                    joint_count: 8,
+                    sequence: k + 1,
+                    valid: 7,
+                    ..Default::default()
+                };
+                st.position[..8].copy_from_slice(&core.q().as_slice()[..8]);
+                core.offer_state(&st, k * 1_000_000);
+            }
             core.tick(&Tick::at(k, k * 1_000_000));
         }
     });

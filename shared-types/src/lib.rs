@@ -50,7 +50,7 @@ pub use services::*;
 
 /// Version of the byte layout of every payload below. A receiver refuses a
 /// payload whose version differs.
-pub const LAYOUT_VERSION: u32 = 8;
+pub const LAYOUT_VERSION: u32 = 9;
 
 /// Joint slots in [`JointCommand`]: the controller's model has at most this
 /// many joints; `joint_count` says how many are used.
@@ -279,6 +279,19 @@ pub struct Status {
     /// Twist and jog streams that stopped (their timeout passed) since
     /// start: each ramped the arm to rest.
     pub stream_timeouts: u64,
+    /// Joint states taken from `<instance>/joint_state` since start (valid
+    /// or not).
+    pub states_received: u64,
+    /// Joint states refused (another layout version, another joint count,
+    /// no position, a NaN or infinite position).
+    pub states_rejected: u64,
+    /// Time since the last valid joint state, ns (`u64::MAX` before the
+    /// first).
+    pub state_age_ns: u64,
+    /// The largest difference over the joints between the last valid
+    /// joint state's positions and the command of the tick that took it
+    /// (0 before the first).
+    pub state_error: f64,
 }
 
 impl Default for Status {
@@ -315,6 +328,10 @@ impl Default for Status {
             requested_override: 1.0,
             halts: 0,
             stream_timeouts: 0,
+            states_received: 0,
+            states_rejected: 0,
+            state_age_ns: u64::MAX,
+            state_error: 0.0,
         }
     }
 }

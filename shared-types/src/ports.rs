@@ -24,9 +24,9 @@ use iceoryx2::port::subscriber::{Subscriber, SubscriberCreateError};
 use iceoryx2::prelude::*;
 
 use crate::{
-    monotonic_ns, open_command_service, open_model_service, open_status_service,
-    open_target_service, JointCommand, ModelInfo, ServiceError, Status, Target, COMMAND_QOS,
-    LAYOUT_VERSION, MODEL_QOS, STATUS_QOS, TARGET_QOS,
+    monotonic_ns, open_command_service, open_joint_state_service, open_model_service,
+    open_status_service, open_target_service, JointCommand, ModelInfo, ServiceError, Status,
+    Target, COMMAND_QOS, JOINT_STATE_QOS, LAYOUT_VERSION, MODEL_QOS, STATUS_QOS, TARGET_QOS,
 };
 
 /// Why a node or a port could not be made: says which, and what to do.
@@ -174,6 +174,8 @@ pub struct ControllerPorts {
     pub status: Publisher<ipc::Service, Status, ()>,
     /// `<instance>/model`, sent once at start.
     pub model: Publisher<ipc::Service, ModelInfo, ()>,
+    /// `<instance>/joint_state`, drained every tick (the robot driver's).
+    pub joint_states: Subscriber<ipc::Service, crate::JointState, ()>,
 }
 
 impl ControllerPorts {
@@ -185,6 +187,7 @@ impl ControllerPorts {
         let command_svc = open_command_service(node, instance)?;
         let status_svc = open_status_service(node, instance)?;
         let model_svc = open_model_service(node, instance)?;
+        let joint_state_svc = open_joint_state_service(node, instance)?;
         let sole = |service: String, error: PublisherCreateError| match error {
             PublisherCreateError::ExceedsMaxSupportedPublishers => PortsError::AnotherController {
                 instance: instance.to_string(),
@@ -216,11 +219,20 @@ impl ControllerPorts {
                 service: crate::target_service_name(instance),
                 error,
             })?;
+        let joint_states = joint_state_svc
+            .subscriber_builder()
+            .buffer_size(JOINT_STATE_QOS.subscriber_buffer)
+            .create()
+            .map_err(|error| PortsError::Subscriber {
+                service: crate::joint_state_service_name(instance),
+                error,
+            })?;
         Ok(ControllerPorts {
             targets,
             commands,
             status,
             model,
+            joint_states,
         })
     }
 }

@@ -24,6 +24,8 @@ pub type CommandService = PortFactory<ipc::Service, JointCommand, ()>;
 pub type StatusService = PortFactory<ipc::Service, Status, ()>;
 /// The opened `<instance>/model` service.
 pub type ModelService = PortFactory<ipc::Service, ModelInfo, ()>;
+/// The joint-state service's port factory.
+pub type JointStateService = PortFactory<ipc::Service, crate::JointState, ()>;
 
 /// The QoS of one service.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -275,4 +277,18 @@ pub fn open_model_service(
 ) -> Result<ModelService, ServiceError> {
     check_instance(instance)?;
     open_service!(node, model_service_name(instance), ModelInfo, MODEL_QOS)
+}
+
+/// Opens (or creates) `<instance>/joint_state` with [`JOINT_STATE_QOS`].
+pub fn open_joint_state_service(
+    node: &Node<ipc::Service>,
+    instance: &str,
+) -> Result<JointStateService, ServiceError> {
+    check_instance(instance)?;
+    open_service!(
+        node,
+        joint_state_service_name(instance),
+        crate::JointState,
+        JOINT_STATE_QOS
+    )
 }

@@ -147,7 +147,8 @@ fn payload_sizes_alignments_and_offsets_are_those_the_document_states() {
         compute: "Percentiles", compute_interval: "Percentiles", loop_allocations: "u64",
         transport_allocations: "u64", target_age_ns: "u64", model_name: "[u8; 32]",
         system_allocations: "u64", pool_high_water_bytes: "u64", mode: "u32", slowing: "u32",
-        speed_override: "f64", requested_override: "f64", halts: "u64", stream_timeouts: "u64"),
+        speed_override: "f64", requested_override: "f64", halts: "u64", stream_timeouts: "u64",
+        states_received: "u64", states_rejected: "u64", state_age_ns: "u64", state_error: "f64"),
     );
     check::<ModelInfo>(
         &d,

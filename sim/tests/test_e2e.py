@@ -119,7 +119,7 @@ def test_simulated_panda_follows_the_controller(tmp_path):
             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         w.wait("a first JointState from the simulator", lambda: w.last_state is not None, procs)
         s = w.last_state
-        assert (s.layout_version, s.joint_count, s.valid) == (8, 7, 7)
+        assert (s.layout_version, s.joint_count, s.valid) == (wire.LAYOUT_VERSION, 7, 7)
         assert s.sequence >= 1 and s.stamp_ns > 0
 
         # 1. a joints goal

@@ -146,3 +146,14 @@ def test_ur5e_from_urdf_loads_and_holds():
     for k in range(1000):
         sim.physics_step(k / 1000)
     assert np.abs(sim.d.qpos[arm.qpos_adr] - sim.start).max() <= 1e-6
+
+
+def test_the_python_layout_version_is_the_documented_one():
+    import pathlib
+    import re
+
+    import rtik_wire as wire
+
+    doc = (pathlib.Path(__file__).resolve().parents[2] / "docs" / "protocol.md").read_text()
+    versions = set(re.findall(r"must be (\d+) \(`LAYOUT_VERSION`\)", doc))
+    assert versions == {str(wire.LAYOUT_VERSION)}, versions

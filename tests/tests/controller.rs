@@ -297,3 +297,39 @@ fn the_controller_announces_its_model_to_clients_that_come_later() {
     assert_eq!(remote.upper_limits(), local.upper_limits());
     assert_eq!(remote.velocity_limits(), local.velocity_limits());
 }
+
+/// A robot driver's joint states over shared memory: the controller takes
+/// them, counts them and reports how far they are from its command (layout
+/// 9; it does not act on them yet), and counts a malformed one as refused.
+#[test]
+fn joint_states_from_a_driver_are_taken_counted_and_compared_with_the_command() {
+    let name = instance("joint-state");
+    let _c = Controller::start(&name, &["--start", "ready", "--duration", "120"]);
+    let client = Client::new(&name);
+    let first = client.command_until("a command", |_| true);
+    let node = rtik_shared_types::node(None).expect("node");
+    let svc = rtik_shared_types::open_joint_state_service(&node, &name).expect("service");
+    let publisher = svc.publisher_builder().create().expect("publisher");
+    let mut s = rtik_shared_types::JointState {
+        joint_count: first.joint_count,
+        valid: rtik_shared_types::STATE_POSITION,
+        ..Default::default()
+    };
+    s.position = first.q;
+    s.position[2] += 0.02;
+    for k in 1..=50u64 {
+        s.sequence = k;
+        s.stamp_ns = monotonic_ns();
+        publisher.send_copy(s).expect("send");
+        std::thread::sleep(std::time::Duration::from_millis(2));
+    }
+    let mut bad = s;
+    bad.joint_count = 3;
+    publisher.send_copy(bad).expect("send");
+    let st = client.status_until("the 51 states taken", |st| st.states_received >= 51);
+    assert_eq!(st.states_received, 51);
+    assert_eq!(st.states_rejected, 1);
+    assert!((st.state_error - 0.02).abs() < 1e-9, "{}", st.state_error);
+    assert!(st.state_age_ns < u64::MAX);
+    assert_eq!(st.loop_allocations, 0);
+}

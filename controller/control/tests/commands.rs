@@ -428,3 +428,52 @@ fn a_path_the_joints_cannot_follow_at_its_speed_says_it_is_slowed_by_a_limit() {
     assert!(slowed(0.0) > 100, "the fast path was slowed by the joints");
     assert_eq!(slowed(5.0), 0, "a slow path is not");
 }
+
+#[test]
+fn joint_states_are_counted_compared_with_the_command_and_refused_when_malformed() {
+    use rtik_shared_types::{JointState, STATE_POSITION};
+    let mut r = Run::seed_ready();
+    r.ticks(5);
+    let q = *r.core.q();
+    let mut s = JointState {
+        joint_count: 8,
+        sequence: 1,
+        valid: STATE_POSITION,
+        ..JointState::default()
+    };
+    s.position[..8].copy_from_slice(&q.as_slice()[..8]);
+    s.position[3] += 0.01;
+    assert!(r.core.offer_state(&s, 0));
+    let st = *r.core.peek_status(1_000);
+    assert_eq!((st.states_received, st.states_rejected), (1, 0));
+    assert!((st.state_error - 0.01).abs() < 1e-12, "{}", st.state_error);
+    assert_eq!(st.state_age_ns, 1_000);
+    let bad = [
+        JointState {
+            layout_version: 0,
+            ..s
+        },
+        JointState {
+            joint_count: 7,
+            ..s
+        },
+        JointState { valid: 0, ..s },
+        {
+            let mut n = s;
+            n.position[2] = f64::NAN;
+            n
+        },
+    ];
+    for b in &bad {
+        assert!(!r.core.offer_state(b, 0));
+    }
+    let st = *r.core.peek_status(2_000);
+    assert_eq!((st.states_received, st.states_rejected), (5, 4));
+    assert!(
+        (st.state_error - 0.01).abs() < 1e-12,
+        "a refused state changes nothing"
+    );
+    // It does not move the arm (not acted on yet).
+    r.ticks(5);
+    assert_eq!(r.core.q(), &q);
+}

@@ -156,6 +156,7 @@ impl LoopThread {
         let _ = in_transport(|| {
             (
                 p.targets.update_connections(),
+                p.joint_states.update_connections(),
                 p.commands.update_connections(),
                 // A new subscriber receives the model from its history here.
                 p.model.update_connections(),
@@ -181,6 +182,13 @@ impl LoopThread {
                     reason,
                 });
             }
+        }
+        // The robot driver's joint states (counted and compared with the
+        // command; not acted on yet).
+        while let Ok(Some(sample)) = in_transport(|| self.ports.joint_states.receive()) {
+            let s = *sample.payload();
+            drop(sample);
+            self.core.offer_state(&s, woke_ns);
         }
         let stopping =
             rt::stop_requested() || self.settings.stop_at_ns.is_some_and(|t| woke_ns >= t);

@@ -15,8 +15,8 @@
 //! - the speed override scales the speed of each of these.
 
 use rtik_shared_types::{
-    ControllerState, Frame, JointCommand, Kind, Mode, RejectReason, Slowing, Status, Target, Task,
-    MAX_JOINTS as WIRE_MAX_JOINTS,
+    ControllerState, Frame, JointCommand, JointState, Kind, Mode, RejectReason, Slowing, Status,
+    Target, Task, MAX_JOINTS as WIRE_MAX_JOINTS, STATE_POSITION,
 };
 
 use nalgebra::{Quaternion, Vector3};
@@ -102,6 +102,9 @@ pub struct Counters {
     pub halts: u64,
     /// Twist and jog streams whose timeout passed.
     pub stream_timeouts: u64,
+    /// Joint states taken (valid or not), and those refused.
+    pub states_received: u64,
+    pub states_rejected: u64,
 }
 
 /// A motion asked for, checked, waiting for the next tick.
@@ -238,6 +241,10 @@ pub struct ControlCore {
     slowing: Slowing,
     counters: Counters,
     last_valid_ns: Option<u64>,
+    /// When the last valid joint state came, and its largest difference
+    /// from the command of that tick.
+    last_state_ns: Option<u64>,
+    state_error: f64,
     ev: Evaluation,
     /// The current target's search for a joint posture, once started (in
     /// the core, not in [`Active`], so a tick does not copy it).
@@ -285,6 +292,8 @@ impl ControlCore {
             slowing: Slowing::None,
             counters: Counters::default(),
             last_valid_ns: None,
+            last_state_ns: None,
+            state_error: 0.0,
             ev: Evaluation::default(),
             search: None,
             command: JointCommand::default(),
@@ -442,6 +451,28 @@ impl ControlCore {
             timeout_ns: t.timeout(),
         });
         Ok(())
+    }
+
+    /// A joint state from the robot's driver, taken this tick. It is
+    /// counted and compared with the last command (Status: `state_error`);
+    /// the controller does not act on it yet (issue 12). Refused (and
+    /// counted): another layout version or joint count, no position, a
+    /// NaN or infinite position.
+    pub fn offer_state(&mut self, s: &JointState, now_ns: u64) -> bool {
+        self.counters.states_received += 1;
+        let n = self.model.dof();
+        let ok = s.layout_version == rtik_shared_types::LAYOUT_VERSION
+            && s.joint_count as usize == n
+            && s.valid & STATE_POSITION != 0
+            && s.position[..n].iter().all(|p| p.is_finite());
+        if !ok {
+            self.counters.states_rejected += 1;
+            return false;
+        }
+        let q = self.smoother.q();
+        self.state_error = (0..n).fold(0.0, |m, i| m.max((s.position[i] - q[i]).abs()));
+        self.last_state_ns = Some(now_ns);
+        true
     }
 
     /// A target's joint values as a vector of the model's joint count.

@@ -114,6 +114,13 @@ impl ControlCore {
         s.requested_override = self.override_target;
         s.halts = self.counters.halts;
         s.stream_timeouts = self.counters.stream_timeouts;
+        s.states_received = self.counters.states_received;
+        s.states_rejected = self.counters.states_rejected;
+        s.state_age_ns = self
+            .last_state_ns
+            .map(|t| now_ns.saturating_sub(t))
+            .unwrap_or(u64::MAX);
+        s.state_error = self.state_error;
         s.target_age_ns = self
             .last_valid_ns
             .map(|t| now_ns.saturating_sub(t))
