@@ -174,13 +174,9 @@ impl JointSmoother {
             }
             return;
         }
+        self.load_current();
         for i in 0..self.dof {
             let (v_max, a_max) = (self.limits.velocity[i], self.limits.acceleration[i]);
-            self.input.current_position[i] = self.q[i];
-            // The state it gave last step, on its limits to the last bit
-            // (rounding can put it 1 ulp beyond, which validation refuses).
-            self.input.current_velocity[i] = self.qd[i].clamp(-v_max, v_max);
-            self.input.current_acceleration[i] = self.qdd[i].clamp(-a_max, a_max);
             // Where the reference would be once the output, moving with
             // it, could stop: v / 2a + a / 2j ahead at its velocity.
             let v = reference_velocity[i].clamp(-v_max, v_max);
@@ -210,8 +206,25 @@ impl JointSmoother {
                 return;
             }
         }
+        self.take_output();
+    }
+
+    /// The commanded state as the generator's current state: the state it
+    /// gave last step, on its limits to the last bit (rounding can put it 1
+    /// ulp beyond, which validation refuses).
+    fn load_current(&mut self) {
         for i in 0..self.dof {
-            // The margin keeps this clamp at rounding size (< 1e-7).
+            let (v_max, a_max) = (self.limits.velocity[i], self.limits.acceleration[i]);
+            self.input.current_position[i] = self.q[i];
+            self.input.current_velocity[i] = self.qd[i].clamp(-v_max, v_max);
+            self.input.current_acceleration[i] = self.qdd[i].clamp(-a_max, a_max);
+        }
+    }
+
+    /// The generator's new state as the commanded one, its position clamped
+    /// into the limits (a clamp at rounding size, < 1e-7).
+    fn take_output(&mut self) {
+        for i in 0..self.dof {
             self.q[i] = self.output.new_position[i].clamp(self.lower[i], self.upper[i]);
             self.qd[i] = self.output.new_velocity[i];
             self.qdd[i] = self.output.new_acceleration[i];
@@ -240,11 +253,8 @@ impl JointSmoother {
             }
             return;
         }
+        self.load_current();
         for i in 0..self.dof {
-            let (v_max, a_max) = (self.limits.velocity[i], self.limits.acceleration[i]);
-            self.input.current_position[i] = self.q[i];
-            self.input.current_velocity[i] = self.qd[i].clamp(-v_max, v_max);
-            self.input.current_acceleration[i] = self.qdd[i].clamp(-a_max, a_max);
             self.input.target_position[i] = self.q[i];
             self.input.target_velocity[i] = 0.0;
             self.input.target_acceleration[i] = 0.0;
@@ -254,11 +264,7 @@ impl JointSmoother {
             self.errors += 1;
             return;
         }
-        for i in 0..self.dof {
-            self.q[i] = self.output.new_position[i].clamp(self.lower[i], self.upper[i]);
-            self.qd[i] = self.output.new_velocity[i];
-            self.qdd[i] = self.output.new_acceleration[i];
-        }
+        self.take_output();
         if self.at_rest() {
             // The last rounding-sized rest of the stop (within the jerk
             // limit, as in `step`'s landing).

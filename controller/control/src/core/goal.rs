@@ -50,14 +50,7 @@ impl ControlCore {
     /// that replaces one being served carries the speed it had along the
     /// old path into the new one (as far as the two lines agree), so a
     /// streamed trajectory is followed without stopping at every sample.
-    pub(super) fn start_goal(
-        &mut self,
-        sequence: u64,
-        send_ns: u64,
-        target: Goal,
-        speed: f64,
-        now_ns: u64,
-    ) {
+    pub(super) fn start_goal(&mut self, sequence: u64, send_ns: u64, target: Goal, speed: f64) {
         let (goal_position, beyond_reach) = self.model.reach_projection(&target.position());
         let goal = match target {
             Goal::Position(_) => Goal::Position(goal_position),
@@ -80,7 +73,6 @@ impl ControlCore {
             acceleration: CARTESIAN_ACCELERATION_PER_SPEED * speed,
             jerk: CARTESIAN_JERK_PER_SPEED * speed,
         };
-        let _ = now_ns;
         match previous {
             Some(old) if self.state == ControllerState::Tracking => {
                 let c = old.path.alignment(&path).max(0.0);
@@ -107,25 +99,10 @@ impl ControlCore {
             }
             _ => self.progress.restart(path.length, 0.0, 0.0),
         }
-        self.active = Some(Active {
-            sequence,
-            send_ns,
-            target,
-            goal,
-            joint_goal: None,
-            beyond_reach,
-            path,
-            bounds,
-            start_q: self.q,
-            phase: Phase::Path,
-            searched_here: false,
-            at_goal: false,
-            window_error: f64::INFINITY,
-            window_tick: 0,
-            best_error: f64::INFINITY,
-            no_progress: 0,
-            joint_rate: JointVector::zeros(),
-        });
+        let mut a = Active::new(sequence, send_ns, target, path, bounds, self.q);
+        a.goal = goal;
+        a.beyond_reach = beyond_reach;
+        self.active = Some(a);
         self.search = None;
     }
 
@@ -230,29 +207,14 @@ impl ControlCore {
             UnitQuaternion::identity(),
             1.0,
         );
-        let mut a = Active {
-            sequence,
-            send_ns,
-            target,
-            goal: target,
-            joint_goal: Some(q),
-            beyond_reach: false,
-            path,
-            bounds: PathBounds {
-                speed: 1.0,
-                acceleration: 1.0,
-                jerk: 1.0,
-            },
-            start_q: self.q,
-            phase: Phase::Path,
-            searched_here: false,
-            at_goal: false,
-            window_error: f64::INFINITY,
-            window_tick: 0,
-            best_error: f64::INFINITY,
-            no_progress: 0,
-            joint_rate: JointVector::zeros(),
+        // The line's bounds are set by `begin_joint_move`.
+        let unit = PathBounds {
+            speed: 1.0,
+            acceleration: 1.0,
+            jerk: 1.0,
         };
+        let mut a = Active::new(sequence, send_ns, target, path, unit, self.q);
+        a.joint_goal = Some(q);
         let from = self.q;
         self.begin_joint_move(&mut a, from, q);
         self.active = Some(a);
@@ -296,7 +258,7 @@ impl ControlCore {
 
     /// A halted goal taken up again from where the arm stopped: a new
     /// Cartesian path, or the rest of the joint-space line.
-    pub(super) fn restart_goal(&mut self, a: &Active, now_ns: u64) {
+    pub(super) fn restart_goal(&mut self, a: &Active) {
         match (a.joint_goal, a.phase) {
             (Some(q), _) => self.start_joints(a.sequence, a.send_ns, q),
             (None, Phase::Joint { to, .. }) => {
@@ -306,7 +268,7 @@ impl ControlCore {
                 self.active = Some(a);
             }
             (None, _) => {
-                self.start_goal(a.sequence, a.send_ns, a.target, a.bounds.speed, now_ns);
+                self.start_goal(a.sequence, a.send_ns, a.target, a.bounds.speed);
             }
         }
     }
@@ -483,6 +445,39 @@ impl ControlCore {
                 self.search_here_or_give_up(a);
             }
             _ => {}
+        }
+    }
+}
+
+impl Active {
+    /// A goal at the start of its motion, along the path: no search yet,
+    /// no progress window open; the goal is the target (in reach).
+    fn new(
+        sequence: u64,
+        send_ns: u64,
+        target: Goal,
+        path: Path,
+        bounds: PathBounds,
+        start_q: JointVector,
+    ) -> Active {
+        Active {
+            sequence,
+            send_ns,
+            target,
+            goal: target,
+            joint_goal: None,
+            beyond_reach: false,
+            path,
+            bounds,
+            start_q,
+            phase: Phase::Path,
+            searched_here: false,
+            at_goal: false,
+            window_error: f64::INFINITY,
+            window_tick: 0,
+            best_error: f64::INFINITY,
+            no_progress: 0,
+            joint_rate: JointVector::zeros(),
         }
     }
 }

@@ -505,10 +505,10 @@ impl ControlCore {
         if self.halt && !halted && self.state != ControllerState::Stopped {
             self.begin_halt();
         } else if !self.halt && halted {
-            self.resume(t);
+            self.resume();
         }
         if let Some(p) = self.pending.take() {
-            self.start(p, t.deadline_ns);
+            self.start(p);
         }
         if self.state == ControllerState::Tracking {
             if self.stream.is_some() {
@@ -569,10 +569,10 @@ impl ControlCore {
 
     /// The end of a halt: an unfinished goal goes on from here, on a new
     /// path; otherwise the state the halt interrupted.
-    fn resume(&mut self, t: &Tick) {
+    fn resume(&mut self) {
         self.state = match (self.halted_from, self.active) {
             (ControllerState::Tracking, Some(a)) => {
-                self.restart_goal(&a, t.deadline_ns);
+                self.restart_goal(&a);
                 ControllerState::Tracking
             }
             (ControllerState::Converged | ControllerState::Unreachable, Some(_)) => {
@@ -582,11 +582,11 @@ impl ControlCore {
         };
     }
 
-    fn start(&mut self, p: Pending, now_ns: u64) {
+    fn start(&mut self, p: Pending) {
         match p.request {
             Request::Goal { target, speed } => {
                 self.stream = None;
-                self.start_goal(p.sequence, p.send_ns, target, speed, now_ns);
+                self.start_goal(p.sequence, p.send_ns, target, speed);
             }
             Request::Joints(q) => {
                 self.stream = None;
