@@ -384,6 +384,7 @@ class Sim:
         self.published = 0
         self.dropped = 0
         self.frozen_sample = None
+        self.nan_started = False
         self.pending = deque()
         self.sequence = 0
         self.track_err = []        # max |measured - commanded| over joints, per step after the first command
@@ -421,6 +422,9 @@ class Sim:
         self.state_service = wire.open_service(self.node, self.args.instance, "joint_state")
         self.sub = self.command_service.subscriber_builder().create()
         self.pub = self.state_service.publisher_builder().create()
+        # After each joint state: a controller on the robot's clock ticks on it.
+        self.ready = (wire.open_event_service(self.node, self.args.instance)
+                      .notifier_builder().create())
         self.model_sub = (wire.open_service(self.node, self.args.instance, "model")
                           .subscriber_builder().create())
         self.controller_model = None
@@ -514,6 +518,11 @@ class Sim:
         s.position[:arm.n] = q.tolist()
         s.velocity[:arm.n] = d.qvel[arm.dof_adr].tolist()
         s.effort[:arm.n] = d.qfrc_actuator[arm.dof_adr].tolist()
+        if self.args.nan_after is not None and t_s >= self.args.nan_after:
+            if not self.nan_started:
+                self.nan_started = True
+                print(f"rtik_sim: publishing NaN positions from sample {s.sequence} on", flush=True)
+            s.position[0] = float("nan")
         if self.args.freeze_after is not None and t_s >= self.args.freeze_after:
             if self.frozen_sample is None:
                 self.frozen_sample = s
@@ -528,6 +537,7 @@ class Sim:
         while self.pending and self.pending[0][0] <= now:
             _, s = self.pending.popleft()
             self.pub.send_copy(s)
+            self.ready.notify()
             self.published += 1
 
     def run(self):
@@ -651,6 +661,8 @@ def build_parser():
     ap.add_argument("--latency-ms", type=float, default=0.0, help="publish each state this much later")
     ap.add_argument("--drop", type=float, default=0.0, help="drop this fraction of states (seeded)")
     ap.add_argument("--freeze-after", type=float, help="after this many seconds publish the same sample")
+    ap.add_argument("--nan-after", type=float,
+                    help="after this many seconds publish NaN as the first joint's position")
     ap.add_argument("--noise", type=float, default=0.0, help="gaussian noise on positions, RAD (std dev)")
     ap.add_argument("--push-at", type=float, help="apply an external torque from this time (s)")
     ap.add_argument("--push-torque", type=float, default=0.0, help="the push, N m")
@@ -678,6 +690,8 @@ def check_args(args):
         bad.append("--drop is a fraction from 0 to below 1")
     if args.freeze_after is not None and not args.freeze_after >= 0:
         bad.append("--freeze-after must be 0 or more seconds")
+    if args.nan_after is not None and not args.nan_after >= 0:
+        bad.append("--nan-after must be 0 or more seconds")
     if not (math.isfinite(args.noise) and args.noise >= 0):
         bad.append("--noise must be 0 or more radians")
     if args.push_at is not None:

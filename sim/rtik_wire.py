@@ -1,11 +1,11 @@
 """rtik's wire contract (docs/protocol.md) for Python: the ctypes payloads the
 simulator and its tests use, the services' QoS and a helper that opens a service
-with exactly those QoS. Layout version 9, iceoryx2 0.10.0."""
+with exactly those QoS. Layout version 10, iceoryx2 0.10.0."""
 
 import ctypes
 from ctypes import c_double, c_uint32, c_uint64
 
-LAYOUT_VERSION = 9
+LAYOUT_VERSION = 10
 MAX_JOINTS = 16
 ICEORYX2_VERSION = "0.10.0"
 
@@ -16,8 +16,13 @@ VALID_EFFORT = 4
 
 # controller states (docs/protocol.md, "Controller state")
 STATE_NAMES = {0: "holding", 1: "tracking", 2: "converged", 3: "unreachable",
-               4: "stopped", 5: "halting", 6: "halted"}
-KIND_GOAL, KIND_JOINTS = 0, 1
+               4: "stopped", 5: "halting", 6: "halted", 7: "waiting", 8: "fault"}
+KIND_GOAL, KIND_JOINTS, KIND_HALT, KIND_RESUME, KIND_RESET = 0, 1, 4, 5, 7
+# Status.fault_reason (docs/protocol.md, "Fault reason")
+FAULT_NAMES = {0: "none", 1: "no_state", 2: "delayed", 3: "dropped", 4: "frozen",
+               5: "stamp_backwards", 6: "non_finite", 7: "out_of_limits", 8: "diverged"}
+# Status.last_reject_reason, the ones the feedback tests look for
+REJECT_FAULTED, REJECT_NO_STATE = 15, 16
 
 
 class JointCommand(ctypes.Structure):
@@ -97,6 +102,66 @@ class Target(ctypes.Structure):
 F16 = c_double * MAX_JOINTS
 
 
+class Percentiles(ctypes.Structure):
+    """`rtik::Percentiles`, 32 bytes, alignment 8."""
+    _fields_ = [("p50_ns", c_uint64), ("p99_ns", c_uint64), ("p999_ns", c_uint64),
+                ("max_ns", c_uint64)]
+
+
+class Status(ctypes.Structure):
+    """`rtik::Status`, 424 bytes, alignment 8."""
+    _fields_ = [
+        ("layout_version", c_uint32),
+        ("state", c_uint32),
+        ("pid", c_uint32),
+        ("joint_count", c_uint32),
+        ("sequence", c_uint64),
+        ("time_ns", c_uint64),
+        ("rate_hz", c_double),
+        ("ticks", c_uint64),
+        ("overruns", c_uint64),
+        ("targets_received", c_uint64),
+        ("targets_rejected", c_uint64),
+        ("targets_superseded", c_uint64),
+        ("last_reject_reason", c_uint32),
+        ("stale", c_uint32),
+        ("target_sequence", c_uint64),
+        ("lateness", Percentiles),
+        ("lateness_interval", Percentiles),
+        ("compute", Percentiles),
+        ("compute_interval", Percentiles),
+        ("loop_allocations", c_uint64),
+        ("transport_allocations", c_uint64),
+        ("target_age_ns", c_uint64),
+        ("model_name", ctypes.c_uint8 * 32),
+        ("system_allocations", c_uint64),
+        ("pool_high_water_bytes", c_uint64),
+        ("mode", c_uint32),
+        ("slowing", c_uint32),
+        ("speed_override", c_double),
+        ("requested_override", c_double),
+        ("halts", c_uint64),
+        ("stream_timeouts", c_uint64),
+        ("states_received", c_uint64),
+        ("states_rejected", c_uint64),
+        ("state_age_ns", c_uint64),
+        ("state_error", c_double),
+        ("feedback", c_uint32),
+        ("clock", c_uint32),
+        ("fault_reason", c_uint32),
+        ("reserved", c_uint32),
+        ("faults", c_uint64),
+        ("resets", c_uint64),
+        ("states_missed", c_uint64),
+        ("state_sequence", c_uint64),
+        ("state_delay_ns", c_uint64),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        return "rtik::Status"
+
+
 class ModelInfo(ctypes.Structure):
     """`rtik::ModelInfo`, 4032 bytes, alignment 8 (the simulator checks the
     controller's joint names against its own)."""
@@ -149,6 +214,9 @@ _LAYOUTS = [
                        "kinds": 760, "origins": 824, "axes": 2360, "offsets": 2744,
                        "lower": 2872, "ready": 3256, "command_max_jerk": 3896,
                        "jerk_limited": 4024}),
+    (Status, 424, {"lateness": 96, "model_name": 248, "mode": 296, "state_error": 360,
+                   "feedback": 368, "fault_reason": 376, "faults": 384,
+                   "state_delay_ns": 416}),
     (Target, 296, {"position": 24, "orientation": 48, "max_speed": 80, "kind": 88,
                    "joint_count": 96, "joints": 104, "twist": 232, "timeout_ns": 280,
                    "speed_override": 288}),
@@ -164,7 +232,26 @@ QOS = {
     "command": (JointCommand, 1, 8, 16, 1024, 0),
     "joint_state": (JointState, 2, 8, 16, 16, 0),
     "model": (ModelInfo, 1, 8, 16, 1, 1),
+    "status": (Status, 1, 8, 16, 16, 1),
 }
+
+# event service -> (max_notifiers, max_listeners, max_nodes)
+EVENT_QOS = {"joint_state_ready": (2, 2, 16)}
+
+
+def open_event_service(node, instance: str, which: str = "joint_state_ready"):
+    """Opens (or creates) the event service `<instance>/<which>` with the documented QoS."""
+    import iceoryx2 as iox2
+
+    notifiers, listeners, nodes = EVENT_QOS[which]
+    name = f"{instance}/{which}"
+    try:
+        return (node.service_builder(iox2.ServiceName.new(name)).event()
+                .max_notifiers(notifiers).max_listeners(listeners).max_nodes(nodes)
+                .open_or_create())
+    except Exception as e:
+        raise RuntimeError(f"cannot open iceoryx2 event service `{name}`: {e!r} "
+                           f"(try another --instance)") from e
 
 
 def open_service(node, instance: str, which: str):

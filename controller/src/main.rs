@@ -28,7 +28,7 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Run the controller: a fixed-rate IK loop serving targets over iceoryx2 (the default).
-    Run(rtik::config::RunArgs),
+    Run(Box<rtik::config::RunArgs>),
     /// Solve IK for one target (X Y Z) or a file of targets.
     Solve(cmd::solve::Args),
     /// The standard IK benchmark: random reachable targets, solve from ready.
@@ -42,7 +42,7 @@ enum Command {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command.unwrap_or(Command::Run(Default::default())) {
-        Command::Run(a) => cmd::run::run(a),
+        Command::Run(a) => cmd::run::run(*a),
         Command::Solve(a) => cmd::solve::run(a),
         Command::IkBench(a) => cmd::bench::run(a),
         Command::Table1(a) => cmd::table1::run(a),

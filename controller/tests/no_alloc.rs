@@ -238,3 +238,63 @@ fn a_tick_of_the_control_core_in_every_mode_does_not_allocate() {
         "{c:?}"
     );
 }
+
+/// With joint-state feedback: the wait, the first state, motion, a fault
+/// (a silent driver), its braking, a refused and a taken reset, and motion
+/// again: neither `offer`, `offer_state` nor `tick` allocates.
+#[test]
+fn a_tick_with_joint_state_feedback_and_its_faults_does_not_allocate() {
+    use rtik_control::{ControlCore, CoreConfig, Tick};
+    use rtik_shared_types::{ControllerState, Feedback, JointState, Kind, Target};
+    let arm = Model::seed_arm();
+    let mut cfg = CoreConfig::default();
+    cfg.feedback.mode = Feedback::State;
+    let mut core = ControlCore::new(arm.clone(), cfg, arm.home());
+    let mut q = arm.ready();
+    q[1] += 0.8;
+    let goal = Target::joints(1, 0, &q.as_slice()[..8]);
+    let mut faults_seen = 0;
+    let mut sequence = 0;
+    let n = allocations_during(|| {
+        for k in 0..4000u64 {
+            let now = k * 1_000_000;
+            match k {
+                10 | 1000 => {
+                    let _ = core.offer(&goal, 0, now);
+                }
+                1100 => {
+                    let _ = core.offer(&Target::of_kind(Kind::Reset, 2, 0), 0, now);
+                    // silent: refused
+                }
+                1300 => {
+                    let _ = core.offer(&Target::of_kind(Kind::Reset, 3, 0), 0, now);
+                }
+                1400 => {
+                    let _ = core.offer(&Target::joints(4, 0, &arm.ready().as_slice()[..8]), 0, now);
+                }
+                _ => {}
+            }
+            // The driver falls silent from 500 to 1200 (a fault).
+            if !(500..1200).contains(&k) && k >= 5 {
+                sequence += 1;
+                let mut st = JointState {
+                    joint_count: 8,
+                    sequence,
+                    stamp_ns: now,
+                    valid: 1,
+                    ..Default::default()
+                };
+                st.position[..8].copy_from_slice(&core.q().as_slice()[..8]);
+                core.offer_state(&st, now);
+            }
+            core.tick(&Tick::at(k, now));
+            if core.state() == ControllerState::Fault {
+                faults_seen += 1;
+            }
+        }
+    });
+    assert_eq!(n, 0);
+    let c = core.counters();
+    assert!(faults_seen > 0 && c.faults == 1 && c.resets == 1, "{c:?}");
+    assert_eq!(core.state(), ControllerState::Converged);
+}

@@ -77,6 +77,9 @@ wire_enum! {
         Resume = 5 => "resume",
         /// Scale every motion by `speed_override` (0 to 1), changed smoothly.
         Override = 6 => "override",
+        /// With joint-state feedback: clear a fault (or a divergence) and go
+        /// on from the measured posture without a jump.
+        Reset = 7 => "reset",
     }
 }
 
@@ -110,6 +113,12 @@ wire_enum! {
         Halting = 5 => "halting",
         /// Halted at rest, holding until `resume`.
         Halted = 6 => "halted",
+        /// Joint-state feedback: no valid joint state yet; no command is
+        /// published until one comes (the first command is that posture).
+        Waiting = 7 => "waiting",
+        /// The watchdog tripped (`Status::fault_reason`): braked within the
+        /// limits, holding, until `reset`.
+        Fault = 8 => "fault",
     }
 }
 
@@ -191,5 +200,73 @@ wire_enum! {
         /// A motion (goal, joints, twist, jog) while halted: send `resume`
         /// first.
         Halted = 14 => "halted",
+        /// A motion while in `fault`: send `reset` first (once the driver
+        /// publishes valid joint states again).
+        Faulted = 15 => "faulted",
+        /// Joint-state feedback and no fresh valid joint state: a motion
+        /// before the first one, or a `reset` while the driver is silent.
+        /// Start (or restart) the robot driver.
+        NoState = 16 => "no_state",
+    }
+}
+
+wire_enum! {
+    /// Where the controller's joint state comes from, in `Status::feedback`.
+    Feedback, field "feedback" {
+        /// Open loop: the controller integrates its own commands.
+        None = 0 => "none",
+        /// The measured joint state from `<instance>/joint_state`: it waits
+        /// for the first, starts from it, and watches it.
+        State = 1 => "state",
+    }
+}
+
+wire_enum! {
+    /// What starts a tick, in `Status::clock`.
+    Clock, field "clock" {
+        /// The controller's own absolute-deadline loop at its rate.
+        Own = 0 => "own",
+        /// Each joint state's arrival (`<instance>/joint_state_ready`
+        /// event) starts a tick.
+        Robot = 1 => "robot",
+    }
+}
+
+wire_enum! {
+    /// Why the watchdog put the controller in `fault`, in
+    /// `Status::fault_reason`.
+    FaultReason, field "fault_reason" {
+        /// No fault yet.
+        None = 0 => "none",
+        /// No joint state for `state_timeout_periods` periods.
+        NoState = 1 => "no_state",
+        /// A joint state older than `max_state_age_periods` periods when it
+        /// came (its `stamp_ns` against the controller's clock).
+        Delayed = 2 => "delayed",
+        /// More than `max_missed_states` consecutive samples missing (gaps
+        /// in `sequence`).
+        Dropped = 3 => "dropped",
+        /// A joint state with the same `stamp_ns` as the one before: the
+        /// driver repeats a sample.
+        Frozen = 4 => "frozen",
+        /// A joint state stamped before the one before it.
+        StampBackwards = 5 => "stamp_backwards",
+        /// A NaN or infinite position (or velocity, where valid).
+        NonFinite = 6 => "non_finite",
+        /// A measured position outside the model's limits (by more than
+        /// `limit_margin`).
+        OutOfLimits = 7 => "out_of_limits",
+        /// Measured and commanded positions apart by more than
+        /// `resync_bound` (the arm was moved, or the driver restarted).
+        Diverged = 8 => "diverged",
+    }
+}
+
+// `wire_enum!` derives no `Default` (most wire enums have none that makes
+// sense); a controller's own clock is the default one.
+#[allow(clippy::derivable_impls)]
+impl Default for Clock {
+    fn default() -> Self {
+        Clock::Own
     }
 }

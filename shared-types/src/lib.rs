@@ -34,7 +34,9 @@ mod enums;
 mod joint_state;
 mod model;
 mod target;
-pub use enums::{ControllerState, Frame, Kind, Mode, RejectReason, Slowing, Task};
+pub use enums::{
+    Clock, ControllerState, FaultReason, Feedback, Frame, Kind, Mode, RejectReason, Slowing, Task,
+};
 pub use joint_state::*;
 pub use model::{JointKindWire, ModelInfo};
 pub use target::*;
@@ -50,7 +52,7 @@ pub use services::*;
 
 /// Version of the byte layout of every payload below. A receiver refuses a
 /// payload whose version differs.
-pub const LAYOUT_VERSION: u32 = 9;
+pub const LAYOUT_VERSION: u32 = 10;
 
 /// Joint slots in [`JointCommand`]: the controller's model has at most this
 /// many joints; `joint_count` says how many are used.
@@ -292,6 +294,26 @@ pub struct Status {
     /// joint state's positions and the command of the tick that took it
     /// (0 before the first).
     pub state_error: f64,
+    /// A [`Feedback`] value: open loop, or the measured joint state.
+    pub feedback: u32,
+    /// A [`Clock`] value: what starts a tick.
+    pub clock: u32,
+    /// A [`FaultReason`] value: the last fault's reason (`none` before the
+    /// first; `state` says whether it is in force).
+    pub fault_reason: u32,
+    /// Zero; keeps the next field 8-byte aligned.
+    pub reserved: u32,
+    /// Faults since start (every trip of the watchdog, auto-resyncs too).
+    pub faults: u64,
+    /// Resets taken since start (`reset` commands and automatic resyncs).
+    pub resets: u64,
+    /// Joint-state samples missing since start (gaps in their `sequence`).
+    pub states_missed: u64,
+    /// The last valid joint state's `sequence` (0 before the first).
+    pub state_sequence: u64,
+    /// How old the last valid joint state was when it came: arrival minus
+    /// its `stamp_ns`, ns (0 before the first).
+    pub state_delay_ns: u64,
 }
 
 impl Default for Status {
@@ -332,6 +354,15 @@ impl Default for Status {
             states_rejected: 0,
             state_age_ns: u64::MAX,
             state_error: 0.0,
+            feedback: Feedback::None as u32,
+            clock: Clock::Own as u32,
+            fault_reason: FaultReason::None as u32,
+            reserved: 0,
+            faults: 0,
+            resets: 0,
+            states_missed: 0,
+            state_sequence: 0,
+            state_delay_ns: 0,
         }
     }
 }

@@ -292,3 +292,76 @@ pub fn open_joint_state_service(
         JOINT_STATE_QOS
     )
 }
+
+/// `<instance>/joint_state_ready`: the event a driver notifies after each
+/// joint state it publishes (for the controller's `clock = robot`).
+pub fn joint_state_ready_service_name(instance: &str) -> String {
+    format!("{instance}/joint_state_ready")
+}
+
+/// The QoS of an event service.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct EventQos {
+    /// Notifier ports at once.
+    pub max_notifiers: usize,
+    /// Listener ports at once.
+    pub max_listeners: usize,
+    /// Nodes (processes) that may open the service at once.
+    pub max_nodes: usize,
+}
+
+/// `joint_state_ready`: the driver notifies (a second one may, as for the
+/// joint state), the controller listens (and an observer may).
+pub const JOINT_STATE_READY_QOS: EventQos = EventQos {
+    max_notifiers: 2,
+    max_listeners: 2,
+    max_nodes: 16,
+};
+
+/// The opened `<instance>/joint_state_ready` event service.
+pub type JointStateReadyService = iceoryx2::service::port_factory::event::PortFactory<ipc::Service>;
+
+/// Why the `joint_state_ready` event service could not be opened.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct EventServiceError {
+    /// The service's name.
+    pub service: String,
+    /// iceoryx2's error.
+    pub error: iceoryx2::service::builder::event::EventOpenOrCreateError,
+}
+
+impl std::fmt::Display for EventServiceError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "cannot open iceoryx2 event service `{}` ({:?}): a process not built on rtik-shared-types made it with other settings, or it is being created or removed: retry, or use another --instance",
+            self.service, self.error
+        )
+    }
+}
+
+impl std::error::Error for EventServiceError {}
+
+/// Opens (or creates) `<instance>/joint_state_ready` with
+/// [`JOINT_STATE_READY_QOS`].
+pub fn open_joint_state_ready_service(
+    node: &Node<ipc::Service>,
+    instance: &str,
+) -> Result<JointStateReadyService, EventServiceError> {
+    let service = joint_state_ready_service_name(instance);
+    let fail = |error| EventServiceError {
+        service: service.clone(),
+        error,
+    };
+    let name: ServiceName = service.as_str().try_into().map_err(|_| {
+        fail(iceoryx2::service::builder::event::EventOpenOrCreateError::SystemInFlux)
+    })?;
+    let q = JOINT_STATE_READY_QOS;
+    node.service_builder(&name)
+        .event()
+        .max_notifiers(q.max_notifiers)
+        .max_listeners(q.max_listeners)
+        .max_nodes(q.max_nodes)
+        .open_or_create()
+        .map_err(fail)
+}

@@ -188,7 +188,7 @@ impl Target {
                 self.check_joints()?;
                 self.check_timeout()?;
             }
-            Kind::Halt | Kind::Resume => {}
+            Kind::Halt | Kind::Resume | Kind::Reset => {}
             Kind::Override => {
                 if !self.speed_override.is_finite() {
                     return Err(RejectReason::NonFinite);

@@ -148,7 +148,9 @@ fn payload_sizes_alignments_and_offsets_are_those_the_document_states() {
         transport_allocations: "u64", target_age_ns: "u64", model_name: "[u8; 32]",
         system_allocations: "u64", pool_high_water_bytes: "u64", mode: "u32", slowing: "u32",
         speed_override: "f64", requested_override: "f64", halts: "u64", stream_timeouts: "u64",
-        states_received: "u64", states_rejected: "u64", state_age_ns: "u64", state_error: "f64"),
+        states_received: "u64", states_rejected: "u64", state_age_ns: "u64", state_error: "f64",
+        feedback: "u32", clock: "u32", fault_reason: "u32", reserved: "u32", faults: "u64",
+        resets: "u64", states_missed: "u64", state_sequence: "u64", state_delay_ns: "u64"),
     );
     check::<ModelInfo>(
         &d,
@@ -221,6 +223,21 @@ fn qos_version_and_enumerations_are_those_the_document_states() {
     enumeration(&d, "Frame", &Frame::ALL.map(|e| (e as u32, e.name())));
     enumeration(&d, "Mode", &Mode::ALL.map(|e| (e as u32, e.name())));
     enumeration(&d, "Slowing", &Slowing::ALL.map(|e| (e as u32, e.name())));
+    enumeration(&d, "Feedback", &Feedback::ALL.map(|e| (e as u32, e.name())));
+    enumeration(&d, "Clock", &Clock::ALL.map(|e| (e as u32, e.name())));
+    enumeration(
+        &d,
+        "Fault reason",
+        &FaultReason::ALL.map(|e| (e as u32, e.name())),
+    );
+    assert!(FaultReason::try_from(FaultReason::ALL.len() as u32).is_err());
+    let q = JOINT_STATE_READY_QOS;
+    let row = format!(
+        "| `I/joint_state_ready` | {} | {} | {} | 0 (any) |",
+        q.max_notifiers, q.max_listeners, q.max_nodes
+    );
+    assert!(d.contains(&row), "missing or different: {row}");
+    assert_eq!(joint_state_ready_service_name("I"), "I/joint_state_ready");
     assert_eq!(
         Kind::try_from(Kind::ALL.len() as u32).unwrap_err().field,
         "kind"
@@ -329,7 +346,8 @@ fn target_check_applies_the_documented_rules_in_order() {
     p.orientation = [f64::NAN; 4];
     assert_eq!(p.check(), Ok(Kind::Goal));
     // The command kinds' own fields.
-    assert_eq!(with(&|t| t.kind = 7), Err(R::UnknownKind));
+    assert_eq!(with(&|t| t.kind = 8), Err(R::UnknownKind));
+    assert_eq!(with(&|t| t.kind = 7), Ok(Kind::Reset));
     let joints = Target::joints(2, 0, &[0.1, 0.2, 0.3]);
     assert_eq!(joints.check(), Ok(Kind::Joints));
     assert_eq!(joints.joint_values(), &[0.1, 0.2, 0.3]);

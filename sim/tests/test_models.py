@@ -157,3 +157,34 @@ def test_the_python_layout_version_is_the_documented_one():
     doc = (pathlib.Path(__file__).resolve().parents[2] / "docs" / "protocol.md").read_text()
     versions = set(re.findall(r"must be (\d+) \(`LAYOUT_VERSION`\)", doc))
     assert versions == {str(wire.LAYOUT_VERSION)}, versions
+
+
+def test_every_python_payload_matches_the_document_field_by_field():
+    """Each ctypes payload has the fields, offsets and size of its table in
+    docs/protocol.md (a layout change without the Python side fails here)."""
+    import ctypes
+    import pathlib
+    import re
+
+    import rtik_wire as wire
+
+    doc = (pathlib.Path(__file__).resolve().parents[2] / "docs" / "protocol.md").read_text()
+    tables, current = {}, None
+    for line in doc.splitlines():
+        m = re.match(r"### \w+ \(`(rtik::\w+)`, (\d+) bytes", line)
+        if line.startswith("### "):
+            current = None
+        if m:
+            current = m.group(1)
+            tables[current] = (int(m.group(2)), [])
+        elif current:
+            cells = [c.strip() for c in line.split("|")]
+            if len(cells) >= 5 and cells[3].isdigit():
+                tables[current][1].append((cells[1], int(cells[3])))
+    payloads = [wire.JointCommand, wire.JointState, wire.Target, wire.ModelInfo,
+                wire.Status, wire.Percentiles]
+    for t in payloads:
+        name = t.type_name() if hasattr(t, "type_name") else "rtik::" + t.__name__
+        size, rows = tables[name]
+        assert ctypes.sizeof(t) == size, name
+        assert [(f, getattr(t, f).offset) for f, _ in t._fields_] == rows, name

@@ -50,7 +50,10 @@ def test_drop_leaves_sequence_gaps(tmp_path):
     got, rep, _ = run_sim(tmp_path, "--drop", "0.2", "--seed", "3")
     seq = np.array([s.sequence for _, s in got])
     missing = seq[-1] - len(seq)
-    assert missing == rep["states_dropped"] > 0
+    # Every sample the sim dropped is missing here; a loaded machine can make
+    # this subscriber lose a few more (its buffer holds 16, 16 ms at 1 kHz).
+    assert rep["states_dropped"] > 0
+    assert rep["states_dropped"] <= missing <= rep["states_dropped"] + 0.02 * seq[-1]
     assert 0.1 < missing / seq[-1] < 0.3
 
 

@@ -231,6 +231,19 @@ impl JointSmoother {
         }
     }
 
+    /// Takes the commanded state to a measured one: positions clamped into
+    /// the limits, velocities into the velocity limits, no acceleration (a
+    /// resync: the command goes on from where the arm is, without a jump
+    /// for the arm).
+    pub fn reset(&mut self, q: &JointVector, qd: &JointVector) {
+        for i in 0..self.dof {
+            let v = self.limits.velocity[i];
+            self.q[i] = q[i].clamp(self.lower[i], self.upper[i]);
+            self.qd[i] = qd[i].clamp(-v, v);
+            self.qdd[i] = 0.0;
+        }
+    }
+
     /// At rest to rounding (velocity within a quarter of `jerk x
     /// period^2`, acceleration within a quarter of `jerk x period`, as in
     /// [`JointSmoother::settled_at`]), wherever it is.

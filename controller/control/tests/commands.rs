@@ -473,7 +473,7 @@ fn joint_states_are_counted_compared_with_the_command_and_refused_when_malformed
         (st.state_error - 0.01).abs() < 1e-12,
         "a refused state changes nothing"
     );
-    // It does not move the arm (not acted on yet).
+    // Open loop (feedback none): it does not move the arm.
     r.ticks(5);
     assert_eq!(r.core.q(), &q);
 }

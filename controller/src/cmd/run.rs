@@ -104,6 +104,20 @@ impl Output for Printer {
                 "[{at_s:9.3} s] target {sequence} rejected: {}",
                 reason.name()
             ),
+            Report::Fault {
+                at_s,
+                reason,
+                resynced,
+            } => println!(
+                "[{at_s:9.3} s] fault: {} ({}); {}",
+                reason.name(),
+                fault_meaning(reason),
+                if resynced {
+                    "going on from the measured posture (auto_resync)"
+                } else {
+                    "braking to rest and holding; send a reset target once the driver publishes valid joint states"
+                }
+            ),
             Report::Overruns { at_s, count } => {
                 println!("[{at_s:9.3} s] {count} overrun(s) in the last second")
             }
@@ -111,5 +125,21 @@ impl Output for Printer {
                 println!("[{at_s:9.3} s] removed the resources of {count} dead node(s)")
             }
         }
+    }
+}
+
+/// What a fault reason means, for the operator.
+fn fault_meaning(reason: rtik_shared_types::FaultReason) -> &'static str {
+    use rtik_shared_types::FaultReason as F;
+    match reason {
+        F::None => "none",
+        F::NoState => "no joint state for state_timeout_periods: is the robot driver running?",
+        F::Delayed => "a joint state came older than max_state_age_periods",
+        F::Dropped => "more than max_missed_states joint states missing in a row",
+        F::Frozen => "the driver repeated a joint state (same stamp)",
+        F::StampBackwards => "a joint state stamped before the one before it",
+        F::NonFinite => "a NaN or infinite measured position or velocity",
+        F::OutOfLimits => "a measured position beyond the model's limits",
+        F::Diverged => "measured and commanded further apart than resync_bound: the arm was moved, or the driver restarted",
     }
 }

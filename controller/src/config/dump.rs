@@ -3,7 +3,7 @@
 
 use rtik_kinematics::Model;
 
-use super::{RunConfig, StartPosture, WaitStrategy};
+use super::{ClockMode, FeedbackMode, RunConfig, StartPosture, WaitStrategy};
 
 impl RunConfig {
     /// The dump printed at start: what is in force.
@@ -32,6 +32,7 @@ impl RunConfig {
              \x20 joint velocity      {} deg/s, {} deg/s^2, {} deg/s^3 where the model gives none, x {} (every command keeps the position, velocity, acceleration and jerk limits)\n\
              \x20 start posture       {}\n\
              \x20 stale after         {} s\n\
+             \x20 feedback            {}\n\
              \x20 status              {} Hz and on every state change\n\
              \x20 duration            {}\n\
              \x20 not defaults        {}",
@@ -87,6 +88,7 @@ impl RunConfig {
             self.velocity_scale,
             start,
             self.stale_after_s,
+            self.feedback_line(),
             self.status_hz,
             self.duration_s
                 .map(|d| format!("{d} s"))
@@ -97,6 +99,30 @@ impl RunConfig {
                 set.join("; ")
             },
         )
+    }
+}
+
+impl RunConfig {
+    fn feedback_line(&self) -> String {
+        match self.feedback {
+            FeedbackMode::None => "none (open loop: the commands are the joint state)".into(),
+            FeedbackMode::State => format!(
+                "the measured joint state, clock {}; fault after {} periods without one, a state older than {} periods, more than {} missing in a row, or {} rad from the command{}",
+                match self.clock {
+                    ClockMode::Own => "own",
+                    ClockMode::Robot => "robot (each joint state starts a tick)",
+                },
+                self.state_timeout_periods,
+                self.max_state_age_periods,
+                self.max_missed_states,
+                self.resync_bound,
+                if self.auto_resync {
+                    " (then at once go on from the measured posture)"
+                } else {
+                    "; reset to go on"
+                }
+            ),
+        }
     }
 }
 

@@ -25,6 +25,13 @@
 //! velocity_scale = 1.0             # multiplies the joint limits (at most 10)
 //! start = "home"                   # home | ready | [q1, ..., qn] in degrees
 //! stale_after_s = 1.0
+//! feedback = "none"                # none | state (the measured joint state)
+//! clock = "own"                    # own | robot (each joint state starts a tick)
+//! state_timeout_periods = 50       # feedback state: fault after this many periods without one
+//! max_state_age_periods = 50       # ... or a state older than this when it comes
+//! max_missed_states = 10           # ... or more consecutive samples missing
+//! resync_bound = 0.1               # ... or measured this far from commanded (rad)
+//! auto_resync = false              # on divergence go on from the measured posture at once
 //! status_hz = 10.0
 //! duration_s = 60                  # omit to run until SIGINT/SIGTERM
 //! ```
@@ -85,6 +92,47 @@ impl WaitStrategy {
 impl std::fmt::Display for WaitStrategy {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str(self.name())
+    }
+}
+
+/// Where the controller's joint state comes from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
+#[serde(rename_all = "snake_case")]
+pub enum FeedbackMode {
+    /// Open loop: the controller integrates its own commands.
+    None,
+    /// The measured joint state (`<instance>/joint_state`): wait for the
+    /// first, start from it, watch it (the watchdog).
+    State,
+}
+
+/// What starts a tick.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
+#[serde(rename_all = "snake_case")]
+pub enum ClockMode {
+    /// The controller's own absolute deadlines at `rate_hz`.
+    Own,
+    /// Each joint state's arrival (the driver's `joint_state_ready` event).
+    Robot,
+}
+
+impl FeedbackMode {
+    pub fn wire(self) -> rtik_shared_types::Feedback {
+        match self {
+            FeedbackMode::None => rtik_shared_types::Feedback::None,
+            FeedbackMode::State => rtik_shared_types::Feedback::State,
+        }
+    }
+}
+
+impl ClockMode {
+    pub fn wire(self) -> rtik_shared_types::Clock {
+        match self {
+            ClockMode::Own => rtik_shared_types::Clock::Own,
+            ClockMode::Robot => rtik_shared_types::Clock::Robot,
+        }
     }
 }
 
@@ -230,6 +278,13 @@ pub struct RunConfig {
     pub velocity_scale: f64,
     pub start: StartPosture,
     pub stale_after_s: f64,
+    pub feedback: FeedbackMode,
+    pub clock: ClockMode,
+    pub state_timeout_periods: u64,
+    pub max_state_age_periods: u64,
+    pub max_missed_states: u64,
+    pub resync_bound: f64,
+    pub auto_resync: bool,
     pub status_hz: f64,
     /// Stop after this many seconds (tests, timing runs); none = until signalled.
     pub duration_s: Option<f64>,
@@ -270,6 +325,13 @@ impl Default for RunConfig {
             velocity_scale: core.velocity_scale,
             start: StartPosture::Home,
             stale_after_s: core.stale_after_ns as f64 * 1e-9,
+            feedback: FeedbackMode::None,
+            clock: ClockMode::Own,
+            state_timeout_periods: core.feedback.state_timeout_periods,
+            max_state_age_periods: core.feedback.max_state_age_periods,
+            max_missed_states: core.feedback.max_missed_states,
+            resync_bound: core.feedback.resync_bound,
+            auto_resync: core.feedback.auto_resync,
             status_hz: 10.0,
             duration_s: None,
             quiet: false,

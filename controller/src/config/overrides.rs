@@ -9,7 +9,9 @@ use serde::{Deserialize, Serialize};
 
 use rtik_kinematics::Method;
 
-use super::{ConfigError, RunConfig, Source, Sources, StartPosture, WaitStrategy};
+use super::{
+    ClockMode, ConfigError, FeedbackMode, RunConfig, Source, Sources, StartPosture, WaitStrategy,
+};
 
 /// The settings a file or the flags may give, every one optional. A file
 /// key is its flag's name with `_` for `-` (`rate_hz` is `--rate-hz`),
@@ -93,6 +95,37 @@ pub struct Overrides {
     /// Seconds without a valid target before Status says stale.
     #[cfg_attr(feature = "cli", arg(long, visible_alias = "stale-after"))]
     pub stale_after_s: Option<f64>,
+    /// Joint-state feedback: none (open loop) or state (wait for the
+    /// driver's first joint state, start from it, watch it).
+    #[cfg_attr(feature = "cli", arg(long, value_enum))]
+    pub feedback: Option<FeedbackMode>,
+    /// What starts a tick: own (absolute deadlines) or robot (each joint
+    /// state; needs feedback state).
+    #[cfg_attr(feature = "cli", arg(long, value_enum))]
+    pub clock: Option<ClockMode>,
+    /// Feedback state: fault (no_state) after this many periods without a
+    /// joint state.
+    #[cfg_attr(feature = "cli", arg(long))]
+    pub state_timeout_periods: Option<u64>,
+    /// Feedback state: fault (delayed) when a joint state is older than
+    /// this many periods when it comes.
+    #[cfg_attr(feature = "cli", arg(long))]
+    pub max_state_age_periods: Option<u64>,
+    /// Feedback state: fault (dropped) when more consecutive samples than
+    /// this are missing.
+    #[cfg_attr(feature = "cli", arg(long))]
+    pub max_missed_states: Option<u64>,
+    /// Feedback state: fault (diverged) when measured and commanded are
+    /// further apart than this (rad, or length units).
+    #[cfg_attr(feature = "cli", arg(long))]
+    pub resync_bound: Option<f64>,
+    /// Feedback state: on divergence go on from the measured posture at
+    /// once instead of waiting for reset (in a file: auto_resync = true).
+    #[cfg_attr(
+        feature = "cli",
+        arg(long, num_args = 0, default_missing_value = "true")
+    )]
+    pub auto_resync: Option<bool>,
     /// Status messages per second (plus one on every state change).
     #[cfg_attr(feature = "cli", arg(long))]
     pub status_hz: Option<f64>,
@@ -380,8 +413,10 @@ pub(super) mod tests {
             let (key, long) = (arg.get_id().as_str(), arg.get_long().unwrap());
             assert_eq!(flag_of(key), format!("--{long}"));
             let value = match key {
-                "lock_memory" => None,
+                "lock_memory" | "auto_resync" => None,
                 "instance" => Some("other"),
+                "feedback" => Some("state"),
+                "clock" => Some("robot"),
                 "model" => Some("arm.urdf"),
                 "wait" => Some("spin"),
                 "method" => Some("seed"),
@@ -396,7 +431,7 @@ pub(super) mod tests {
         let overrides = parse(&args).unwrap().overrides;
         assert_eq!(
             table(&overrides).len(),
-            23,
+            30,
             "every field set: {overrides:?}"
         );
         let mut layers = Layers::default();

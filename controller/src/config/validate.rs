@@ -192,6 +192,24 @@ impl RunConfig {
         )?;
         positive("joint_jerk_deg_s3", self.joint_jerk_deg_s3, " deg/s^3")?;
         positive("stale_after_s", self.stale_after_s, " s")?;
+        if self.clock == super::ClockMode::Robot && self.feedback != super::FeedbackMode::State {
+            let allowed =
+                "own, unless feedback = \"state\" (the joint states are the robot's clock)";
+            return Err(self.out_of_range("clock", "robot", allowed));
+        }
+        for (key, value) in [
+            ("state_timeout_periods", self.state_timeout_periods),
+            ("max_state_age_periods", self.max_state_age_periods),
+        ] {
+            if !(1..=1_000_000).contains(&value) {
+                return Err(self.out_of_range(key, value, "1 to 1000000 periods"));
+            }
+        }
+        if self.max_missed_states > 1_000_000 {
+            let allowed = "0 to 1000000 samples";
+            return Err(self.out_of_range("max_missed_states", self.max_missed_states, allowed));
+        }
+        positive("resync_bound", self.resync_bound, " rad (or length units)")?;
         if !(self.status_hz >= 0.1 && self.status_hz <= self.rate_hz) {
             let allowed = format!("0.1 Hz up to the loop rate, {}", rate());
             return Err(self.out_of_range("status_hz", self.status_hz, allowed));

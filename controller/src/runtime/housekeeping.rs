@@ -47,6 +47,15 @@ pub fn while_running(
                     sequence,
                     reason,
                 }),
+                Event::Fault {
+                    deadline_ns,
+                    reason,
+                    resynced,
+                } => out.report(Report::Fault {
+                    at_s: at(deadline_ns),
+                    reason,
+                    resynced,
+                }),
                 Event::Overrun => overruns += 1,
             }
         }

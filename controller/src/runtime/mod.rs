@@ -215,6 +215,15 @@ fn set_up(
         joint_acceleration: cfg.joint_acceleration_deg_s2.to_radians(),
         joint_jerk: cfg.joint_jerk_deg_s3.to_radians(),
         stale_after_ns: (cfg.stale_after_s * 1e9) as u64,
+        feedback: rtik_control::FeedbackConfig {
+            mode: cfg.feedback.wire(),
+            state_timeout_periods: cfg.state_timeout_periods,
+            max_state_age_periods: cfg.max_state_age_periods,
+            max_missed_states: cfg.max_missed_states,
+            resync_bound: cfg.resync_bound,
+            auto_resync: cfg.auto_resync,
+            ..rtik_control::FeedbackConfig::default()
+        },
         ..CoreConfig::default()
     };
     let core = ControlCore::new(model, core_cfg, start);
@@ -236,8 +245,22 @@ fn set_up(
             .duration_s
             .map(|d| start_ns.saturating_add((d * 1e9) as u64)),
         rate_hz: cfg.rate_hz,
+        clock: cfg.clock.wire(),
     };
-    let lt = LoopThread::new(node, ports, core, settings);
+    // The robot's clock: the driver's event after each joint state.
+    let ready = if cfg.clock == crate::config::ClockMode::Robot {
+        let service = rtik_shared_types::open_joint_state_ready_service(&node, &cfg.instance)
+            .map_err(|e| StartError::Config(e.to_string()))?;
+        Some(service.listener_builder().create().map_err(|e| {
+            StartError::Config(format!(
+                "cannot listen on `{}` ({e:?}): another controller with clock = robot may use this instance; stop it or use another --instance",
+                rtik_shared_types::joint_state_ready_service_name(&cfg.instance)
+            ))
+        })?)
+    } else {
+        None
+    };
+    let lt = LoopThread::new(node, ports, core, settings, ready);
     Ok((
         lt,
         Started {

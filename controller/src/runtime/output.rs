@@ -1,7 +1,7 @@
 //! What the runtime reports, through a trait the binary implements: the
 //! library itself never prints.
 
-use rtik_shared_types::{ControllerState, RejectReason};
+use rtik_shared_types::{ControllerState, FaultReason, RejectReason};
 
 /// One thing worth telling the operator. Times are seconds from the first
 /// deadline (`None`: after the loop ended).
@@ -30,6 +30,12 @@ pub enum Report<'a> {
         at_s: f64,
         sequence: u64,
         reason: RejectReason,
+    },
+    /// The watchdog tripped (see [`super::Event::Fault`]).
+    Fault {
+        at_s: f64,
+        reason: FaultReason,
+        resynced: bool,
     },
     /// Overruns in the last second (summarised, so a struggling loop
     /// cannot flood the log).

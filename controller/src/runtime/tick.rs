@@ -11,13 +11,23 @@
 //!   changes as it sends) and events for the main thread. Changes that come
 //!   during a tick are taken by the next tick's `preprocess`.
 //!
+//! With `clock = robot` the wait is for the driver's `joint_state_ready`
+//! event instead of a deadline (at most two periods; without a state the
+//! loop ticks on its own at its rate, so the watchdog sees the silence and
+//! a fault still brakes in real time). The states are drained right after
+//! the wake-up, and the tick's deadline is the newest one's `stamp_ns`:
+//! lateness is measured from it.
+//!
 //! Nothing here allocates of its own, locks, blocks or prints: events go
-//! into a wait-free ring the main thread drains.
+//! into a wait-free ring the main thread drains. (The one exception is
+//! iceoryx2's `Listener::timed_wait`, in the robot clock's wait, not its
+//! tick: it takes an uncontended mutex of the listener's own.)
 
+use iceoryx2::port::listener::Listener;
 use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
 use rtik_control::{ControlCore, LatencyStats, Schedule, ShellFigures, Tick, WakeUp};
-use rtik_shared_types::{monotonic_ns, ControllerPorts, ControllerState, RejectReason};
+use rtik_shared_types::{monotonic_ns, Clock, ControllerPorts, ControllerState, RejectReason};
 
 use super::rt;
 use crate::alloc_count::{
@@ -43,6 +53,13 @@ pub enum Event {
         reason: RejectReason,
     },
     Overrun,
+    /// The watchdog tripped: in `fault`, or (`resynced`) gone on from the
+    /// measured posture at once (`auto_resync`).
+    Fault {
+        deadline_ns: u64,
+        reason: rtik_shared_types::FaultReason,
+        resynced: bool,
+    },
 }
 
 /// The loop's settings, fixed at start.
@@ -59,6 +76,7 @@ pub struct LoopSettings {
     /// Stop at this time (else at a signal only).
     pub stop_at_ns: Option<u64>,
     pub rate_hz: f64,
+    pub clock: Clock,
 }
 
 /// The loop thread's state.
@@ -72,6 +90,14 @@ pub struct LoopThread {
     settings: LoopSettings,
     next_status_ns: u64,
     pid: u32,
+    /// `clock = robot`: the driver's `joint_state_ready` event, and the
+    /// tally of that loop (ticks, overruns: done later than a period after
+    /// the state's stamp).
+    ready: Option<Listener<ipc::Service>>,
+    robot_ticks: u64,
+    robot_overruns: u64,
+    /// Faults already told to the main thread.
+    faults_told: u64,
 }
 
 /// What `process` hands to `postprocess`.
@@ -87,6 +113,7 @@ impl LoopThread {
         ports: ControllerPorts,
         core: ControlCore,
         settings: LoopSettings,
+        ready: Option<Listener<ipc::Service>>,
     ) -> LoopThread {
         LoopThread {
             ports,
@@ -97,12 +124,19 @@ impl LoopThread {
             next_status_ns: settings.start_ns,
             settings,
             pid: std::process::id(),
+            ready,
+            robot_ticks: 0,
+            robot_overruns: 0,
+            faults_told: 0,
         }
     }
 
     /// Runs ticks until a signal or the configured duration; returns the
     /// loop's tally.
     pub fn run(&mut self, events: &mut rtrb::Producer<Event>) -> super::Summary {
+        if self.ready.is_some() {
+            return self.run_on_robot_clock(events);
+        }
         loop {
             let wake_up = self.schedule.next();
             self.wait(wake_up.deadline_ns);
@@ -125,6 +159,75 @@ impl LoopThread {
             system_allocations: system_calls(),
             pool_high_water_bytes: pool_high_water(),
             status: None,
+        }
+    }
+
+    /// `clock = robot`: each joint state's event starts a tick.
+    fn run_on_robot_clock(&mut self, events: &mut rtrb::Producer<Event>) -> super::Summary {
+        let period = self.settings.period_ns;
+        let mut last_tick_ns = monotonic_ns();
+        loop {
+            self.preprocess();
+            // Up to two periods after the last tick for the driver's event;
+            // then a tick of our own.
+            let until = last_tick_ns + 2 * period;
+            let wait = std::time::Duration::from_nanos(until.saturating_sub(monotonic_ns()));
+            if let Some(listener) = &self.ready {
+                let _ = in_transport(|| listener.timed_wait(|_| {}, wait));
+            }
+            let woke_ns = monotonic_ns();
+            let newest = self.take_joint_states(woke_ns);
+            // The deadline: the newest state's stamp (never after the
+            // wake-up), or, without one, the wake-up itself.
+            let deadline_ns = newest.map_or(woke_ns, |stamp| stamp.min(woke_ns));
+            last_tick_ns = woke_ns;
+            let wake_up = WakeUp {
+                tick: self.robot_ticks,
+                deadline_ns,
+            };
+            let done = self.process(wake_up, events);
+            let stopping = done.stopping;
+            self.postprocess(&done, events);
+            self.robot_ticks += 1;
+            if stopping {
+                break;
+            }
+            if monotonic_ns() > deadline_ns + period {
+                self.robot_overruns += 1;
+                let _ = events.push(Event::Overrun);
+            }
+        }
+        super::Summary {
+            ticks: self.robot_ticks,
+            overruns: self.robot_overruns,
+            skipped: 0,
+            own_allocations: own_allocations(),
+            transport_allocations: transport_allocations(),
+            system_allocations: system_calls(),
+            pool_high_water_bytes: pool_high_water(),
+            status: None,
+        }
+    }
+
+    /// Drains the driver's joint states into the core; the newest stamp
+    /// taken, if any came.
+    fn take_joint_states(&mut self, now_ns: u64) -> Option<u64> {
+        let mut newest = None;
+        while let Ok(Some(sample)) = in_transport(|| self.ports.joint_states.receive()) {
+            let s = *sample.payload();
+            drop(sample);
+            if self.core.offer_state(&s, now_ns) {
+                newest = Some(s.stamp_ns);
+            }
+        }
+        newest
+    }
+
+    fn ticks_and_overruns(&self) -> (u64, u64) {
+        if self.ready.is_some() {
+            (self.robot_ticks + 1, self.robot_overruns)
+        } else {
+            (self.schedule.ticks() + 1, self.schedule.overruns())
         }
     }
 
@@ -183,12 +286,11 @@ impl LoopThread {
                 });
             }
         }
-        // The robot driver's joint states (counted and compared with the
-        // command; not acted on yet).
-        while let Ok(Some(sample)) = in_transport(|| self.ports.joint_states.receive()) {
-            let s = *sample.payload();
-            drop(sample);
-            self.core.offer_state(&s, woke_ns);
+        // The robot driver's joint states: counted, compared with the
+        // command and, with feedback state, watched (the core's watchdog).
+        // On the robot clock they were taken at the wake-up already.
+        if self.ready.is_none() {
+            self.take_joint_states(woke_ns);
         }
         let stopping =
             rt::stop_requested() || self.settings.stop_at_ns.is_some_and(|t| woke_ns >= t);
@@ -197,14 +299,18 @@ impl LoopThread {
             deadline_ns: wake_up.deadline_ns,
             stop: stopping,
         });
-        let core = &mut self.core;
-        let _ = in_transport(|| {
-            self.ports.commands.loan_uninit().map(|sample| {
-                // Stamped after the loan, as close to the send as it gets.
-                let command = *core.stamp_publish(monotonic_ns());
-                sample.write_payload(command).send()
-            })
-        });
+        // Not while waiting for the first joint state (feedback state): the
+        // first command a driver sees is the posture it measured.
+        if out.publish {
+            let core = &mut self.core;
+            let _ = in_transport(|| {
+                self.ports.commands.loan_uninit().map(|sample| {
+                    // Stamped after the loan, as close to the send as it gets.
+                    let command = *core.stamp_publish(monotonic_ns());
+                    sample.write_payload(command).send()
+                })
+            });
+        }
         self.stats
             .compute
             .record(monotonic_ns().saturating_sub(woke_ns));
@@ -227,17 +333,30 @@ impl LoopThread {
                 orientation_error: command.orientation_error,
             });
         }
+        let faults = self.core.counters().faults;
+        if faults > self.faults_told {
+            self.faults_told = faults;
+            if let Some(reason) = self.core.fault_reason() {
+                let _ = events.push(Event::Fault {
+                    deadline_ns: done.wake_up.deadline_ns,
+                    reason,
+                    resynced: self.core.state() != ControllerState::Fault,
+                });
+            }
+        }
         let now = monotonic_ns();
         if done.changed || done.stopping || now >= self.next_status_ns {
+            let (ticks, overruns) = self.ticks_and_overruns();
             let shell = ShellFigures {
                 pid: self.pid,
                 rate_hz: self.settings.rate_hz,
-                ticks: self.schedule.ticks() + 1,
-                overruns: self.schedule.overruns(),
+                ticks,
+                overruns,
                 loop_allocations: own_allocations(),
                 transport_allocations: transport_allocations(),
                 system_allocations: system_calls(),
                 pool_high_water_bytes: pool_high_water(),
+                clock: self.settings.clock,
             };
             let status = *self.core.status(now, &shell, &mut self.stats);
             let _ = in_transport(|| {

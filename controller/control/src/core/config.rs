@@ -2,7 +2,46 @@
 
 use rtik_kinematics::{Method, StepOptions, Tolerance};
 
+use rtik_shared_types::Feedback;
+
 use crate::velocity::TwistSettings;
+
+/// Joint-state feedback and its watchdog (see `feedback.rs`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FeedbackConfig {
+    /// Open loop, or the measured joint state.
+    pub mode: Feedback,
+    /// `no_state` after this many periods without a joint state.
+    pub state_timeout_periods: u64,
+    /// `delayed` when a joint state is older than this many periods when
+    /// it comes (arrival minus its stamp).
+    pub max_state_age_periods: u64,
+    /// `dropped` when more than this many consecutive samples are missing.
+    pub max_missed_states: u64,
+    /// `diverged` when a measured position is further than this from the
+    /// command (rad, or length units for prismatic joints).
+    pub resync_bound: f64,
+    /// `out_of_limits` when a measured position is beyond a limit by more
+    /// than this.
+    pub limit_margin: f64,
+    /// On `diverged`, go on from the measured posture at once (counted as
+    /// a fault and a reset) instead of waiting for `reset`.
+    pub auto_resync: bool,
+}
+
+impl Default for FeedbackConfig {
+    fn default() -> Self {
+        FeedbackConfig {
+            mode: Feedback::None,
+            state_timeout_periods: 50,
+            max_state_age_periods: 50,
+            max_missed_states: 10,
+            resync_bound: 0.1,
+            limit_margin: 0.01,
+            auto_resync: false,
+        }
+    }
+}
 
 /// The control law's settings.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -47,6 +86,8 @@ pub struct CoreConfig {
     /// tracking (0: off). It steers the arm out of singular postures such
     /// as home without disturbing the task.
     pub null_space_gain: f64,
+    /// Joint-state feedback and its watchdog.
+    pub feedback: FeedbackConfig,
 }
 
 impl Default for CoreConfig {
@@ -67,6 +108,7 @@ impl Default for CoreConfig {
             stale_after_ns: 1_000_000_000,
             settle_ticks: 200,
             null_space_gain: 0.02,
+            feedback: FeedbackConfig::default(),
         }
     }
 }

@@ -12,11 +12,13 @@
 //! - a twist or jog (`stream.rs`): the reference moves at the streamed
 //!   velocity until the stream's timeout, then stops;
 //! - a halt: the output brakes, the reference follows it, then holds;
-//! - the speed override scales the speed of each of these.
+//! - the speed override scales the speed of each of these;
+//! - with joint-state feedback (`feedback.rs`): the first state starts it,
+//!   a watchdog trips `fault`, and `reset` goes on from the measured posture.
 
 use rtik_shared_types::{
-    ControllerState, Frame, JointCommand, JointState, Kind, Mode, RejectReason, Slowing, Status,
-    Target, Task, MAX_JOINTS as WIRE_MAX_JOINTS, STATE_POSITION,
+    ControllerState, Feedback, Frame, JointCommand, Kind, Mode, RejectReason, Slowing, Status,
+    Target, Task, MAX_JOINTS as WIRE_MAX_JOINTS,
 };
 
 use nalgebra::{Quaternion, Vector3};
@@ -27,11 +29,12 @@ use crate::path::{Path, PathBounds, Progress};
 use crate::smoother::{JointSmoother, MotionLimits};
 
 mod config;
+mod feedback;
 mod goal;
 mod report;
 mod stream;
 
-pub use config::CoreConfig;
+pub use config::{CoreConfig, FeedbackConfig};
 
 const _: () = assert!(
     MAX_JOINTS == WIRE_MAX_JOINTS,
@@ -69,6 +72,8 @@ pub struct TickOutput {
     pub changed: bool,
     /// The state after the tick.
     pub state: ControllerState,
+    /// The command goes out (not while waiting for the first joint state).
+    pub publish: bool,
 }
 
 /// What only the shell knows, for a [`Status`]: who it is and what it
@@ -84,6 +89,8 @@ pub struct ShellFigures {
     pub transport_allocations: u64,
     pub system_allocations: u64,
     pub pool_high_water_bytes: u64,
+    /// What starts a tick.
+    pub clock: rtik_shared_types::Clock,
 }
 
 /// Target bookkeeping.
@@ -105,6 +112,11 @@ pub struct Counters {
     /// Joint states taken (valid or not), and those refused.
     pub states_received: u64,
     pub states_rejected: u64,
+    /// Watchdog trips (automatic resyncs too), resets taken, and joint
+    /// states missing by their sequence numbers.
+    pub faults: u64,
+    pub resets: u64,
+    pub states_missed: u64,
 }
 
 /// A motion asked for, checked, waiting for the next tick.
@@ -245,6 +257,7 @@ pub struct ControlCore {
     /// from the command of that tick.
     last_state_ns: Option<u64>,
     state_error: f64,
+    watchdog: feedback::Watchdog,
     ev: Evaluation,
     /// The current target's search for a joint posture, once started (in
     /// the core, not in [`Active`], so a tick does not copy it).
@@ -294,6 +307,7 @@ impl ControlCore {
             last_valid_ns: None,
             last_state_ns: None,
             state_error: 0.0,
+            watchdog: feedback::Watchdog::default(),
             ev: Evaluation::default(),
             search: None,
             command: JointCommand::default(),
@@ -302,6 +316,11 @@ impl ControlCore {
             status_sequence: 0,
         };
         core.status.set_model(&core.model.name);
+        if core.cfg.feedback.mode == Feedback::State {
+            core.state = ControllerState::Waiting;
+        } else {
+            core.watchdog.started = true;
+        }
         core.fill_command(&Tick::at(0, 0));
         // That command is a placeholder: the clock starts at the first tick.
         core.first_deadline_ns = None;
@@ -418,6 +437,17 @@ impl ControlCore {
                 self.override_target = t.speed_override;
                 return Ok(());
             }
+            Kind::Reset => {
+                if self.cfg.feedback.mode == Feedback::State {
+                    if !self.can_reset(now_ns) {
+                        return Err(RejectReason::NoState);
+                    }
+                    self.watchdog.reset = true;
+                }
+                return Ok(());
+            }
+            _ if self.state == ControllerState::Waiting => return Err(RejectReason::NoState),
+            _ if self.state == ControllerState::Fault => return Err(RejectReason::Faulted),
             _ if self.halt => return Err(RejectReason::Halted),
             Kind::Goal => {
                 let (target, speed) = validate_wire_target(t)?;
@@ -453,28 +483,6 @@ impl ControlCore {
         Ok(())
     }
 
-    /// A joint state from the robot's driver, taken this tick. It is
-    /// counted and compared with the last command (Status: `state_error`);
-    /// the controller does not act on it yet (issue 12). Refused (and
-    /// counted): another layout version or joint count, no position, a
-    /// NaN or infinite position.
-    pub fn offer_state(&mut self, s: &JointState, now_ns: u64) -> bool {
-        self.counters.states_received += 1;
-        let n = self.model.dof();
-        let ok = s.layout_version == rtik_shared_types::LAYOUT_VERSION
-            && s.joint_count as usize == n
-            && s.valid & STATE_POSITION != 0
-            && s.position[..n].iter().all(|p| p.is_finite());
-        if !ok {
-            self.counters.states_rejected += 1;
-            return false;
-        }
-        let q = self.smoother.q();
-        self.state_error = (0..n).fold(0.0, |m, i| m.max((s.position[i] - q[i]).abs()));
-        self.last_state_ns = Some(now_ns);
-        true
-    }
-
     /// A target's joint values as a vector of the model's joint count.
     fn joint_values(&self, t: &Target) -> Result<JointVector, RejectReason> {
         if t.joint_count as usize != self.model.dof() {
@@ -498,11 +506,16 @@ impl ControlCore {
         let period_s = self.cfg.period_ns as f64 * 1e-9;
         let step = OVERRIDE_RATE * period_s;
         self.override_now += (self.override_target - self.override_now).clamp(-step, step);
+        self.watch(t.deadline_ns);
         let halted = matches!(
             self.state,
             ControllerState::Halting | ControllerState::Halted
         );
-        if self.halt && !halted && self.state != ControllerState::Stopped {
+        let waiting_or_fault = matches!(
+            self.state,
+            ControllerState::Waiting | ControllerState::Fault | ControllerState::Stopped
+        );
+        if self.halt && !halted && !waiting_or_fault {
             self.begin_halt();
         } else if !self.halt && halted {
             self.resume();
@@ -518,7 +531,8 @@ impl ControlCore {
             }
         }
         let timed_out = self.stream.is_some_and(|s| s.timed_out);
-        if self.state == ControllerState::Halting || timed_out {
+        let fault = self.state == ControllerState::Fault;
+        if self.state == ControllerState::Halting || timed_out || fault {
             // Braking to rest as fast as the limits allow, the reference
             // following the output (stopping the reference instead, the
             // output, level with it, passed it and came back).
@@ -529,7 +543,7 @@ impl ControlCore {
             } else {
                 Slowing::Halt
             };
-            if self.smoother.at_rest() {
+            if self.smoother.at_rest() && !fault {
                 if timed_out {
                     self.stream = None;
                     self.state = ControllerState::Holding;
@@ -537,7 +551,7 @@ impl ControlCore {
                     self.state = ControllerState::Halted;
                 }
             }
-        } else {
+        } else if self.state != ControllerState::Waiting {
             let velocity = (self.q - self.q_prev) / period_s;
             self.smoother.step(&self.q, &velocity);
         }
@@ -554,6 +568,7 @@ impl ControlCore {
         TickOutput {
             changed: before != self.state,
             state: self.state,
+            publish: self.watchdog.started,
         }
     }
 

@@ -2,7 +2,7 @@
 //! its rate and on every state change.
 
 use rtik_kinematics::{evaluate_into, smallest_singular_value, Goal, MAX_JOINTS};
-use rtik_shared_types::{RejectReason, Status};
+use rtik_shared_types::{FaultReason, RejectReason, Status};
 
 use super::{ControlCore, ShellFigures, Tick};
 
@@ -79,6 +79,7 @@ impl ControlCore {
         s.transport_allocations = shell.transport_allocations;
         s.system_allocations = shell.system_allocations;
         s.pool_high_water_bytes = shell.pool_high_water_bytes;
+        s.clock = shell.clock as u32;
         s.lateness = stats.lateness.total();
         s.lateness_interval = stats.lateness.take_interval();
         s.compute = stats.compute.total();
@@ -121,6 +122,13 @@ impl ControlCore {
             .map(|t| now_ns.saturating_sub(t))
             .unwrap_or(u64::MAX);
         s.state_error = self.state_error;
+        s.feedback = self.cfg.feedback.mode as u32;
+        s.fault_reason = self.watchdog.last_reason.unwrap_or(FaultReason::None) as u32;
+        s.faults = self.counters.faults;
+        s.resets = self.counters.resets;
+        s.states_missed = self.counters.states_missed;
+        s.state_sequence = self.watchdog.measured.map_or(0, |m| m.sequence);
+        s.state_delay_ns = self.watchdog.delay_ns;
         s.target_age_ns = self
             .last_valid_ns
             .map(|t| now_ns.saturating_sub(t))

@@ -1,0 +1,255 @@
+//! The measured joint state in the loop, and its watchdog.
+//!
+//! With `feedback = state` the core starts in `waiting`: no command goes
+//! out until the first valid joint state, and the first command is that
+//! posture. Each later state is checked; a check broken trips the watchdog:
+//!
+//! | check | reason |
+//! |---|---|
+//! | no state for `state_timeout_periods` (checked every tick) | `no_state` |
+//! | arrival minus `stamp_ns` above `max_state_age_periods` | `delayed` |
+//! | more than `max_missed_states` consecutive `sequence` numbers missing | `dropped` |
+//! | the same `stamp_ns` as the state before | `frozen` |
+//! | a `stamp_ns` before the state before's | `stamp_backwards` |
+//! | a NaN or infinite position (or a valid velocity) | `non_finite` |
+//! | a position beyond a limit by more than `limit_margin` | `out_of_limits` |
+//! | measured further than `resync_bound` from the command | `diverged` |
+//!
+//! A trip puts the core in `fault` at the next tick: the motion is dropped
+//! and the command brakes to rest within the limits and holds (it never
+//! jumps). `reset` (or, for `diverged` with `auto_resync`, the trip itself)
+//! takes the command to the measured posture and velocity, and the core
+//! holds there; IK goes on from it. A reset needs a fresh state that broke
+//! no check, or it is rejected (`no_state`).
+
+use rtik_kinematics::JointVector;
+use rtik_shared_types::{
+    ControllerState, FaultReason, Feedback, JointState, LAYOUT_VERSION, STATE_POSITION,
+    STATE_VELOCITY,
+};
+
+use super::ControlCore;
+
+/// The last joint state taken, and what the watchdog remembers of it.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Measured {
+    pub q: JointVector,
+    /// Measured velocities (zero when the driver gives none).
+    pub qd: JointVector,
+    pub sequence: u64,
+    pub stamp_ns: u64,
+    /// When the controller took it.
+    pub arrived_ns: u64,
+    /// It broke no check: a reset may start from it.
+    pub sound: bool,
+}
+
+/// The watchdog's state between ticks.
+#[derive(Clone, Copy, Debug, Default)]
+pub(super) struct Watchdog {
+    pub measured: Option<Measured>,
+    /// A check broken this tick: the next tick enters `fault`.
+    pub trip: Option<FaultReason>,
+    /// The last fault's reason (`None` before the first).
+    pub last_reason: Option<FaultReason>,
+    /// A reset was asked (or an automatic resync is due).
+    pub reset: bool,
+    /// Commands go out: open loop, or the first state came.
+    pub started: bool,
+    /// Arrival minus stamp of the last state taken.
+    pub delay_ns: u64,
+}
+
+impl ControlCore {
+    fn period_ns_times(&self, periods: u64) -> u64 {
+        periods.saturating_mul(self.cfg.period_ns)
+    }
+
+    /// A joint state from the robot's driver, taken this tick. Refused and
+    /// counted: another layout version or joint count, no position, a NaN
+    /// or infinite value. With feedback `state` it is also checked (see the
+    /// module's table); every valid one is compared with the last command
+    /// (Status: `state_error`).
+    pub fn offer_state(&mut self, s: &JointState, now_ns: u64) -> bool {
+        self.counters.states_received += 1;
+        let n = self.model.dof();
+        let with_velocity = s.valid & STATE_VELOCITY != 0;
+        let well_formed = s.layout_version == LAYOUT_VERSION
+            && s.joint_count as usize == n
+            && s.valid & STATE_POSITION != 0;
+        let finite = s.position[..n].iter().all(|p| p.is_finite())
+            && (!with_velocity || s.velocity[..n].iter().all(|v| v.is_finite()));
+        if !well_formed || !finite {
+            self.counters.states_rejected += 1;
+            if well_formed && self.cfg.feedback.mode == Feedback::State {
+                self.trip(FaultReason::NonFinite);
+            }
+            return false;
+        }
+        let q = self.smoother.q();
+        self.state_error = (0..n).fold(0.0, |m, i| m.max((s.position[i] - q[i]).abs()));
+        self.last_state_ns = Some(now_ns);
+        if self.cfg.feedback.mode == Feedback::None {
+            return true;
+        }
+        self.check_state(s, now_ns)
+    }
+
+    /// The watchdog's checks of a well-formed, finite state; keeps it.
+    fn check_state(&mut self, s: &JointState, now_ns: u64) -> bool {
+        let f = self.cfg.feedback;
+        let n = self.model.dof();
+        let mut broken = None;
+        if let Some(prev) = &self.watchdog.measured {
+            if s.stamp_ns == prev.stamp_ns {
+                broken = Some(FaultReason::Frozen);
+            } else if s.stamp_ns < prev.stamp_ns {
+                broken = Some(FaultReason::StampBackwards);
+            } else if s.sequence > prev.sequence + 1 {
+                // A driver that restarted numbers from 1 again: no gap.
+                let missed = s.sequence - prev.sequence - 1;
+                self.counters.states_missed += missed;
+                if missed > f.max_missed_states {
+                    broken = Some(FaultReason::Dropped);
+                }
+            }
+        }
+        if matches!(
+            broken,
+            Some(FaultReason::Frozen | FaultReason::StampBackwards)
+        ) {
+            // Not a new measurement: refused, the one before is kept.
+            self.counters.states_rejected += 1;
+            self.trip(broken.unwrap_or(FaultReason::Frozen));
+            return false;
+        }
+        self.watchdog.delay_ns = now_ns.saturating_sub(s.stamp_ns);
+        if self.watchdog.delay_ns > self.period_ns_times(f.max_state_age_periods) {
+            broken = broken.or(Some(FaultReason::Delayed));
+        }
+        let (lower, upper) = (self.model.lower_limits(), self.model.upper_limits());
+        let outside = (0..n).any(|i| {
+            s.position[i] < lower[i] - f.limit_margin || s.position[i] > upper[i] + f.limit_margin
+        });
+        if outside {
+            broken = broken.or(Some(FaultReason::OutOfLimits));
+        }
+        let mut m = Measured {
+            q: JointVector::zeros(),
+            qd: JointVector::zeros(),
+            sequence: s.sequence,
+            stamp_ns: s.stamp_ns,
+            arrived_ns: now_ns,
+            sound: broken.is_none(),
+        };
+        let with_velocity = s.valid & STATE_VELOCITY != 0;
+        for i in 0..n {
+            m.q[i] = s.position[i];
+            m.qd[i] = if with_velocity { s.velocity[i] } else { 0.0 };
+        }
+        self.watchdog.measured = Some(m);
+        let following = !matches!(
+            self.state,
+            ControllerState::Waiting | ControllerState::Fault
+        );
+        if broken.is_none() && following && self.state_error > f.resync_bound {
+            if f.auto_resync {
+                // Counted as a fault, and gone on from at once.
+                self.counters.faults += 1;
+                self.watchdog.last_reason = Some(FaultReason::Diverged);
+                self.watchdog.reset = true;
+            } else {
+                broken = Some(FaultReason::Diverged);
+            }
+        }
+        if let Some(reason) = broken {
+            self.trip(reason);
+        }
+        true
+    }
+
+    /// A check broken: the next tick enters `fault` (the first reason of a
+    /// tick counts; none while already in fault).
+    fn trip(&mut self, reason: FaultReason) {
+        if self.state != ControllerState::Fault && self.watchdog.trip.is_none() {
+            self.watchdog.trip = Some(reason);
+        }
+    }
+
+    /// Whether a reset may start from the last state: one came within the
+    /// state timeout and broke no check.
+    pub(super) fn can_reset(&self, now_ns: u64) -> bool {
+        let timeout = self.period_ns_times(self.cfg.feedback.state_timeout_periods);
+        self.watchdog
+            .measured
+            .is_some_and(|m| m.sound && now_ns.saturating_sub(m.arrived_ns) <= timeout)
+    }
+
+    /// The tick's watchdog work, before any motion: a trip or a silent
+    /// driver enters `fault`; the first state, a reset or an automatic
+    /// resync takes the command to the measured posture.
+    pub(super) fn watch(&mut self, deadline_ns: u64) {
+        if self.cfg.feedback.mode == Feedback::None || self.state == ControllerState::Stopped {
+            return;
+        }
+        let timeout = self.period_ns_times(self.cfg.feedback.state_timeout_periods);
+        let silent = self.watchdog.measured.is_some_and(|m| {
+            self.state != ControllerState::Waiting
+                && deadline_ns.saturating_sub(m.arrived_ns) > timeout
+        });
+        if silent {
+            self.trip(FaultReason::NoState);
+        }
+        if let Some(reason) = self.watchdog.trip.take() {
+            self.enter_fault(reason);
+            return;
+        }
+        let first = self.state == ControllerState::Waiting && self.watchdog.measured.is_some();
+        if first || self.watchdog.reset {
+            if !first {
+                self.counters.resets += 1;
+            }
+            self.resync();
+        }
+    }
+
+    fn enter_fault(&mut self, reason: FaultReason) {
+        self.counters.faults += 1;
+        self.watchdog.last_reason = Some(reason);
+        self.watchdog.reset = false;
+        self.pending = None;
+        self.active = None;
+        self.stream = None;
+        self.search = None;
+        self.state = ControllerState::Fault;
+    }
+
+    /// The command and the reference to the measured state; the motion
+    /// dropped; holding there.
+    fn resync(&mut self) {
+        self.watchdog.reset = false;
+        let Some(m) = self.watchdog.measured else {
+            return;
+        };
+        self.smoother.reset(&m.q, &m.qd);
+        self.q = *self.smoother.q();
+        self.q_prev = self.q;
+        self.pending = None;
+        self.active = None;
+        self.stream = None;
+        self.search = None;
+        self.watchdog.started = true;
+        self.state = ControllerState::Holding;
+    }
+
+    /// The last fault's reason, if any.
+    pub fn fault_reason(&self) -> Option<FaultReason> {
+        self.watchdog.last_reason
+    }
+
+    /// Whether commands go out (with feedback `state`, from the first
+    /// joint state on).
+    pub fn publishing(&self) -> bool {
+        self.watchdog.started
+    }
+}
