@@ -379,6 +379,8 @@ class Sim:
         self.saturated = np.zeros(arm.n, dtype=np.int64)
         self.commands = 0
         self.commands_bad = 0
+        self.commands_refused = 0
+        self.following = False
         self.last_command_state = None
         self.first_command_step = None
         self.published = 0
@@ -469,7 +471,7 @@ class Sim:
         if newest is not None:
             q, qd, qdd, state = newest
             if np.all(np.isfinite(q)) and np.all(np.isfinite(qd)) and np.all(np.isfinite(qdd)):
-                self.target_q, self.target_qd, self.target_qdd = q, qd, qdd
+                self.follow(q, qd, qdd)
             else:
                 self.commands_bad += 1
                 self._warn_once("nan", "ignoring a JointCommand with a non-finite q or qdot")
@@ -478,6 +480,35 @@ class Sim:
                 self.first_command_step = self.steps
                 print(f"rtik_sim: first JointCommand at step {self.steps} "
                       f"(state {wire.STATE_NAMES.get(state, state)})", flush=True)
+
+    def follow(self, q, qd, qdd):
+        """Takes a command as a real arm's driver does (a Franka refuses a
+        discontinuous one): the first must be within --accept-within of the
+        measured posture; later ones within it of the last command or of the
+        measured posture. A command that is neither is refused, and the arm
+        holds where it is until one that is comes (the controller's reset)."""
+        bound = self.args.accept_within
+        measured = self.d.qpos[self.arm.qpos_adr]
+        near_measured = np.max(np.abs(q - measured)) <= bound
+        near_last = self.following and np.max(np.abs(q - self.target_q)) <= bound
+        if near_measured or near_last:
+            if not self.following and self.commands_refused:
+                print(f"rtik_sim: following the commands again (step {self.steps})", flush=True)
+            self.following = True
+            self.target_q, self.target_qd, self.target_qdd = q, qd, qdd
+            return
+        self.commands_refused += 1
+        if self.following:
+            self.following = False
+            self.target_q = measured.copy()
+            self.target_qd = np.zeros(self.arm.n)
+            self.target_qdd = np.zeros(self.arm.n)
+            print(f"rtik_sim: refusing a command {np.max(np.abs(q - measured)):.3f} rad from the "
+                  f"measured posture (--accept-within {bound}); holding here (step {self.steps})",
+                  flush=True)
+        self._warn_once("far", f"refusing commands further than {bound} rad from the measured "
+                        f"posture: the controller must start from the arm's posture (run it "
+                        f"with --feedback state, or --start at the sim's posture); holding")
 
     def physics_step(self, t_s):
         arm, d = self.arm, self.d
@@ -610,6 +641,7 @@ class Sim:
             "controller_model": self.controller_model,
             "commands_received": self.commands,
             "commands_ignored": self.commands_bad,
+            "commands_refused": self.commands_refused,
             "last_command_state": (None if self.last_command_state is None
                                    else wire.STATE_NAMES.get(self.last_command_state,
                                                              self.last_command_state)),
@@ -635,7 +667,7 @@ def print_report(rep, out=sys.stdout):
       f"{rep['wakeups']} wake-ups, {rep['missed_deadlines']} deadlines caught up late")
     p(f"  wake-up lateness     p50 {us(lat['p50_ns'])}  p99 {us(lat['p99_ns'])}  max {us(lat['max_ns'])}")
     p(f"  step cost            p50 {us(cost['p50_ns'])}  p99 {us(cost['p99_ns'])}  max {us(cost['max_ns'])}")
-    p(f"  commands received    {rep['commands_received']} (ignored {rep['commands_ignored']}), "
+    p(f"  commands received    {rep['commands_received']} (ignored {rep['commands_ignored']}, refused as discontinuous {rep['commands_refused']}), "
       f"last state {rep['last_command_state']}")
     p(f"  states published     {rep['states_published']} (dropped {rep['states_dropped']}, "
       f"pending at exit {rep['states_pending_at_exit']})")
@@ -661,6 +693,9 @@ def build_parser():
     ap.add_argument("--latency-ms", type=float, default=0.0, help="publish each state this much later")
     ap.add_argument("--drop", type=float, default=0.0, help="drop this fraction of states (seeded)")
     ap.add_argument("--freeze-after", type=float, help="after this many seconds publish the same sample")
+    ap.add_argument("--accept-within", type=float, default=0.05,
+                    help="refuse a command further than this (rad) from both the measured "
+                         "posture and the last command taken, as a real arm does (default 0.05)")
     ap.add_argument("--nan-after", type=float,
                     help="after this many seconds publish NaN as the first joint's position")
     ap.add_argument("--noise", type=float, default=0.0, help="gaussian noise on positions, RAD (std dev)")
@@ -690,6 +725,8 @@ def check_args(args):
         bad.append("--drop is a fraction from 0 to below 1")
     if args.freeze_after is not None and not args.freeze_after >= 0:
         bad.append("--freeze-after must be 0 or more seconds")
+    if not (math.isfinite(args.accept_within) and args.accept_within > 0):
+        bad.append("--accept-within must be above 0 rad")
     if args.nan_after is not None and not args.nan_after >= 0:
         bad.append("--nan-after must be 0 or more seconds")
     if not (math.isfinite(args.noise) and args.noise >= 0):

@@ -303,6 +303,11 @@ mod tests {
             ("status_hz = 0.01", "status_hz = 0.01 (from c.toml, line 1): must be 0.1 Hz up to the loop rate, rate_hz = 1000 from the default"),
             ("duration_s = 1e11", "duration_s = 100000000000 (from c.toml, line 1): must be > 0 s and at most 1e9 s (leave it out to run until stopped)"),
             ("instance = \"a/b\"", "instance = \"a/b\" (from c.toml, line 1): must be 1 to 64 letters, digits, -, _ or ."),
+            ("clock = \"robot\"", "clock = robot (from c.toml, line 1): must be own, unless feedback = \"state\" (the joint states are the robot's clock)"),
+            ("state_timeout_periods = 0", "state_timeout_periods = 0 (from c.toml, line 1): must be 1 to 1000000 periods"),
+            ("max_state_age_periods = 2000000", "max_state_age_periods = 2000000 (from c.toml, line 1): must be 1 to 1000000 periods"),
+            ("max_missed_states = 2000000", "max_missed_states = 2000000 (from c.toml, line 1): must be 0 to 1000000 samples"),
+            ("resync_bound = 0", "resync_bound = 0 (from c.toml, line 1): must be > 0 rad (or length units)"),
         ] {
             let (path, e) = file(&format!("{text}\n"));
             let shown = e.unwrap_err().to_string();
