@@ -1,11 +1,11 @@
 """rtik's wire contract (docs/protocol.md) for Python: the ctypes payloads the
 simulator and its tests use, the services' QoS and a helper that opens a service
-with exactly those QoS. Layout version 10, iceoryx2 0.10.0."""
+with exactly those QoS. Layout version 11, iceoryx2 0.10.0."""
 
 import ctypes
 from ctypes import c_double, c_uint32, c_uint64
 
-LAYOUT_VERSION = 10
+LAYOUT_VERSION = 11
 MAX_JOINTS = 16
 ICEORYX2_VERSION = "0.10.0"
 
@@ -75,7 +75,7 @@ class JointState(ctypes.Structure):
 
 
 class Target(ctypes.Structure):
-    """`rtik::Target`, 296 bytes, alignment 8 (the tests send goals with it)."""
+    """`rtik::Target`, 304 bytes, alignment 8 (the tests send goals with it)."""
     _fields_ = [
         ("layout_version", c_uint32),
         ("task", c_uint32),
@@ -92,6 +92,7 @@ class Target(ctypes.Structure):
         ("twist", c_double * 6),
         ("timeout_ns", c_uint64),
         ("speed_override", c_double),
+        ("client_id", c_uint64),
     ]
 
     @staticmethod
@@ -109,7 +110,7 @@ class Percentiles(ctypes.Structure):
 
 
 class Status(ctypes.Structure):
-    """`rtik::Status`, 424 bytes, alignment 8."""
+    """`rtik::Status`, 448 bytes, alignment 8."""
     _fields_ = [
         ("layout_version", c_uint32),
         ("state", c_uint32),
@@ -155,6 +156,9 @@ class Status(ctypes.Structure):
         ("states_missed", c_uint64),
         ("state_sequence", c_uint64),
         ("state_delay_ns", c_uint64),
+        ("target_client_id", c_uint64),
+        ("rejected_client_id", c_uint64),
+        ("rejected_sequence", c_uint64),
     ]
 
     @staticmethod
@@ -214,10 +218,10 @@ _LAYOUTS = [
                        "kinds": 760, "origins": 824, "axes": 2360, "offsets": 2744,
                        "lower": 2872, "ready": 3256, "command_max_jerk": 3896,
                        "jerk_limited": 4024}),
-    (Status, 424, {"lateness": 96, "model_name": 248, "mode": 296, "state_error": 360,
+    (Status, 448, {"lateness": 96, "model_name": 248, "mode": 296, "state_error": 360,
                    "feedback": 368, "fault_reason": 376, "faults": 384,
                    "state_delay_ns": 416}),
-    (Target, 296, {"position": 24, "orientation": 48, "max_speed": 80, "kind": 88,
+    (Target, 304, {"position": 24, "orientation": 48, "max_speed": 80, "kind": 88,
                    "joint_count": 96, "joints": 104, "twist": 232, "timeout_ns": 280,
                    "speed_override": 288}),
 ]
@@ -228,15 +232,15 @@ for _t, _size, _offsets in _LAYOUTS:
 
 # service -> (payload, max_publishers, max_subscribers, max_nodes, subscriber buffer, history)
 QOS = {
-    "target": (Target, 4, 4, 16, 64, 0),
-    "command": (JointCommand, 1, 8, 16, 1024, 0),
-    "joint_state": (JointState, 2, 8, 16, 16, 0),
-    "model": (ModelInfo, 1, 8, 16, 1, 1),
-    "status": (Status, 1, 8, 16, 16, 1),
+    "target": (Target, 4, 8, 48, 64, 0),
+    "command": (JointCommand, 1, 40, 48, 1024, 0),
+    "joint_state": (JointState, 2, 40, 48, 16, 0),
+    "model": (ModelInfo, 1, 40, 48, 1, 1),
+    "status": (Status, 1, 40, 48, 16, 1),
 }
 
 # event service -> (max_notifiers, max_listeners, max_nodes)
-EVENT_QOS = {"joint_state_ready": (2, 2, 16)}
+EVENT_QOS = {"joint_state_ready": (2, 2, 48)}
 
 
 def open_event_service(node, instance: str, which: str = "joint_state_ready"):

@@ -2,11 +2,17 @@
 
 use std::time::Duration;
 
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use iceoryx2::port::publisher::Publisher;
 use iceoryx2::prelude::*;
 use rtik_shared_types::{
-    monotonic_ns, node, ClientPorts, ControllerState, Frame, JointCommand, Kind, PortsError,
-    Status, Target, Task, WaitError,
+    monotonic_ns, node, wait_for_controller, wait_for_model, ControllerState, Frame, JointCommand,
+    Kind, ObserverPorts, PortsError, Status, Target, Task, WaitError,
 };
+
+/// Connections made by this process (the low half of each client id).
+static CONNECTIONS: AtomicU64 = AtomicU64::new(0);
 
 /// What can go wrong talking to a controller; each says what to do.
 #[derive(Debug, Clone, PartialEq)]
@@ -83,7 +89,12 @@ pub struct Connection {
     model: rtik_kinematics::Model,
     /// The limits every command keeps, from the same announcement.
     limits: crate::limits::CommandLimits,
-    ports: ClientPorts,
+    ports: ObserverPorts,
+    /// `<instance>/target`: none for an observer ([`Connection::observe`]).
+    targets: Option<Publisher<ipc::Service, Target, ()>>,
+    /// Set on every target sent: this process's id times 2^32 plus the
+    /// connection's number in it.
+    client_id: u64,
     _node: Node<ipc::Service>,
     last_command_ns: u64,
     last_status: Option<Status>,
@@ -94,15 +105,41 @@ impl Connection {
     /// Opens the services and waits (up to `heartbeat`) for the first
     /// command, then for the first Status (history 1 delivers the last one).
     pub fn open(instance: &str, heartbeat: Duration) -> Result<Connection, ClientError> {
+        Connection::connect(instance, heartbeat, true)
+    }
+
+    /// As [`Connection::open`], but subscribers only: it cannot send, and
+    /// takes none of the instance's target publisher slots (a monitor, a
+    /// recorder).
+    pub fn observe(instance: &str, heartbeat: Duration) -> Result<Connection, ClientError> {
+        Connection::connect(instance, heartbeat, false)
+    }
+
+    fn connect(
+        instance: &str,
+        heartbeat: Duration,
+        publish: bool,
+    ) -> Result<Connection, ClientError> {
         set_log_level_from_env_or(LogLevel::Error);
         let node = node(None).map_err(ClientError::Ports)?;
-        let ports = ClientPorts::open(&node, instance).map_err(ClientError::Ports)?;
-        ports
-            .wait_for_controller(instance, heartbeat)
-            .map_err(ClientError::Wait)?;
-        let info = ports
-            .wait_for_model(instance, heartbeat)
-            .map_err(ClientError::Wait)?;
+        let ports = ObserverPorts::open(&node, instance).map_err(ClientError::Ports)?;
+        let targets = if publish {
+            let t = rtik_shared_types::open_target_service(&node, instance)
+                .map_err(|e| ClientError::Ports(e.into()))?
+                .publisher_builder()
+                .create()
+                .map_err(|error| {
+                    ClientError::Ports(PortsError::Publisher {
+                        service: rtik_shared_types::target_service_name(instance),
+                        error,
+                    })
+                })?;
+            Some(t)
+        } else {
+            None
+        };
+        wait_for_controller(&ports.commands, instance, heartbeat).map_err(ClientError::Wait)?;
+        let info = wait_for_model(&ports.model, instance, heartbeat).map_err(ClientError::Wait)?;
         let model = rtik_kinematics::Model::from_wire(&info).map_err(|e| ClientError::Model {
             instance: instance.to_string(),
             error: e.to_string(),
@@ -114,6 +151,9 @@ impl Connection {
             model,
             limits,
             ports,
+            targets,
+            client_id: (u64::from(std::process::id()) << 32)
+                | (CONNECTIONS.fetch_add(1, Ordering::Relaxed) + 1),
             _node: node,
             last_command_ns: monotonic_ns(),
             last_status: None,
@@ -154,9 +194,20 @@ impl Connection {
         s
     }
 
-    pub fn send(&self, t: Target) -> Result<(), ClientError> {
-        self.ports
-            .targets
+    /// This connection's client id (in every target it sends).
+    pub fn client_id(&self) -> u64 {
+        self.client_id
+    }
+
+    /// Sends `t` with this connection's client id.
+    pub fn send(&self, mut t: Target) -> Result<(), ClientError> {
+        let Some(targets) = &self.targets else {
+            return Err(ClientError::Transport(
+                "an observer connection cannot send targets (open it with Connection::open)".into(),
+            ));
+        };
+        t.client_id = self.client_id;
+        targets
             .send_copy(t)
             .map(|_| ())
             .map_err(|e| ClientError::Transport(format!("send target: {e:?}")))

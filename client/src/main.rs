@@ -82,8 +82,12 @@ fn finish(mut r: Report, c: &Common) -> Result<Verdict, String> {
 fn main() -> ExitCode {
     let result: Result<Verdict, String> = match Cli::parse().command {
         Cmd::PingpongEcho { service, cpu } => pingpong::echo(&service, cpu).map(|_| Verdict::Pass),
-        Cmd::Monitor(a) => connect(&a.common)
-            .and_then(|mut conn| monitor::run(&mut conn, &a).map_err(|e| e.to_string()))
+        Cmd::Monitor(a) => Connection::observe(&a.common.instance, a.common.heartbeat())
+            .map_err(|e| e.to_string())
+            .and_then(|mut conn| {
+                pin(a.common.cpu);
+                monitor::run(&mut conn, &a).map_err(|e| e.to_string())
+            })
             .map(|()| Verdict::Pass),
         Cmd::Demo(a) => demo::run(&a)
             .map_err(|e| e.to_string())

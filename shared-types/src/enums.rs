@@ -207,6 +207,9 @@ wire_enum! {
         /// before the first one, or a `reset` while the driver is silent.
         /// Start (or restart) the robot driver.
         NoState = 16 => "no_state",
+        /// `sequence` is 0, which means "none" in `Status` and
+        /// `JointCommand`: number targets from 1.
+        NoSequence = 17 => "no_sequence",
     }
 }
 

@@ -52,7 +52,7 @@ pub use services::*;
 
 /// Version of the byte layout of every payload below. A receiver refuses a
 /// payload whose version differs.
-pub const LAYOUT_VERSION: u32 = 10;
+pub const LAYOUT_VERSION: u32 = 11;
 
 /// Joint slots in [`JointCommand`]: the controller's model has at most this
 /// many joints; `joint_count` says how many are used.
@@ -314,6 +314,14 @@ pub struct Status {
     /// How old the last valid joint state was when it came: arrival minus
     /// its `stamp_ns`, ns (0 before the first).
     pub state_delay_ns: u64,
+    /// `client_id` of the target being served (0: none, or not said).
+    pub target_client_id: u64,
+    /// `client_id` of the last target rejected (0: none, or not said);
+    /// `last_reject_reason` says why. A Status goes out at once on every
+    /// rejection.
+    pub rejected_client_id: u64,
+    /// `sequence` of the last target rejected (0: none).
+    pub rejected_sequence: u64,
 }
 
 impl Default for Status {
@@ -363,6 +371,9 @@ impl Default for Status {
             states_missed: 0,
             state_sequence: 0,
             state_delay_ns: 0,
+            target_client_id: 0,
+            rejected_client_id: 0,
+            rejected_sequence: 0,
         }
     }
 }

@@ -73,7 +73,9 @@ impl std::fmt::Display for PortsError {
             PortsError::Publisher { service, error } => match error {
                 PublisherCreateError::ExceedsMaxSupportedPublishers => write!(
                     f,
-                    "`{service}` has all its publisher slots taken: stop a client that publishes there, or use another --instance"
+                    "`{service}` (instance `{}`) has all its {} publisher slots taken: stop a client that publishes there (a process that only watches should open it as an observer: `rtik-client monitor` does), or use another --instance; a client that died is cleaned up within a second, then retry",
+                    instance_of(service),
+                    crate::services::qos_of(service).map_or(0, |q| q.max_publishers)
                 ),
                 _ => write!(
                     f,
@@ -83,7 +85,9 @@ impl std::fmt::Display for PortsError {
             PortsError::Subscriber { service, error } => match error {
                 SubscriberCreateError::ExceedsMaxSupportedSubscribers => write!(
                     f,
-                    "`{service}` has all its subscriber slots taken: stop a client that listens there, or use another --instance"
+                    "`{service}` (instance `{}`) has all its {} subscriber slots taken: stop a monitor, recorder or client that listens there, or use another --instance; a client that died is cleaned up within a second, then retry",
+                    instance_of(service),
+                    crate::services::qos_of(service).map_or(0, |q| q.max_subscribers)
                 ),
                 _ => write!(
                     f,
@@ -100,6 +104,11 @@ impl std::fmt::Display for PortsError {
 }
 
 impl std::error::Error for PortsError {}
+
+/// The instance part of a service name `<instance>/<service>`.
+fn instance_of(service: &str) -> &str {
+    service.rsplit_once('/').map_or(service, |(i, _)| i)
+}
 
 impl From<ServiceError> for PortsError {
     fn from(e: ServiceError) -> Self {
@@ -300,6 +309,18 @@ pub struct ClientPorts {
     pub model: Subscriber<ipc::Service, ModelInfo, ()>,
 }
 
+/// An observer's side of an instance (a monitor, a recorder, a
+/// dashboard): subscribers only, so it takes none of the four target
+/// publisher slots; [`MAX_OBSERVERS`](crate::MAX_OBSERVERS) may watch at once.
+pub struct ObserverPorts {
+    /// `<instance>/command` (buffers a second of commands at 1 kHz).
+    pub commands: Subscriber<ipc::Service, JointCommand, ()>,
+    /// `<instance>/status` (delivers the last Status on connecting).
+    pub status: Subscriber<ipc::Service, Status, ()>,
+    /// `<instance>/model` (delivers the controller's model on connecting).
+    pub model: Subscriber<ipc::Service, ModelInfo, ()>,
+}
+
 impl ClientPorts {
     /// Opens the instance's services (creating them if no controller has
     /// yet) and makes a client's ports.
@@ -311,6 +332,39 @@ impl ClientPorts {
                 service: crate::target_service_name(instance),
                 error,
             })?;
+        let o = ObserverPorts::open(node, instance)?;
+        Ok(ClientPorts {
+            targets,
+            commands: o.commands,
+            status: o.status,
+            model: o.model,
+        })
+    }
+
+    /// Waits up to `timeout` for the first [`JointCommand`]: a controller
+    /// serves the instance once it publishes. Checks its layout version.
+    pub fn wait_for_controller(
+        &self,
+        instance: &str,
+        timeout: Duration,
+    ) -> Result<JointCommand, WaitError> {
+        wait_for_controller(&self.commands, instance, timeout)
+    }
+
+    /// Waits up to `timeout` for the controller's model (history 1 delivers
+    /// it soon after connecting); checks its layout version and hash.
+    pub fn wait_for_model(
+        &self,
+        instance: &str,
+        timeout: Duration,
+    ) -> Result<ModelInfo, WaitError> {
+        wait_for_model(&self.model, instance, timeout)
+    }
+}
+
+impl ObserverPorts {
+    /// Opens the instance's services and makes an observer's subscribers.
+    pub fn open(node: &Node<ipc::Service>, instance: &str) -> Result<Self, PortsError> {
         let commands = open_command_service(node, instance)?
             .subscriber_builder()
             .buffer_size(COMMAND_QOS.subscriber_buffer)
@@ -335,76 +389,74 @@ impl ClientPorts {
                 service: crate::model_service_name(instance),
                 error,
             })?;
-        Ok(ClientPorts {
-            targets,
+        Ok(ObserverPorts {
             commands,
             status,
             model,
         })
     }
+}
 
-    /// Waits up to `timeout` for the first [`JointCommand`]: a controller
-    /// serves the instance once it publishes. Checks its layout version.
-    pub fn wait_for_controller(
-        &self,
-        instance: &str,
-        timeout: Duration,
-    ) -> Result<JointCommand, WaitError> {
-        let t0 = monotonic_ns();
-        loop {
-            match self.commands.receive() {
-                Ok(Some(s)) if s.layout_version != LAYOUT_VERSION => {
-                    return Err(WaitError::LayoutMismatch {
-                        instance: instance.to_string(),
-                        theirs: s.layout_version,
-                    })
-                }
-                Ok(Some(s)) => return Ok(*s.payload()),
-                Ok(None) => {}
-                Err(e) => return Err(WaitError::Receive(format!("{e:?}"))),
-            }
-            if monotonic_ns().saturating_sub(t0) > timeout.as_nanos() as u64 {
-                return Err(WaitError::NoController {
+/// Waits up to `timeout` for the first [`JointCommand`] on `commands`.
+pub fn wait_for_controller(
+    commands: &Subscriber<ipc::Service, JointCommand, ()>,
+    instance: &str,
+    timeout: Duration,
+) -> Result<JointCommand, WaitError> {
+    let t0 = monotonic_ns();
+    loop {
+        match commands.receive() {
+            Ok(Some(s)) if s.layout_version != LAYOUT_VERSION => {
+                return Err(WaitError::LayoutMismatch {
                     instance: instance.to_string(),
-                    waited: timeout,
-                });
+                    theirs: s.layout_version,
+                })
             }
-            std::thread::sleep(Duration::from_micros(100));
+            Ok(Some(s)) => return Ok(*s.payload()),
+            Ok(None) => {}
+            Err(e) => return Err(WaitError::Receive(format!("{e:?}"))),
         }
+        if monotonic_ns().saturating_sub(t0) > timeout.as_nanos() as u64 {
+            return Err(WaitError::NoController {
+                instance: instance.to_string(),
+                waited: timeout,
+            });
+        }
+        std::thread::sleep(Duration::from_micros(100));
     }
+}
 
-    /// Waits up to `timeout` for the controller's model (history 1 delivers
-    /// it soon after connecting); checks its layout version and hash.
-    pub fn wait_for_model(
-        &self,
-        instance: &str,
-        timeout: Duration,
-    ) -> Result<ModelInfo, WaitError> {
-        let t0 = monotonic_ns();
-        loop {
-            match self.model.receive() {
-                Ok(Some(s)) if s.layout_version != LAYOUT_VERSION => {
-                    return Err(WaitError::LayoutMismatch {
-                        instance: instance.to_string(),
-                        theirs: s.layout_version,
-                    })
-                }
-                Ok(Some(s)) if s.hash != s.compute_hash() => {
-                    return Err(WaitError::Receive(format!(
-                        "the model on `{instance}` fails its hash check: a corrupted or foreign payload"
-                    )))
-                }
-                Ok(Some(s)) => return Ok(*s.payload()),
-                Ok(None) => {}
-                Err(e) => return Err(WaitError::Receive(format!("{e:?}"))),
-            }
-            if monotonic_ns().saturating_sub(t0) > timeout.as_nanos() as u64 {
-                return Err(WaitError::NoModel {
+/// Waits up to `timeout` for the controller's model on `model` (history 1
+/// delivers it soon after connecting); checks its layout version and hash.
+pub fn wait_for_model(
+    model: &Subscriber<ipc::Service, ModelInfo, ()>,
+    instance: &str,
+    timeout: Duration,
+) -> Result<ModelInfo, WaitError> {
+    let t0 = monotonic_ns();
+    loop {
+        match model.receive() {
+            Ok(Some(s)) if s.layout_version != LAYOUT_VERSION => {
+                return Err(WaitError::LayoutMismatch {
                     instance: instance.to_string(),
-                    waited: timeout,
-                });
+                    theirs: s.layout_version,
+                })
             }
-            std::thread::sleep(Duration::from_micros(200));
+            Ok(Some(s)) if s.hash != s.compute_hash() => {
+                return Err(WaitError::Receive(format!(
+                    "the model on `{instance}` fails its hash check: a corrupted or foreign payload"
+                )))
+            }
+            Ok(Some(s)) => return Ok(*s.payload()),
+            Ok(None) => {}
+            Err(e) => return Err(WaitError::Receive(format!("{e:?}"))),
         }
+        if monotonic_ns().saturating_sub(t0) > timeout.as_nanos() as u64 {
+            return Err(WaitError::NoModel {
+                instance: instance.to_string(),
+                waited: timeout,
+            });
+        }
+        std::thread::sleep(Duration::from_micros(200));
     }
 }

@@ -42,12 +42,21 @@ pub struct Qos {
     pub history: usize,
 }
 
+/// Subscribers a service takes at once, beside the controller's own: 32
+/// observers (monitors, recorders, dashboards) and room for the clients
+/// that drive it. A command subscriber's buffer is 1024 samples of 512
+/// bytes, so each costs 0.5 MiB of shared memory (about 20 MiB for 40).
+pub const MAX_OBSERVERS: usize = 40;
+
+/// Processes (iceoryx2 nodes) that may open one service at once.
+pub const MAX_NODES: usize = 48;
+
 /// Targets: a few clients may publish (a driver, a fault injector); the
 /// controller drains the buffer every tick and serves the newest.
 pub const TARGET_QOS: Qos = Qos {
     max_publishers: 4,
-    max_subscribers: 4,
-    max_nodes: 16,
+    max_subscribers: 8,
+    max_nodes: MAX_NODES,
     subscriber_buffer: 64,
     history: 0,
 };
@@ -57,8 +66,8 @@ pub const TARGET_QOS: Qos = Qos {
 /// losing a command.
 pub const COMMAND_QOS: Qos = Qos {
     max_publishers: 1,
-    max_subscribers: 8,
-    max_nodes: 16,
+    max_subscribers: MAX_OBSERVERS,
+    max_nodes: MAX_NODES,
     subscriber_buffer: 1024,
     history: 0,
 };
@@ -66,8 +75,8 @@ pub const COMMAND_QOS: Qos = Qos {
 /// Status: one publisher; a late subscriber gets the last status at once.
 pub const STATUS_QOS: Qos = Qos {
     max_publishers: 1,
-    max_subscribers: 8,
-    max_nodes: 16,
+    max_subscribers: MAX_OBSERVERS,
+    max_nodes: MAX_NODES,
     subscriber_buffer: 16,
     history: 1,
 };
@@ -76,8 +85,8 @@ pub const STATUS_QOS: Qos = Qos {
 /// gets it at once on connecting (history 1).
 pub const MODEL_QOS: Qos = Qos {
     max_publishers: 1,
-    max_subscribers: 8,
-    max_nodes: 16,
+    max_subscribers: MAX_OBSERVERS,
+    max_nodes: MAX_NODES,
     subscriber_buffer: 1,
     history: 1,
 };
@@ -87,11 +96,23 @@ pub const MODEL_QOS: Qos = Qos {
 /// state is worse than none).
 pub const JOINT_STATE_QOS: Qos = Qos {
     max_publishers: 2,
-    max_subscribers: 8,
-    max_nodes: 16,
+    max_subscribers: MAX_OBSERVERS,
+    max_nodes: MAX_NODES,
     subscriber_buffer: 16,
     history: 0,
 };
+
+/// The QoS of a service named `<instance>/<service>`, if it is one of rtik's.
+pub fn qos_of(service: &str) -> Option<Qos> {
+    match service.rsplit_once('/').map(|(_, s)| s)? {
+        "target" => Some(TARGET_QOS),
+        "command" => Some(COMMAND_QOS),
+        "status" => Some(STATUS_QOS),
+        "model" => Some(MODEL_QOS),
+        "joint_state" => Some(JOINT_STATE_QOS),
+        _ => None,
+    }
+}
 
 /// Why a service could not be opened: says which, and what to do.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -119,7 +140,21 @@ impl std::fmt::Display for ServiceError {
             ),
             ServiceError::Open { service, error } => {
                 let what = advice(error);
-                write!(f, "cannot open iceoryx2 service `{service}`: {what} ({error:?})")
+                let nodes = qos_of(service)
+                    .filter(|_| {
+                        matches!(
+                            error,
+                            PublishSubscribeOpenOrCreateError::PublishSubscribeOpenError(
+                                PublishSubscribeOpenError::ExceedsMaxNumberOfNodes
+                            )
+                        )
+                    })
+                    .map(|q| format!(" (at most {} processes)", q.max_nodes))
+                    .unwrap_or_default();
+                write!(
+                    f,
+                    "cannot open iceoryx2 service `{service}`{nodes}: {what} ({error:?})"
+                )
             }
         }
     }
@@ -315,7 +350,7 @@ pub struct EventQos {
 pub const JOINT_STATE_READY_QOS: EventQos = EventQos {
     max_notifiers: 2,
     max_listeners: 2,
-    max_nodes: 16,
+    max_nodes: MAX_NODES,
 };
 
 /// The opened `<instance>/joint_state_ready` event service.

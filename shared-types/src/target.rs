@@ -66,6 +66,11 @@ pub struct Target {
     pub timeout_ns: u64,
     /// Override: the factor, 0 to 1, every motion's speed is scaled by.
     pub speed_override: f64,
+    /// Who sent it: a number the sender picks, the same for all its
+    /// targets (0: not said). `Status` names the client of the target served
+    /// and of the last one rejected. `rtik-client` uses its process id times
+    /// 2^32 plus its connection number.
+    pub client_id: u64,
 }
 
 impl Target {
@@ -88,6 +93,7 @@ impl Target {
             twist: [0.0; 6],
             timeout_ns: 0,
             speed_override: 0.0,
+            client_id: 0,
         }
     }
 
@@ -173,6 +179,9 @@ impl Target {
     pub fn check(&self) -> Result<Kind, RejectReason> {
         if self.layout_version != LAYOUT_VERSION {
             return Err(RejectReason::LayoutVersion);
+        }
+        if self.sequence == 0 {
+            return Err(RejectReason::NoSequence);
         }
         let kind = Kind::try_from(self.kind).map_err(|_| RejectReason::UnknownKind)?;
         match kind {

@@ -109,7 +109,7 @@ fn payload_sizes_alignments_and_offsets_are_those_the_document_states() {
         layout_version: "u32", task: "u32", sequence: "u64", send_time_ns: "u64",
         position: "[f64; 3]", orientation: "[f64; 4]", max_speed: "f64",
         kind: "u32", frame: "u32", joint_count: "u32", reserved: "u32", joints: "[f64; 16]",
-        twist: "[f64; 6]", timeout_ns: "u64", speed_override: "f64"),
+        twist: "[f64; 6]", timeout_ns: "u64", speed_override: "f64", client_id: "u64"),
     );
     check::<JointCommand>(
         &d,
@@ -150,7 +150,8 @@ fn payload_sizes_alignments_and_offsets_are_those_the_document_states() {
         speed_override: "f64", requested_override: "f64", halts: "u64", stream_timeouts: "u64",
         states_received: "u64", states_rejected: "u64", state_age_ns: "u64", state_error: "f64",
         feedback: "u32", clock: "u32", fault_reason: "u32", reserved: "u32", faults: "u64",
-        resets: "u64", states_missed: "u64", state_sequence: "u64", state_delay_ns: "u64"),
+        resets: "u64", states_missed: "u64", state_sequence: "u64", state_delay_ns: "u64",
+        target_client_id: "u64", rejected_client_id: "u64", rejected_sequence: "u64"),
     );
     check::<ModelInfo>(
         &d,
@@ -347,6 +348,15 @@ fn target_check_applies_the_documented_rules_in_order() {
     assert_eq!(p.check(), Ok(Kind::Goal));
     // The command kinds' own fields.
     assert_eq!(with(&|t| t.kind = 8), Err(R::UnknownKind));
+    assert_eq!(with(&|t| t.sequence = 0), Err(R::NoSequence));
+    assert_eq!(
+        with(&|t| {
+            t.sequence = 0;
+            t.layout_version = 1
+        }),
+        Err(R::LayoutVersion),
+        "the layout version first"
+    );
     assert_eq!(with(&|t| t.kind = 7), Ok(Kind::Reset));
     let joints = Target::joints(2, 0, &[0.1, 0.2, 0.3]);
     assert_eq!(joints.check(), Ok(Kind::Joints));

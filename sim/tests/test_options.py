@@ -50,10 +50,13 @@ def test_drop_leaves_sequence_gaps(tmp_path):
     got, rep, _ = run_sim(tmp_path, "--drop", "0.2", "--seed", "3")
     seq = np.array([s.sequence for _, s in got])
     missing = seq[-1] - len(seq)
-    # Every sample the sim dropped is missing here; a loaded machine can make
-    # this subscriber lose a few more (its buffer holds 16, 16 ms at 1 kHz).
-    assert rep["states_dropped"] > 0
-    assert rep["states_dropped"] <= missing <= rep["states_dropped"] + 0.02 * seq[-1]
+    # Every sample the sim dropped before the last one seen is missing here
+    # (drops after it leave no gap); a loaded machine can make this
+    # subscriber lose a few more (its buffer holds 16, 16 ms at 1 kHz).
+    measured = rep["states_published"] + rep["states_dropped"]
+    dropped_before = rep["states_dropped"] - (measured - seq[-1])
+    assert dropped_before > 0
+    assert dropped_before <= missing <= dropped_before + 0.02 * seq[-1]
     assert 0.1 < missing / seq[-1] < 0.3
 
 

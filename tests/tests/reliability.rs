@@ -7,6 +7,7 @@
 use std::process::Command;
 use std::time::Duration;
 
+use iceoryx2::node::NodeView;
 use iceoryx2::prelude::*;
 use rtik_shared_types::{monotonic_ns, ControllerState, Target};
 use rtik_tests::{binary, instance, Client, Controller, Proc, PATIENCE};
@@ -26,6 +27,25 @@ fn dead_nodes() -> usize {
     })
     .expect("list iceoryx2 nodes");
     dead
+}
+
+/// Whether a dead node of that name is on this machine.
+fn dead_node_named(name: &str) -> bool {
+    let mut found = false;
+    Node::<ipc::Service>::list(Config::global_config(), |s| {
+        if let NodeState::Dead(view) = &s {
+            if view
+                .details()
+                .as_ref()
+                .is_some_and(|d| d.name().as_str() == name)
+            {
+                found = true;
+            }
+        }
+        CallbackProgression::Continue
+    })
+    .expect("list iceoryx2 nodes");
+    found
 }
 
 #[test]
@@ -150,16 +170,18 @@ fn a_killed_controller_is_noticed_and_the_client_resumes_when_it_is_back() {
     assert_eq!(summary["values"]["missed_ticks"], 0);
     b.signal(libc::SIGTERM);
     assert_eq!(b.wait(), Some(0));
+    // The dead controller's node is gone: the restarted controller cleans
+    // dead nodes at start (and reports how many), but any rtik process that
+    // starts on this machine meanwhile may have cleaned it first.
     let log = b.stdout();
-    let cleaned: u64 = log
-        .split("(cleaned ")
-        .nth(1)
-        .and_then(|r| r.split(' ').next())
-        .and_then(|n| n.parse().ok())
-        .expect("the restarted controller reports its cleanup");
     assert!(
-        cleaned >= 1,
-        "the restarted controller cleaned the dead one's node: {log}"
+        log.contains("(cleaned "),
+        "the restarted controller reports its cleanup: {log}"
+    );
+    let own = rtik_shared_types::controller_node_name(&name);
+    assert!(
+        !dead_node_named(&own),
+        "the dead controller's node `{own}` is still there: {log}"
     );
 }
 

@@ -104,6 +104,8 @@ pub struct LoopThread {
 struct Processed {
     wake_up: WakeUp,
     changed: bool,
+    /// A target was rejected this tick (a Status goes out at once).
+    rejected: bool,
     stopping: bool,
 }
 
@@ -275,10 +277,12 @@ impl LoopThread {
             .record(woke_ns.saturating_sub(wake_up.deadline_ns));
         // Every sample, in the order sent: a halt or an override is never
         // skipped (a motion replaced by a newer one counts as superseded).
+        let mut rejected = false;
         while let Ok(Some(sample)) = in_transport(|| self.ports.targets.receive()) {
             let t = *sample.payload();
             drop(sample);
             if let Err(reason) = self.core.offer(&t, 0, woke_ns) {
+                rejected = true;
                 let _ = events.push(Event::Rejected {
                     deadline_ns: wake_up.deadline_ns,
                     sequence: t.sequence,
@@ -317,6 +321,7 @@ impl LoopThread {
         Processed {
             wake_up,
             changed: out.changed,
+            rejected,
             stopping,
         }
     }
@@ -345,7 +350,7 @@ impl LoopThread {
             }
         }
         let now = monotonic_ns();
-        if done.changed || done.stopping || now >= self.next_status_ns {
+        if done.changed || done.rejected || done.stopping || now >= self.next_status_ns {
             let (ticks, overruns) = self.ticks_and_overruns();
             let shell = ShellFigures {
                 pid: self.pid,

@@ -117,6 +117,9 @@ pub struct Counters {
     pub faults: u64,
     pub resets: u64,
     pub states_missed: u64,
+    /// The last target rejected: its sender and sequence.
+    pub rejected_client_id: u64,
+    pub rejected_sequence: u64,
 }
 
 /// A motion asked for, checked, waiting for the next tick.
@@ -138,6 +141,7 @@ enum Request {
 #[derive(Clone, Copy, Debug)]
 struct Pending {
     sequence: u64,
+    client_id: u64,
     send_ns: u64,
     request: Request,
     /// When it was taken, and how long a stream lives after.
@@ -258,6 +262,8 @@ pub struct ControlCore {
     last_state_ns: Option<u64>,
     state_error: f64,
     watchdog: feedback::Watchdog,
+    /// The sender of the motion served (or last served).
+    served_client_id: u64,
     ev: Evaluation,
     /// The current target's search for a joint posture, once started (in
     /// the core, not in [`Active`], so a tick does not copy it).
@@ -308,6 +314,7 @@ impl ControlCore {
             last_state_ns: None,
             state_error: 0.0,
             watchdog: feedback::Watchdog::default(),
+            served_client_id: 0,
             ev: Evaluation::default(),
             search: None,
             command: JointCommand::default(),
@@ -415,6 +422,8 @@ impl ControlCore {
             Err(reason) => {
                 self.counters.rejected += 1;
                 self.counters.last_reject_reason = Some(reason);
+                self.counters.rejected_client_id = t.client_id;
+                self.counters.rejected_sequence = t.sequence;
                 Err(reason)
             }
         }
@@ -475,6 +484,7 @@ impl ControlCore {
         }
         self.pending = Some(Pending {
             sequence: t.sequence,
+            client_id: t.client_id,
             send_ns: t.send_time_ns,
             request,
             received_ns: now_ns,
@@ -598,6 +608,7 @@ impl ControlCore {
     }
 
     fn start(&mut self, p: Pending) {
+        self.served_client_id = p.client_id;
         match p.request {
             Request::Goal { target, speed } => {
                 self.stream = None;

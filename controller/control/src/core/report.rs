@@ -129,6 +129,9 @@ impl ControlCore {
         s.states_missed = self.counters.states_missed;
         s.state_sequence = self.watchdog.measured.map_or(0, |m| m.sequence);
         s.state_delay_ns = self.watchdog.delay_ns;
+        s.target_client_id = self.served_client_id;
+        s.rejected_client_id = self.counters.rejected_client_id;
+        s.rejected_sequence = self.counters.rejected_sequence;
         s.target_age_ns = self
             .last_valid_ns
             .map(|t| now_ns.saturating_sub(t))
