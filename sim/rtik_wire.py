@@ -1,11 +1,11 @@
 """rtik's wire contract (docs/protocol.md) for Python: the ctypes payloads the
 simulator and its tests use, the services' QoS and a helper that opens a service
-with exactly those QoS. Layout version 11, iceoryx2 0.10.0."""
+with exactly those QoS. Layout version 12, iceoryx2 0.10.0."""
 
 import ctypes
 from ctypes import c_double, c_uint32, c_uint64
 
-LAYOUT_VERSION = 11
+LAYOUT_VERSION = 12
 MAX_JOINTS = 16
 ICEORYX2_VERSION = "0.10.0"
 
@@ -26,7 +26,7 @@ REJECT_FAULTED, REJECT_NO_STATE = 15, 16
 
 
 class JointCommand(ctypes.Structure):
-    """`rtik::JointCommand`, 512 bytes, alignment 8."""
+    """`rtik::JointCommand`, 536 bytes, alignment 8."""
     _fields_ = [
         ("layout_version", c_uint32),
         ("state", c_uint32),
@@ -48,6 +48,9 @@ class JointCommand(ctypes.Structure):
         ("mode", c_uint32),
         ("slowing", c_uint32),
         ("speed_override", c_double),
+        ("wake_ns", c_uint64),
+        ("targets_taken", c_uint64),
+        ("states_taken", c_uint64),
     ]
 
     @staticmethod
@@ -209,7 +212,7 @@ class ModelInfo(ctypes.Structure):
 
 # The layouts of docs/protocol.md: (type, size, {field: offset}) checked at import.
 _LAYOUTS = [
-    (JointCommand, 512, {"q": 56, "qdot": 184, "position_error": 312, "tip": 336,
+    (JointCommand, 536, {"q": 56, "qdot": 184, "position_error": 312, "tip": 336,
                          "qddot": 360, "trajectory_time_ns": 488, "mode": 496,
                          "speed_override": 504}),
     (JointState, 416, {"sequence": 8, "stamp_ns": 16, "valid": 24, "position": 32,

@@ -15,6 +15,7 @@ pub mod limits;
 pub mod measure;
 pub mod plot;
 pub mod procfs;
+pub mod recording;
 pub mod report;
 pub mod scenario;
 pub mod stall;

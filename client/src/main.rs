@@ -7,8 +7,8 @@ use clap::{Parser, Subcommand};
 use rtik_client::connection::Connection;
 use rtik_client::report::{Report, Verdict};
 use rtik_client::scenario::{
-    demo, faults, jog, latency, monitor, pin, pingpong, random, soak, table1, track, twist, Common,
-    Run,
+    demo, faults, jog, latency, monitor, pin, pingpong, random, record, replay, soak, table1,
+    track, twist, Common, Run,
 };
 
 #[derive(Parser)]
@@ -36,6 +36,10 @@ enum Cmd {
     Soak(soak::Args),
     /// A live terminal view of the controller's Status.
     Monitor(monitor::Args),
+    /// Every target, command, status, model and joint state into an MCAP file.
+    Record(record::Args),
+    /// A recording's targets sent to a controller at their recorded times.
+    Replay(replay::Args),
     /// Bad inputs: each must get its rejection while commands go on.
     Faults(faults::Args),
     /// A streamed twist from the ready posture: tip velocity against the
@@ -89,6 +93,26 @@ fn main() -> ExitCode {
                 monitor::run(&mut conn, &a).map_err(|e| e.to_string())
             })
             .map(|()| Verdict::Pass),
+        Cmd::Record(a) => record::run(&a).map_err(|e| e.to_string()).map(|rec| {
+            let counts: Vec<String> = rtik_client::recording::TOPICS
+                .iter()
+                .zip(rec.counts)
+                .map(|(t, n)| format!("{t} {n}"))
+                .collect();
+            println!(
+                "recorded {} into {}; commands missing by tick number: {}",
+                counts.join(", "),
+                a.file.display(),
+                rec.commands_missed
+            );
+            if rec.commands_missed == 0 {
+                Verdict::Pass
+            } else {
+                println!("the recording is not whole: the recorder fell behind (give it its own core: --cpu)");
+                Verdict::Fail
+            }
+        }),
+        Cmd::Replay(a) => report(&a.common, replay::NAME, replay::run, &a),
         Cmd::Demo(a) => demo::run(&a)
             .map_err(|e| e.to_string())
             .and_then(|r| finish(r, &a.common)),

@@ -30,10 +30,12 @@
 #[cfg(feature = "iceoryx2")]
 use iceoryx2::prelude::*;
 
+mod bytes;
 mod enums;
 mod joint_state;
 mod model;
 mod target;
+pub use bytes::WireBytes;
 pub use enums::{
     Clock, ControllerState, FaultReason, Feedback, Frame, Kind, Mode, RejectReason, Slowing, Task,
 };
@@ -52,7 +54,7 @@ pub use services::*;
 
 /// Version of the byte layout of every payload below. A receiver refuses a
 /// payload whose version differs.
-pub const LAYOUT_VERSION: u32 = 11;
+pub const LAYOUT_VERSION: u32 = 12;
 
 /// Joint slots in [`JointCommand`]: the controller's model has at most this
 /// many joints; `joint_count` says how many are used.
@@ -143,6 +145,13 @@ pub struct JointCommand {
     /// The speed override in force this tick, 0 to 1 (it follows the one
     /// asked for at a bounded rate).
     pub speed_override: f64,
+    /// `CLOCK_MONOTONIC` when the tick woke and took its targets and joint
+    /// states (the time the control core was given for them).
+    pub wake_ns: u64,
+    /// Targets taken since start (valid or not), this tick's included.
+    pub targets_taken: u64,
+    /// Joint states taken since start (valid or not), this tick's included.
+    pub states_taken: u64,
 }
 
 impl JointCommand {
@@ -185,6 +194,9 @@ impl Default for JointCommand {
             mode: Mode::Idle as u32,
             slowing: Slowing::None as u32,
             speed_override: 1.0,
+            wake_ns: 0,
+            targets_taken: 0,
+            states_taken: 0,
         }
     }
 }

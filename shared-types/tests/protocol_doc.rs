@@ -120,7 +120,8 @@ fn payload_sizes_alignments_and_offsets_are_those_the_document_states() {
         q: "[f64; 16]", qdot: "[f64; 16]", position_error: "f64", orientation_error: "f64",
         sigma_min: "f64", tip: "[f64; 3]",
         qddot: "[f64; 16]", trajectory_time_ns: "u64",
-        mode: "u32", slowing: "u32", speed_override: "f64"),
+        mode: "u32", slowing: "u32", speed_override: "f64",
+        wake_ns: "u64", targets_taken: "u64", states_taken: "u64"),
     );
     check::<JointState>(
         &d,
@@ -239,6 +240,15 @@ fn qos_version_and_enumerations_are_those_the_document_states() {
     );
     assert!(d.contains(&row), "missing or different: {row}");
     assert_eq!(joint_state_ready_service_name("I"), "I/joint_state_ready");
+    fn same_name<T: ZeroCopySend + WireBytes>() {
+        // SAFETY: type_name only reads a static string.
+        assert_eq!(T::TYPE_NAME, unsafe { <T as ZeroCopySend>::type_name() });
+    }
+    same_name::<Target>();
+    same_name::<JointCommand>();
+    same_name::<Status>();
+    same_name::<ModelInfo>();
+    same_name::<JointState>();
     assert_eq!(
         Kind::try_from(Kind::ALL.len() as u32).unwrap_err().field,
         "kind"

@@ -354,6 +354,36 @@ impl RunConfig {
         Ok(cfg)
     }
 
+    /// The control core's settings this configuration runs (the loop and a
+    /// replay of a recording build the core from the same).
+    pub fn core_config(&self) -> rtik_control::CoreConfig {
+        rtik_control::CoreConfig {
+            period_ns: self.period_ns(),
+            step: rtik_kinematics::StepOptions::with_method(self.method),
+            iterations_per_tick: self.iterations_per_tick,
+            tolerance: rtik_kinematics::Tolerance {
+                position: self.position_tolerance,
+                orientation: self.orientation_tolerance,
+            },
+            velocity_scale: self.velocity_scale,
+            cartesian_speed: self.cartesian_speed,
+            joint_velocity: self.joint_velocity_deg_s.to_radians(),
+            joint_acceleration: self.joint_acceleration_deg_s2.to_radians(),
+            joint_jerk: self.joint_jerk_deg_s3.to_radians(),
+            stale_after_ns: (self.stale_after_s * 1e9) as u64,
+            feedback: rtik_control::FeedbackConfig {
+                mode: self.feedback.wire(),
+                state_timeout_periods: self.state_timeout_periods,
+                max_state_age_periods: self.max_state_age_periods,
+                max_missed_states: self.max_missed_states,
+                resync_bound: self.resync_bound,
+                auto_resync: self.auto_resync,
+                ..rtik_control::FeedbackConfig::default()
+            },
+            ..rtik_control::CoreConfig::default()
+        }
+    }
+
     pub fn period_ns(&self) -> u64 {
         (1e9 / self.rate_hz).round() as u64
     }

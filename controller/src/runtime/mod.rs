@@ -23,8 +23,8 @@ pub mod tick;
 use std::sync::mpsc;
 
 use iceoryx2::prelude::*;
-use rtik_control::{ControlCore, CoreConfig};
-use rtik_kinematics::{JointVector, Model, StepOptions, Tolerance};
+use rtik_control::ControlCore;
+use rtik_kinematics::{JointVector, Model};
 use rtik_shared_types::{
     controller_node_name, monotonic_ns, node, remove_dead_nodes, ControllerPorts, Status,
 };
@@ -201,31 +201,7 @@ fn set_up(
         }
     }
     let period_ns = cfg.period_ns();
-    let core_cfg = CoreConfig {
-        period_ns,
-        step: StepOptions::with_method(cfg.method),
-        iterations_per_tick: cfg.iterations_per_tick,
-        tolerance: Tolerance {
-            position: cfg.position_tolerance,
-            orientation: cfg.orientation_tolerance,
-        },
-        velocity_scale: cfg.velocity_scale,
-        cartesian_speed: cfg.cartesian_speed,
-        joint_velocity: cfg.joint_velocity_deg_s.to_radians(),
-        joint_acceleration: cfg.joint_acceleration_deg_s2.to_radians(),
-        joint_jerk: cfg.joint_jerk_deg_s3.to_radians(),
-        stale_after_ns: (cfg.stale_after_s * 1e9) as u64,
-        feedback: rtik_control::FeedbackConfig {
-            mode: cfg.feedback.wire(),
-            state_timeout_periods: cfg.state_timeout_periods,
-            max_state_age_periods: cfg.max_state_age_periods,
-            max_missed_states: cfg.max_missed_states,
-            resync_bound: cfg.resync_bound,
-            auto_resync: cfg.auto_resync,
-            ..rtik_control::FeedbackConfig::default()
-        },
-        ..CoreConfig::default()
-    };
+    let core_cfg = cfg.core_config();
     let core = ControlCore::new(model, core_cfg, start);
     let start_ns = monotonic_ns() + period_ns;
     let settings = LoopSettings {

@@ -142,7 +142,7 @@ impl LoopThread {
         loop {
             let wake_up = self.schedule.next();
             self.wait(wake_up.deadline_ns);
-            let done = self.process(wake_up, events);
+            let done = self.process(wake_up, monotonic_ns(), events);
             let stopping = done.stopping;
             self.postprocess(&done, events);
             if stopping {
@@ -187,7 +187,7 @@ impl LoopThread {
                 tick: self.robot_ticks,
                 deadline_ns,
             };
-            let done = self.process(wake_up, events);
+            let done = self.process(wake_up, woke_ns, events);
             let stopping = done.stopping;
             self.postprocess(&done, events);
             self.robot_ticks += 1;
@@ -270,8 +270,14 @@ impl LoopThread {
     }
 
     /// The timed window: drain, offer, tick, publish.
-    fn process(&mut self, wake_up: WakeUp, events: &mut rtrb::Producer<Event>) -> Processed {
-        let woke_ns = monotonic_ns();
+    /// `woke_ns`: when the tick woke (on the robot clock, when the states
+    /// were taken): the time the core is given for this tick's inputs.
+    fn process(
+        &mut self,
+        wake_up: WakeUp,
+        woke_ns: u64,
+        events: &mut rtrb::Producer<Event>,
+    ) -> Processed {
         self.stats
             .lateness
             .record(woke_ns.saturating_sub(wake_up.deadline_ns));
@@ -301,6 +307,7 @@ impl LoopThread {
         let out = self.core.tick(&Tick {
             tick: wake_up.tick,
             deadline_ns: wake_up.deadline_ns,
+            wake_ns: woke_ns,
             stop: stopping,
         });
         // Not while waiting for the first joint state (feedback state): the

@@ -49,6 +49,10 @@ pub const OVERRIDE_RATE: f64 = 2.0;
 pub struct Tick {
     pub tick: u64,
     pub deadline_ns: u64,
+    /// When the tick woke and took its inputs (the `now_ns` given to
+    /// [`ControlCore::offer`] and [`ControlCore::offer_state`]); reported in
+    /// the command so a replay can give the core the same.
+    pub wake_ns: u64,
     /// The last tick: the controller is shutting down, and this tick's
     /// command and status say `stopped`.
     pub stop: bool,
@@ -60,6 +64,7 @@ impl Tick {
         Tick {
             tick,
             deadline_ns,
+            wake_ns: deadline_ns,
             stop: false,
         }
     }

@@ -32,6 +32,9 @@ impl ControlCore {
         c.mode = mode as u32;
         c.slowing = self.slowing as u32;
         c.speed_override = self.override_now;
+        c.wake_ns = t.wake_ns;
+        c.targets_taken = self.counters.received;
+        c.states_taken = self.counters.states_received;
         let target = match (&self.stream, &self.active) {
             (Some(s), _) => {
                 c.target_sequence = s.sequence;

@@ -1,0 +1,98 @@
+//! `replay`: a recording's targets ([`crate::recording`]) sent to a running
+//! controller at their recorded times (relative to the first; `--speed`
+//! scales), each with a new `send_time_ns` and this client's id, the
+//! recorded sequence kept. The report compares the rejections the
+//! controller counted with the recording's.
+//!
+//! This is the online replay: a live controller ticks on its own clock, so
+//! its commands match the recording's only as far as timing allows. The
+//! offline replay through the control core, with the recorded tick times,
+//! reproduces them bit for bit (`tests/tests/replay.rs`).
+
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use rtik_shared_types::monotonic_ns;
+use serde_json::json;
+
+use super::Common;
+use crate::connection::{ClientError, Connection};
+use crate::report::Report;
+
+/// The scenario's name: its subcommand and report folder.
+pub const NAME: &str = "replay";
+
+/// Flags of `replay`.
+#[derive(clap::Args, Clone, Debug)]
+pub struct Args {
+    #[command(flatten)]
+    pub common: Common,
+    /// The recording (from `rtik-client record`).
+    #[arg(long, default_value = "rtik-recording.mcap")]
+    pub file: PathBuf,
+    /// Time scale: 2 sends twice as fast as recorded.
+    #[arg(long, default_value_t = 1.0)]
+    pub speed: f64,
+}
+
+/// Sends the recording's targets; the report.
+pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, ClientError> {
+    let mut r = Report::new(out, NAME, &conn.instance);
+    if !(args.speed.is_finite() && args.speed > 0.0) {
+        r.fail(format!("--speed {}: must be above 0", args.speed));
+        return Ok(r);
+    }
+    let rec = match crate::recording::read(&args.file) {
+        Ok(rec) => rec,
+        Err(e) => {
+            r.fail(e.to_string());
+            return Ok(r);
+        }
+    };
+    let Some(&(first_log, _)) = rec.targets.first() else {
+        r.fail(format!("{}: no targets recorded", args.file.display()));
+        return Ok(r);
+    };
+    let recorded_rejections = match (rec.status.first(), rec.status.last()) {
+        (Some((_, a)), Some((_, b))) => Some(b.targets_rejected - a.targets_rejected),
+        _ => None,
+    };
+    let before = conn.poll_status().map(|s| s.targets_rejected);
+    let t0 = monotonic_ns();
+    for (log, t) in &rec.targets {
+        let due = t0 + ((log - first_log) as f64 / args.speed) as u64;
+        while monotonic_ns() < due {
+            while conn.poll_command()?.is_some() {}
+            std::thread::sleep(Duration::from_micros(200));
+        }
+        let mut t = *t;
+        t.send_time_ns = monotonic_ns();
+        conn.send(t)?;
+    }
+    // Let the last ones be taken, then read the controller's count.
+    let settle = monotonic_ns() + 300_000_000;
+    let mut last = None;
+    while monotonic_ns() < settle {
+        while conn.poll_command()?.is_some() {}
+        if let Some(s) = conn.poll_status() {
+            last = Some(s);
+        }
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    let rejected = match (before, last) {
+        (Some(a), Some(s)) => Some(s.targets_rejected - a),
+        _ => None,
+    };
+    r.value("targets_sent", json!(rec.targets.len()));
+    r.value("recorded_rejections", json!(recorded_rejections));
+    r.value("replay_rejections", json!(rejected));
+    r.line(format!(
+        "replayed {} targets from {} at {}x: {} rejected (recorded: {})",
+        rec.targets.len(),
+        args.file.display(),
+        args.speed,
+        rejected.map_or("?".into(), |n| n.to_string()),
+        recorded_rejections.map_or("?".into(), |n| n.to_string()),
+    ));
+    Ok(r)
+}
