@@ -4,8 +4,8 @@ use std::time::Duration;
 
 use iceoryx2::prelude::*;
 use rtik_shared_types::{
-    monotonic_ns, node, ClientPorts, ControllerState, Frame, JointCommand, Kind, PortsError,
-    Status, Target, Task, WaitError,
+    monotonic_ns, node, open_joint_state_service, ClientPorts, ControllerState, Frame,
+    JointCommand, JointState, Kind, PortsError, Status, Target, Task, WaitError, JOINT_STATE_QOS,
 };
 
 /// What can go wrong talking to a controller; each says what to do.
@@ -88,6 +88,25 @@ pub struct Connection {
     last_command_ns: u64,
     last_status: Option<Status>,
     next_sequence: u64,
+    recorder: Option<Recorder>,
+}
+
+/// What [`Connection::record`] keeps: every command received and every
+/// joint state the robot driver published, observed on `<instance>/joint_state`
+/// by a subscriber (no publisher slot taken).
+struct Recorder {
+    states: iceoryx2::port::subscriber::Subscriber<ipc::Service, JointState, ()>,
+    commands: Vec<JointCommand>,
+    joint_states: Vec<JointState>,
+}
+
+/// What was recorded since [`Connection::record`] (or the last take).
+#[derive(Clone, Debug, Default)]
+pub struct Recording {
+    /// Every command received, in order.
+    pub commands: Vec<JointCommand>,
+    /// Every joint state received, in order.
+    pub states: Vec<JointState>,
 }
 
 impl Connection {
@@ -118,6 +137,7 @@ impl Connection {
             last_command_ns: monotonic_ns(),
             last_status: None,
             next_sequence: 1,
+            recorder: None,
         };
         // The last status says who the controller is and where the sequence
         // numbers stand; it follows soon.
@@ -247,13 +267,65 @@ impl Connection {
         )
     }
 
+    /// From now on keeps every command received and every joint state on
+    /// `<instance>/joint_state` (a subscriber of its own, drained at each
+    /// poll for a command), until [`Connection::take_recording`]. Whatever
+    /// scenario runs meanwhile is recorded without knowing it.
+    pub fn record(&mut self) -> Result<(), ClientError> {
+        if self.recorder.is_some() {
+            return Ok(());
+        }
+        let service = open_joint_state_service(&self._node, &self.instance)
+            .map_err(|e| ClientError::Ports(PortsError::from(e)))?;
+        let states = service
+            .subscriber_builder()
+            .buffer_size(JOINT_STATE_QOS.subscriber_buffer)
+            .create()
+            .map_err(|error| {
+                ClientError::Ports(PortsError::Subscriber {
+                    service: rtik_shared_types::joint_state_service_name(&self.instance),
+                    error,
+                })
+            })?;
+        self.recorder = Some(Recorder {
+            states,
+            commands: Vec::with_capacity(64 * 1024),
+            joint_states: Vec::with_capacity(64 * 1024),
+        });
+        Ok(())
+    }
+
+    /// What was recorded so far; recording goes on into empty buffers.
+    pub fn take_recording(&mut self) -> Recording {
+        self.drain_states();
+        match &mut self.recorder {
+            Some(r) => Recording {
+                commands: std::mem::take(&mut r.commands),
+                states: std::mem::take(&mut r.joint_states),
+            },
+            None => Recording::default(),
+        }
+    }
+
+    fn drain_states(&mut self) {
+        if let Some(r) = &mut self.recorder {
+            while let Ok(Some(s)) = r.states.receive() {
+                r.joint_states.push(*s.payload());
+            }
+        }
+    }
+
     /// The next command, if one is waiting; `ControllerGone` once the
     /// stream has been silent for longer than the heartbeat timeout.
     pub fn poll_command(&mut self) -> Result<Option<Received>, ClientError> {
+        self.drain_states();
         match self.ports.commands.receive() {
             Ok(Some(s)) => {
                 let receive_ns = monotonic_ns();
                 self.last_command_ns = receive_ns;
+                if let Some(r) = &mut self.recorder {
+                    r.commands.push(*s.payload());
+                }
                 Ok(Some(Received {
                     command: *s.payload(),
                     state: s.state()?,

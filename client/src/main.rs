@@ -7,8 +7,8 @@ use clap::{Parser, Subcommand};
 use rtik_client::connection::Connection;
 use rtik_client::report::{Report, Verdict};
 use rtik_client::scenario::{
-    demo, faults, jog, latency, monitor, pin, pingpong, random, soak, table1, track, twist, Common,
-    Run,
+    demo, faults, jog, latency, monitor, pin, pingpong, random, robot, soak, table1, track, twist,
+    Common, Run,
 };
 
 #[derive(Parser)]
@@ -48,6 +48,11 @@ enum Cmd {
     /// table1, a short latency run and a short tracking run, writes the
     /// report folder, stops the controller it started.
     Demo(demo::Args),
+    /// The robot in the loop: Table I and a circle through a controller run
+    /// with --feedback state and a robot driver (--sim starts the MuJoCo
+    /// arm and the controller, per clock mode): measured tip and joints
+    /// against the reference and the commands, saturation, step timing.
+    Robot(robot::Args),
     /// The echo side of the ping-pong baseline (started by `latency`).
     #[command(hide = true)]
     PingpongEcho {
@@ -86,6 +91,9 @@ fn main() -> ExitCode {
             .and_then(|mut conn| monitor::run(&mut conn, &a).map_err(|e| e.to_string()))
             .map(|()| Verdict::Pass),
         Cmd::Demo(a) => demo::run(&a)
+            .map_err(|e| e.to_string())
+            .and_then(|r| finish(r, &a.common)),
+        Cmd::Robot(a) => robot::run(&a)
             .map_err(|e| e.to_string())
             .and_then(|r| finish(r, &a.common)),
         Cmd::Table1(a) => report(&a.common, table1::NAME, table1::run, &a),

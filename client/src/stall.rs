@@ -69,9 +69,14 @@ impl StallLog {
 
     /// A command from the stream: a gap in deadlines or a late publication
     /// marks a stall. Restarts (a new controller) are [`StallLog::restart`].
+    /// A gap is a deadline more than 1.5 periods after the one before: on
+    /// the controller's own clock the deadlines are whole periods apart, so
+    /// that is a deadline passed over; on the robot's clock each deadline
+    /// is a joint state's stamp, a period apart give or take the driver's
+    /// jitter, which is no stall.
     pub fn command(&mut self, deadline_ns: u64, publish_ns: u64) {
         if let Some(last) = self.last_deadline_ns {
-            if deadline_ns > last + self.period_ns {
+            if deadline_ns > last + self.period_ns + self.period_ns / 2 {
                 self.push(last, deadline_ns);
             }
         }
@@ -443,6 +448,27 @@ mod tests {
             k += 1;
         }
         (log, samples)
+    }
+
+    #[test]
+    fn deadlines_a_period_apart_with_jitter_are_no_stall_but_a_passed_over_one_is() {
+        let ms = 1_000_000;
+        let mut log = StallLog::new(ms);
+        // The robot's clock: stamps 1 ms apart, +-0.3 ms.
+        for (k, j) in [0i64, 300_000, -300_000, 200_000, 0].iter().enumerate() {
+            let d = (10 * ms as i64 + k as i64 * ms as i64 + j) as u64;
+            log.command(d, d + 50_000);
+        }
+        assert!(log.stalls().is_empty(), "{:?}", log.stalls());
+        // The own clock passing over one deadline: 2 periods.
+        log.command(16 * ms, 16 * ms + 50_000);
+        assert_eq!(
+            log.stalls(),
+            &[Stall {
+                start_ns: 14 * ms,
+                end_ns: 16 * ms
+            }]
+        );
     }
 
     #[test]

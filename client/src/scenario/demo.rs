@@ -63,7 +63,7 @@ impl From<ClientError> for DemoError {
 }
 
 /// A controller this client started (stopped with SIGTERM when dropped).
-struct Started(Child);
+pub(super) struct Started(pub(super) Child);
 
 impl Drop for Started {
     fn drop(&mut self) {

@@ -34,6 +34,8 @@ pub mod latency;
 pub mod monitor;
 pub mod pingpong;
 pub mod random;
+pub mod robot;
+mod robot_analysis;
 pub mod soak;
 pub mod streams;
 pub mod table1;

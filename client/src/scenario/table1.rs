@@ -164,7 +164,7 @@ pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, Cli
 
 /// Whether `m` is the seed arm: 8 joints, its limits, and the built-in arm's
 /// FK at a few configurations (a model file of it passes too).
-fn is_seed_arm(m: &Model) -> bool {
+pub(super) fn is_seed_arm(m: &Model) -> bool {
     let seed = Model::seed_arm();
     if m.dof() != 8
         || m.lower_limits() != seed.lower_limits()

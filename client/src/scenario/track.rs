@@ -542,6 +542,9 @@ pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, Cli
         json!({"at_start": behind_at_start as f64 * 1e-6, "added_during_stream": added as f64 * 1e-6}),
     );
     r.value("max_joint_step_rad", json!(max_step));
+    // The reference's time base (its t = 0, CLOCK_MONOTONIC ns), for a
+    // scenario that compares other samples with it (robot).
+    r.value("stream_start_ns", json!(start));
     r.value("missed_ticks", json!(missed));
     // The three errors against the time each setpoint is for; a line
     // breaks where no command came for longer than a period and a half.

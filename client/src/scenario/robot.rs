@@ -1,0 +1,693 @@
+//! The robot in the loop: client -> controller -> robot driver (the MuJoCo
+//! arm of `sim/`) -> controller, against a controller run with `--feedback
+//! state`. Part (a) is the paper's Table I on the seed arm (13 random
+//! reachable targets on another arm), part (b) `track`'s circle; both
+//! run as those scenarios do (their own reports, limit checks and
+//! verdicts), while this one records every command and, as an observer (a
+//! subscriber), every joint state the driver publishes. From that: the
+//! measured tip (FK of the measured joints) against the circle's reference
+//! path, the measured joints against the commanded ones at the same
+//! instant, the driver's step timing and torque saturation (the
+//! simulator's report, when this scenario started it) and the controller's
+//! lateness (its Status). With `--sim` it starts the simulator and a
+//! controller itself, once per clock mode (`--clock own|robot|both`).
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::Duration;
+
+use rtik_shared_types::{Clock, ControllerState, Feedback, Percentiles, Status};
+use serde_json::{json, Value};
+
+use super::demo::{DemoError, Started};
+use super::robot_analysis::{joint_errors, sequence_gaps, state_stalls, tip_errors, Setpoints};
+use super::{pin, random, table1, track, Common};
+use crate::connection::{ClientError, Connection, Recording};
+use crate::measure::{latency_histogram, record};
+use crate::report::{Report, Verdict};
+use crate::stall::{judge, report_figure, split, CatchUp, Figure, Judgement, StallLog};
+
+/// The scenario's name: its subcommand and report folder.
+pub const NAME: &str = "robot";
+
+/// How long a controller and simulator this scenario started may take to serve.
+const STARTUP: Duration = Duration::from_secs(20);
+
+/// The default bound on the measured joints' error against the commanded
+/// ones (p99 over the undisturbed samples), rad; docs/client.md says why.
+pub const JOINT_ERROR_BOUND: f64 = 0.02;
+/// The default bound on the measured tip's error against the circle's
+/// reference (p99 over the undisturbed samples), on the seed arm, length
+/// units (scaled by reach on others); docs/client.md says why.
+pub const TIP_ERROR_BOUND: f64 = 1.5;
+/// Once a part has ended and the arm has held for [`SETTLE_COMMANDS`]
+/// periods, every measured joint within this of the command, rad (as
+/// `sim/tests/test_e2e.py`).
+pub const SETTLED_BOUND: f64 = 1e-3;
+/// Periods the arm holds after each part before the settled error is taken.
+const SETTLE_COMMANDS: u64 = 500;
+
+/// Which clock modes to run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Clocks {
+    Own,
+    Robot,
+    Both,
+}
+
+impl Clocks {
+    fn parse(s: &str) -> Result<Clocks, String> {
+        match s {
+            "own" => Ok(Clocks::Own),
+            "robot" => Ok(Clocks::Robot),
+            "both" => Ok(Clocks::Both),
+            _ => Err("expected own, robot or both".into()),
+        }
+    }
+
+    fn list(self) -> Vec<Clock> {
+        match self {
+            Clocks::Own => vec![Clock::Own],
+            Clocks::Robot => vec![Clock::Robot],
+            Clocks::Both => vec![Clock::Own, Clock::Robot],
+        }
+    }
+}
+
+/// Flags of `robot`.
+#[derive(clap::Args, Clone, Debug)]
+pub struct Args {
+    #[command(flatten)]
+    pub common: Common,
+    /// Start the simulator (sim/rtik_sim.py, on --cpu) and a controller
+    /// (`--feedback state`, on --controller-cpu) on instance
+    /// `<instance>-<clock>`, once per clock mode; without it, use the
+    /// controller (run with --feedback state) and robot driver serving
+    /// --instance.
+    #[arg(long)]
+    pub sim: bool,
+    /// own, robot or both (both needs --sim: the controller runs twice)
+    /// [default: both with --sim, else the controller's own mode].
+    #[arg(long, value_parser = Clocks::parse)]
+    pub clock: Option<Clocks>,
+    /// With --sim: the arm, `seed` or a URDF file (as both the
+    /// controller's --model and the simulator's).
+    #[arg(long, default_value = "seed")]
+    pub model: String,
+    /// With --sim and a URDF: its tip link (as the controller's --tip-link).
+    #[arg(long)]
+    pub tip_link: Option<String>,
+    /// With --sim: the folder of rtik_sim.py and its .venv [default: sim/
+    /// of the workspace this binary was built in, else ./sim].
+    #[arg(long)]
+    pub sim_dir: Option<PathBuf>,
+    /// Seconds of the circle.
+    #[arg(long, default_value_t = 5.0)]
+    pub duration: f64,
+    /// Leave out part (a), the goals (Table I, or random targets).
+    #[arg(long)]
+    pub skip_goals: bool,
+    /// Fail when the measured joints' error against the commanded ones
+    /// (p99, undisturbed) exceeds this, rad.
+    #[arg(long, default_value_t = JOINT_ERROR_BOUND)]
+    pub max_joint_error: f64,
+    /// Fail when the measured tip's error against the circle's reference
+    /// (p99, undisturbed) exceeds this, length units [default: 1.5 on the
+    /// seed arm, scaled by reach on others].
+    #[arg(long)]
+    pub max_tip_error: Option<f64>,
+}
+
+/// The simulator's folder: `--sim-dir`, else `sim/` two levels above this
+/// binary (`target/release/rtik-client`), else `./sim`.
+pub fn sim_dir(given: Option<&Path>) -> PathBuf {
+    if let Some(d) = given {
+        return d.to_path_buf();
+    }
+    let beside = std::env::current_exe().ok().and_then(|exe| {
+        let d = exe.parent()?.parent()?.parent()?.join("sim");
+        d.join("rtik_sim.py").exists().then_some(d)
+    });
+    beside.unwrap_or_else(|| PathBuf::from("sim"))
+}
+
+/// The simulator's Python, or what to do when its venv is missing.
+pub fn sim_python(dir: &Path) -> Result<PathBuf, String> {
+    let py = dir.join(".venv/bin/python");
+    if !dir.join("rtik_sim.py").exists() {
+        return Err(format!(
+            "no simulator at {}: give --sim-dir (the folder of rtik_sim.py)",
+            dir.display()
+        ));
+    }
+    if !py.exists() {
+        return Err(format!(
+            "the simulator's venv {} is missing: run bash sim/setup.sh first",
+            dir.join(".venv").display()
+        ));
+    }
+    Ok(py)
+}
+
+fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> DemoError {
+    let path = path.to_path_buf();
+    move |error| DemoError::Io { path, error }
+}
+
+fn usage(msg: String) -> DemoError {
+    DemoError::Client(ClientError::Unsupported(msg))
+}
+
+/// Starts `exe args`, output into `log`, SIGTERM when this process dies,
+/// on the cores of `cpus` (None: every core, not this thread's pinning).
+fn spawn(
+    exe: &Path,
+    args: &[String],
+    log: &Path,
+    cpu: Option<usize>,
+) -> Result<Started, DemoError> {
+    let out = std::fs::File::create(log).map_err(io_err(log))?;
+    let mut command = Command::new(exe);
+    command
+        .args(args)
+        .stdout(out.try_clone().map_err(io_err(log))?)
+        .stderr(out);
+    // SAFETY: prctl and sched_setaffinity are async-signal-safe and touch
+    // only the child.
+    unsafe {
+        use std::os::unix::process::CommandExt;
+        command.pre_exec(move || {
+            libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM);
+            let mut set: libc::cpu_set_t = std::mem::zeroed();
+            match cpu {
+                Some(c) => libc::CPU_SET(c, &mut set),
+                None => (0..libc::CPU_SETSIZE as usize).for_each(|c| libc::CPU_SET(c, &mut set)),
+            }
+            libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set);
+            Ok(())
+        });
+    }
+    let child = command.spawn().map_err(|error| DemoError::Start {
+        controller: exe.to_path_buf(),
+        error,
+    })?;
+    Ok(Started(child))
+}
+
+/// Starts a controller (`--feedback state --clock <clock>`) and then the
+/// simulator on `instance`, logs and the simulator's JSON in `dir`.
+fn start(
+    args: &Args,
+    clock: Clock,
+    instance: &str,
+    dir: &Path,
+) -> Result<(Started, Started), DemoError> {
+    let py = sim_python(&sim_dir(args.sim_dir.as_deref())).map_err(usage)?;
+    let sim = sim_dir(args.sim_dir.as_deref());
+    std::fs::create_dir_all(dir).map_err(io_err(dir))?;
+    let exe = std::env::current_exe().map_err(io_err(Path::new("/proc/self/exe")))?;
+    let controller = exe.with_file_name("rtik-controller");
+    let c = &args.common;
+    let mut ca: Vec<String> = ["run", "--instance", instance, "--feedback", "state"]
+        .map(String::from)
+        .into();
+    ca.extend(["--clock".into(), clock.name().into()]);
+    ca.extend(["--cpu".into(), c.controller_cpu.to_string()]);
+    let mut sa: Vec<String> = vec![
+        sim.join("rtik_sim.py").display().to_string(),
+        "--instance".into(),
+        instance.into(),
+        "--model".into(),
+        args.model.clone(),
+        "--json-out".into(),
+        dir.join("sim.json").display().to_string(),
+        "--require-controller".into(),
+        STARTUP.as_secs().to_string(),
+    ];
+    if args.model != "seed" {
+        ca.extend(["--model".into(), args.model.clone()]);
+    }
+    if let Some(t) = &args.tip_link {
+        ca.extend(["--tip-link".into(), t.clone()]);
+        sa.extend(["--tip-link".into(), t.clone()]);
+    }
+    // Table I starts at home (the seed arm); another arm at its ready
+    // posture (its home may stand at a limit). The controller starts from
+    // what the simulator measures.
+    let posture = if args.model == "seed" {
+        "home"
+    } else {
+        "ready"
+    };
+    sa.extend(["--start".into(), posture.into()]);
+    println!(
+        "starting {} {} and the simulator (logs in {})",
+        controller.display(),
+        ca.join(" "),
+        dir.display()
+    );
+    let ctl = spawn(&controller, &ca, &dir.join("controller.log"), None)?;
+    let sim = spawn(&py, &sa, &dir.join("sim.log"), Some(c.cpu))?;
+    Ok((ctl, sim))
+}
+
+/// Waits `n` commands (the arm holding after a part).
+fn hold(conn: &mut Connection, n: u64) -> Result<(), ClientError> {
+    let mut k = 0;
+    conn.wait_command(|_| {
+        k += 1;
+        k >= n
+    })?;
+    Ok(())
+}
+
+/// The controller must run with `--feedback state`; with `want`, on that clock.
+fn check_controller(conn: &mut Connection, want: Option<Clock>) -> Result<Status, ClientError> {
+    let st = conn.poll_status().unwrap_or_default();
+    let feedback = Feedback::try_from(st.feedback)?;
+    if feedback != Feedback::State {
+        return Err(ClientError::Unsupported(format!(
+            "the controller on `{i}` runs with feedback `{}` (open loop): robot needs one run with --feedback state (rtik-controller run --instance {i} --feedback state [--clock robot]) and a robot driver (sim/rtik_sim.py --instance {i}), or give robot --sim to start both",
+            feedback.name(),
+            i = conn.instance
+        )));
+    }
+    let clock = Clock::try_from(st.clock)?;
+    if let Some(w) = want.filter(|w| *w != clock) {
+        return Err(ClientError::Unsupported(format!(
+            "--clock {} asked, but the controller on `{}` runs with --clock {}: drop --clock, or restart the controller with --clock {}",
+            w.name(),
+            conn.instance,
+            clock.name(),
+            w.name()
+        )));
+    }
+    Ok(st)
+}
+
+fn percentiles_json(p: &Percentiles) -> Value {
+    json!({"p50_ns": p.p50_ns, "p99_ns": p.p99_ns, "p999_ns": p.p999_ns, "max_ns": p.max_ns})
+}
+
+fn us(ns: u64) -> f64 {
+    ns as f64 * 1e-3
+}
+
+/// One clock mode's run: both parts, their figures into `sum` (keys and
+/// histograms suffixed with the clock), their reports under `dir`. The
+/// parts' verdicts, each with a name and why.
+fn run_clock(
+    conn: &mut Connection,
+    args: &Args,
+    clock: Clock,
+    dir: &Path,
+    sum: &mut Report,
+) -> Result<Vec<(String, Verdict, String)>, DemoError> {
+    let c = &args.common;
+    let tag = clock.name();
+    let period_ns = super::period_ns(conn);
+    let model = conn.model().clone();
+    let n = model.dof();
+    let scale = super::workspace_scale(&model);
+    let tip_bound = args.max_tip_error.unwrap_or(TIP_ERROR_BOUND * scale);
+    let mut parts = Vec::new();
+    let status0 = conn.poll_status().unwrap_or_default();
+    conn.record()?;
+    let mut joint_samples: Vec<(u64, f64)> = Vec::new();
+    let mut stalls = StallLog::new(period_ns);
+    let mut observed_gaps = 0u64;
+    let mut all = Recording::default();
+    let mut settled = Vec::new();
+    let mut take = |conn: &mut Connection, stalls: &mut StallLog, all: &mut Recording| {
+        let rec = conn.take_recording();
+        for cm in &rec.commands {
+            stalls.command(cm.deadline_ns, cm.publish_ns);
+        }
+        state_stalls(&rec.states, stalls, period_ns);
+        observed_gaps += sequence_gaps(&rec.states);
+        all.commands.extend_from_slice(&rec.commands);
+        all.states.extend_from_slice(&rec.states);
+        rec
+    };
+    let settled_error = |rec: &Recording| -> f64 {
+        let sp = Setpoints::new(&rec.commands, n, period_ns);
+        let tail = &rec.states[rec.states.len().saturating_sub(100)..];
+        joint_errors(&sp, tail)
+            .iter()
+            .map(|e| e.1)
+            .fold(0.0, f64::max)
+    };
+    // (a) the goals.
+    if !args.skip_goals {
+        let sub = Common {
+            out: None,
+            ..c.clone()
+        };
+        let r = if super::table1::is_seed_arm(&model) {
+            table1::run(conn, &table1::Args { common: sub }, &dir.join(table1::NAME))?
+        } else {
+            let a = random::Args {
+                common: sub,
+                n: 13,
+                seed: 1,
+                min_success: 1.0,
+                task: "position".into(),
+            };
+            random::run(conn, &a, &dir.join(random::NAME))?
+        };
+        let name = format!("{tag}/{}", r.scenario);
+        let (v, why) = write_part(r)?;
+        parts.push((name, v, why));
+        hold(conn, SETTLE_COMMANDS)?;
+        let rec = take(conn, &mut stalls, &mut all);
+        settled.push(("goals", settled_error(&rec)));
+    }
+    // (b) the circle, on track's time base.
+    let targs = track::Args {
+        common: Common {
+            out: None,
+            ..c.clone()
+        },
+        shape: track::Shape::Circle,
+        speed: None,
+        rate: 100.0,
+        duration: args.duration,
+        max_error: None,
+    };
+    let tr = track::run(conn, &targs, &dir.join(track::NAME))?;
+    let start_ns = tr
+        .value_of("stream_start_ns")
+        .and_then(Value::as_u64)
+        .unwrap_or(0);
+    let commanded_tip = tr.value_of("tracking_error").cloned();
+    let (v, why) = write_part(tr)?;
+    parts.push((format!("{tag}/{}", track::NAME), v, why));
+    let end_ns = start_ns + (args.duration * 1e9) as u64;
+    hold(conn, SETTLE_COMMANDS)?;
+    let rec = take(conn, &mut stalls, &mut all);
+    settled.push(("circle", settled_error(&rec)));
+    let status = conn.poll_status().unwrap_or_default();
+
+    // The figures over the whole run.
+    let sp = Setpoints::new(&all.commands, n, period_ns);
+    let errs = joint_errors(&sp, &all.states);
+    let mut jh = latency_histogram();
+    for &(t, e, _) in &errs {
+        record(&mut jh, (e * 1e9) as u64);
+        joint_samples.push((t, e));
+    }
+    let reference = track::Reference {
+        shape: track::Shape::Circle,
+        speed: 20.0 * scale,
+        scale,
+    };
+    let tips = tip_errors(&model, &reference, &all.states, start_ns, end_ns);
+    let mut th = latency_histogram();
+    for t in &tips {
+        record(&mut th, (t.3 * 1e9) as u64);
+    }
+    let catch_up = CatchUp::default();
+    sum.line(format!(
+        "clock {tag}: {} commands and {} joint states recorded ({observed_gaps} states this observer missed)",
+        all.commands.len(),
+        all.states.len()
+    ));
+    sum.line("  measured joints against the setpoint for the same instant (max over the joints, each joint state):");
+    let jf = split(&joint_samples, stalls.stalls(), catch_up);
+    let name = format!("joint error {tag}");
+    report_figure(sum, &name, "rad", &jf, None);
+    sum.judge(&name, judge_all_first(&jf, args.max_joint_error));
+    sum.line(format!(
+        "  measured tip (FK of the measured joints) against the circle's reference at the state's stamp, bound {tip_bound}:"
+    ));
+    let tip_pts: Vec<(u64, f64)> = tips.iter().map(|t| (t.0, t.3)).collect();
+    let tf = split(&tip_pts, stalls.stalls(), catch_up);
+    let name = format!("measured tip error {tag}");
+    report_figure(sum, &name, "units", &tf, None);
+    sum.judge(&name, judge_all_first(&tf, tip_bound));
+    if tips.is_empty() {
+        sum.fail(format!("clock {tag}: no joint state during the circle"));
+    }
+    let fit: Vec<(f64, [f64; 3])> = tips.iter().map(|t| (t.1, t.2)).collect();
+    let lag = track::fit_lag(&fit, &reference, (0.25 * reference.lap_s()).min(1.0));
+    let comp: Vec<f64> = fit
+        .iter()
+        .map(|(t, p)| reference.error(t - lag, p))
+        .collect();
+    let comp_max = comp.iter().copied().fold(0.0, f64::max);
+    sum.line(format!(
+        "  measured tip lag {:.1} ms; with it removed the tip is at most {comp_max:.4} units off the circle (reported)",
+        lag * 1e3
+    ));
+    for (part, e) in &settled {
+        sum.line(format!(
+            "  settled after {part}: measured within {e:.2e} rad of the command (bound {SETTLED_BOUND:e})"
+        ));
+        if *e > SETTLED_BOUND {
+            sum.fail(format!(
+                "clock {tag}: {e:.2e} rad between measured and commanded {SETTLE_COMMANDS} periods after {part}, above {SETTLED_BOUND:e}"
+            ));
+        }
+    }
+    let faults = status.faults.saturating_sub(status0.faults);
+    let fault_state = all
+        .commands
+        .iter()
+        .filter(|cm| cm.state == ControllerState::Fault as u32)
+        .count();
+    sum.line(format!(
+        "  controller: {faults} fault(s) during the run (last reason {}), {fault_state} command(s) in fault; states missed {} (since start), last state {} us old on arrival; {} overruns in {} ticks",
+        rtik_shared_types::FaultReason::try_from(status.fault_reason).map_or("?", |f| f.name()),
+        status.states_missed,
+        us(status.state_delay_ns),
+        status.overruns,
+        status.ticks
+    ));
+    if faults > 0 || fault_state > 0 {
+        sum.fail(format!(
+            "clock {tag}: the controller's watchdog tripped ({faults} fault(s), {fault_state} command(s) in fault)"
+        ));
+    }
+    let (l, cpt) = (&status.lateness, &status.compute);
+    sum.line(format!(
+        "  controller lateness p50 {:.1} p99 {:.1} p99.9 {:.1} max {:.1} us; compute p50 {:.1} p99 {:.1} p99.9 {:.1} max {:.1} us (its Status, since start; reported)",
+        us(l.p50_ns), us(l.p99_ns), us(l.p999_ns), us(l.max_ns),
+        us(cpt.p50_ns), us(cpt.p99_ns), us(cpt.p999_ns), us(cpt.max_ns)
+    ));
+    sum.histogram_in(&format!("joint_error_{tag}"), jh, "1e-9 rad");
+    sum.histogram_in(
+        &format!("measured_tip_error_{tag}"),
+        th,
+        "1e-9 length units",
+    );
+    sum.value(
+        &format!("run_{tag}"),
+        json!({
+            "clock": tag,
+            "instance": conn.instance,
+            "commands": all.commands.len(),
+            "joint_states": all.states.len(),
+            "states_observer_missed": observed_gaps,
+            "settled_error_rad": settled.iter().map(|(p, e)| (p.to_string(), json!(e))).collect::<serde_json::Map<_, _>>(),
+            "measured_tip_lag_ms": lag * 1e3,
+            "measured_tip_error_lag_removed_max": comp_max,
+            "commanded_tip_error": commanded_tip,
+            "tip_error_bound": tip_bound,
+            "joint_error_bound": args.max_joint_error,
+            "faults": faults,
+            "fault_commands": fault_state,
+            "states_missed": status.states_missed,
+            "state_delay_ns": status.state_delay_ns,
+            "overruns": status.overruns,
+            "ticks": status.ticks,
+            "controller_lateness_ns": percentiles_json(&status.lateness),
+            "controller_compute_ns": percentiles_json(&status.compute),
+            "stalls": stalls.stalls().len(),
+            "longest_stall_ms": stalls.longest_ns() as f64 * 1e-6,
+        }),
+    );
+    Ok(parts)
+}
+
+/// A figure within its bound over all samples passes, however many
+/// stalls the machine had (they could only have made it worse); above it,
+/// the undisturbed samples are judged as every scenario does
+/// ([`crate::stall::judge`]: at least 100 and half of all).
+pub fn judge_all_first(f: &Figure, bound: f64) -> Judgement {
+    if f.all.n > 0 && f.all.p99 <= bound {
+        Judgement::Pass
+    } else {
+        judge(f, bound, 100)
+    }
+}
+
+/// Writes a part's report; its verdict and why.
+fn write_part(mut r: Report) -> Result<(Verdict, String), DemoError> {
+    let why = r.why();
+    let v = r.finish(false).map_err(io_err(&r.dir.clone()))?;
+    Ok((v, why))
+}
+
+/// The simulator's report (its `--json-out`) into `sum`: step timing,
+/// saturation, commands received, its own tracking error.
+fn sim_report(sum: &mut Report, tag: &str, path: &Path) {
+    let Some(rep) = std::fs::read_to_string(path)
+        .ok()
+        .and_then(|t| serde_json::from_str::<Value>(&t).ok())
+    else {
+        sum.line(format!(
+            "  simulator (clock {tag}): no report at {} (see sim.log beside it)",
+            path.display()
+        ));
+        sum.fail(format!("clock {tag}: the simulator wrote no report"));
+        return;
+    };
+    let p = |k: &str, q: &str| rep[k][q].as_f64().map_or(f64::NAN, |v| v * 1e-3);
+    let sat: Vec<String> = rep["saturated_steps"]
+        .as_object()
+        .map(|m| m.iter().map(|(k, v)| format!("{k} {v}")).collect())
+        .unwrap_or_default();
+    sum.line(format!(
+        "  simulator: {} steps, {} deadlines caught up late; wake-up lateness p50 {:.1} p99 {:.1} max {:.1} us; step cost p50 {:.1} p99 {:.1} max {:.1} us; {} commands received",
+        rep["steps"], rep["missed_deadlines"],
+        p("lateness", "p50_ns"), p("lateness", "p99_ns"), p("lateness", "max_ns"),
+        p("step_cost", "p50_ns"), p("step_cost", "p99_ns"), p("step_cost", "max_ns"),
+        rep["commands_received"]
+    ));
+    sum.line(format!(
+        "  simulator: torque saturation (steps at the limit per joint): {}",
+        sat.join(", ")
+    ));
+    sum.value(&format!("sim_{tag}"), rep);
+}
+
+/// Runs the scenario: with `--sim` once per clock mode asked, starting a
+/// controller and the simulator each time; without, against the
+/// controller and driver serving `--instance`.
+pub fn run(args: &Args) -> Result<Report, DemoError> {
+    let c = &args.common;
+    let base = c.out_dir(NAME);
+    let mut sum = Report::new(&base, NAME, &c.instance);
+    let mut parts = Vec::new();
+    if args.sim {
+        for clock in args.clock.unwrap_or(Clocks::Both).list() {
+            let instance = format!("{}-{}", c.instance, clock.name());
+            let dir = base.join(clock.name());
+            let (ctl, sim) = start(args, clock, &instance, &dir)?;
+            let mut conn = Connection::open(&instance, STARTUP).map_err(|e| {
+                usage(format!(
+                    "{e}; the controller or the simulator did not come up: see {}/controller.log and sim.log",
+                    dir.display()
+                ))
+            })?;
+            pin(c.cpu);
+            check_controller(&mut conn, Some(clock))?;
+            parts.extend(run_clock(&mut conn, args, clock, &dir, &mut sum)?);
+            drop(conn);
+            drop(ctl);
+            drop(sim);
+            sim_report(&mut sum, clock.name(), &dir.join("sim.json"));
+            println!();
+        }
+    } else {
+        if args.clock == Some(Clocks::Both) {
+            return Err(usage(
+                "--clock both needs --sim: the scenario runs the controller once per clock mode"
+                    .into(),
+            ));
+        }
+        let mut conn = Connection::open(&c.instance, c.heartbeat()).map_err(|e| match e {
+            ClientError::Wait(rtik_shared_types::WaitError::NoController { .. }) => usage(format!(
+                "{e}; a controller run with --feedback state publishes no command until the robot driver's first joint state: start the driver (sim/.venv/bin/python sim/rtik_sim.py --instance {}), or give robot --sim to start both",
+                c.instance
+            )),
+            e => e.into(),
+        })?;
+        pin(c.cpu);
+        let want = args.clock.map(|k| k.list()[0]);
+        let st = check_controller(&mut conn, want)?;
+        let clock = Clock::try_from(st.clock).map_err(ClientError::from)?;
+        let dir = base.join(clock.name());
+        parts.extend(run_clock(&mut conn, args, clock, &dir, &mut sum)?);
+        sum.line("  simulator: n/a (not started by this scenario: its step timing and torque saturation are in the driver's own report)");
+    }
+    for (name, v, why) in &parts {
+        match v {
+            Verdict::Pass => sum.line(format!("  part {name}: pass")),
+            Verdict::Fail => {
+                sum.line(format!("  part {name}: FAIL"));
+                sum.fail(format!("{name} failed: {why}"));
+            }
+            Verdict::Inconclusive => {
+                sum.line(format!("  part {name}: INCONCLUSIVE"));
+                sum.inconclusive(format!("{name}: {why}"));
+            }
+        }
+    }
+    Ok(sum)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::stall::Summary;
+
+    fn fig(all: (usize, f64), undisturbed: (usize, f64)) -> Figure {
+        let s = |(n, p99): (usize, f64)| Summary {
+            n,
+            p50: p99 / 2.0,
+            p99,
+            max: p99,
+        };
+        Figure {
+            all: s(all),
+            undisturbed: s(undisturbed),
+        }
+    }
+
+    #[test]
+    fn within_the_bound_over_all_samples_passes_whatever_the_stalls() {
+        // Nothing undisturbed, but every sample within the bound.
+        assert_eq!(
+            judge_all_first(&fig((1000, 0.5), (0, 0.0)), 1.0),
+            Judgement::Pass
+        );
+        // Above it over all: the undisturbed decide, or too few of them.
+        assert_eq!(
+            judge_all_first(&fig((1000, 2.0), (900, 0.5)), 1.0),
+            Judgement::Pass
+        );
+        assert!(matches!(
+            judge_all_first(&fig((1000, 2.0), (900, 1.5)), 1.0),
+            Judgement::Fail(_)
+        ));
+        assert!(matches!(
+            judge_all_first(&fig((1000, 2.0), (10, 0.5)), 1.0),
+            Judgement::Inconclusive(_)
+        ));
+        // No sample at all is not a pass.
+        assert!(!matches!(
+            judge_all_first(&fig((0, 0.0), (0, 0.0)), 1.0),
+            Judgement::Pass
+        ));
+    }
+
+    #[test]
+    fn clock_modes_parse_and_a_missing_venv_says_to_run_setup() {
+        assert_eq!(
+            Clocks::parse("both").unwrap().list(),
+            vec![Clock::Own, Clock::Robot]
+        );
+        assert!(Clocks::parse("wall")
+            .unwrap_err()
+            .contains("own, robot or both"));
+        let dir = std::env::temp_dir().join(format!("rtik-sim-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        assert!(sim_python(&dir).unwrap_err().contains("--sim-dir"));
+        std::fs::write(dir.join("rtik_sim.py"), "").unwrap();
+        assert!(sim_python(&dir)
+            .unwrap_err()
+            .contains("run bash sim/setup.sh"));
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}
