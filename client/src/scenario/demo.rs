@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command};
 use std::time::Duration;
 
-use super::{latency, pin, table1, track, Common};
+use super::{latency, pin, robot, table1, track, Common};
 use crate::connection::{ClientError, Connection};
 use crate::report::{Report, Verdict};
 
@@ -203,6 +203,39 @@ pub fn run(args: &Args) -> Result<Report, DemoError> {
     let trk_pass = finish(trk)?;
     drop(conn);
     drop(started);
+    // The robot in the loop, when the simulator's venv is there: a 3 s
+    // circle through a --feedback state controller and the MuJoCo arm, on
+    // each clock mode (the controllers and simulators it starts itself).
+    println!();
+    let sim_dir = robot::sim_dir(None);
+    let robot_pass = match robot::sim_python(&sim_dir) {
+        Ok(_) => {
+            let a = robot::Args {
+                common: Common {
+                    instance: format!("{}-robot", c.instance),
+                    out: Some(base.join(robot::NAME)),
+                    ..c.clone()
+                },
+                sim: true,
+                clock: None,
+                model: "seed".into(),
+                tip_link: None,
+                sim_dir: Some(sim_dir),
+                duration: 3.0,
+                speed: None,
+                skip_goals: true,
+                max_joint_error: robot::JOINT_ERROR_BOUND,
+                max_tip_error: None,
+            };
+            Some(finish(robot::run(&a)?)?)
+        }
+        Err(why) => {
+            println!(
+                "robot: skipped, {why} (then the demo also runs a circle through the MuJoCo arm on both clock modes)"
+            );
+            None
+        }
+    };
     let mut summary = Report::new(&base, NAME, &c.instance);
     let shown = |(v, _, _): &Part| match v {
         Verdict::Pass => "pass",
@@ -225,6 +258,16 @@ pub fn run(args: &Args) -> Result<Report, DemoError> {
         shown(&trk_pass),
         base.display()
     ));
+    match &robot_pass {
+        Some(p) => summary.line(format!(
+            "  robot: {} (the circle through a --feedback state controller and the MuJoCo arm, clock own and robot; measured tip and joints in {}/robot)",
+            shown(p),
+            base.display()
+        )),
+        None => summary.line(
+            "  robot: skipped (no sim/.venv: run bash sim/setup.sh to include the MuJoCo arm)",
+        ),
+    }
     // Every command each part saw, against the announced limits (a
     // violation already fails its part).
     let parts = [
@@ -255,7 +298,10 @@ pub fn run(args: &Args) -> Result<Report, DemoError> {
         ("track", &trk_pass),
         ("table1", &t1_pass),
         ("latency", &lat_pass),
-    ] {
+    ]
+    .into_iter()
+    .chain(robot_pass.as_ref().map(|p| ("robot", p)))
+    {
         match v {
             Verdict::Pass => {}
             Verdict::Fail => summary.fail(format!("{part} failed: {why}")),

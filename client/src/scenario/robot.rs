@@ -104,6 +104,10 @@ pub struct Args {
     /// Seconds of the circle.
     #[arg(long, default_value_t = 5.0)]
     pub duration: f64,
+    /// The circle's speed, length units/s [default: track's, 20 on the
+    /// seed arm, scaled by reach on others].
+    #[arg(long)]
+    pub speed: Option<f64>,
     /// Leave out part (a), the goals (Table I, or random targets).
     #[arg(long)]
     pub skip_goals: bool,
@@ -251,8 +255,17 @@ fn start(
     Ok((ctl, sim))
 }
 
-/// Waits `n` commands (the arm holding after a part).
+/// Waits until the arm is at rest on the last motion's end (converged,
+/// unreachable or holding, every qdot 0), then `n` commands more (the
+/// measured arm settling on it).
 fn hold(conn: &mut Connection, n: u64) -> Result<(), ClientError> {
+    conn.wait_command(|c| {
+        let k = c.command.joint_count as usize;
+        matches!(
+            c.state,
+            ControllerState::Converged | ControllerState::Unreachable | ControllerState::Holding
+        ) && c.command.qdot[..k].iter().all(|v| *v == 0.0)
+    })?;
     let mut k = 0;
     conn.wait_command(|_| {
         k += 1;
@@ -369,7 +382,7 @@ fn run_clock(
             ..c.clone()
         },
         shape: track::Shape::Circle,
-        speed: None,
+        speed: args.speed,
         rate: 100.0,
         duration: args.duration,
         max_error: None,
@@ -398,7 +411,7 @@ fn run_clock(
     }
     let reference = track::Reference {
         shape: track::Shape::Circle,
-        speed: 20.0 * scale,
+        speed: args.speed.unwrap_or(20.0 * scale),
         scale,
     };
     let tips = tip_errors(&model, &reference, &all.states, start_ns, end_ns);

@@ -1,0 +1,131 @@
+//! `rtik-client robot` against real processes. What needs no simulator is
+//! checked here: a controller without `--feedback state` is refused with
+//! the flag named, and a missing venv says to run `bash sim/setup.sh`.
+//! The run with the MuJoCo arm needs `sim/.venv`, which `.ci/run` makes
+//! only after `cargo test`: here it runs when the venv is there and says it
+//! is skipped otherwise; the authoritative end-to-end check is
+//! `sim/tests/test_robot_scenario.py` (run by `sim/test.sh`, after the venv).
+
+use std::path::{Path, PathBuf};
+
+use rtik_tests::{instance, serial, Controller};
+
+fn out_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("rtik-robot-test-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn sim_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../sim")
+}
+
+#[test]
+fn an_open_loop_controller_is_refused_with_the_flag_named() {
+    let _turn = serial();
+    let name = instance("rb-open");
+    let _c = Controller::start(&name, &["--cpu", "1"]);
+    let dir = out_dir("open");
+    let o = rtik_tests::run(
+        "rtik-client",
+        &["robot", "--instance", &name, "--out", dir.to_str().unwrap()],
+    );
+    assert_eq!(o.code, Some(2), "{}\n{}", o.stdout, o.stderr);
+    assert!(
+        o.stderr.contains("feedback `none`") && o.stderr.contains("--feedback state"),
+        "{}",
+        o.stderr
+    );
+}
+
+#[test]
+fn a_missing_venv_says_to_run_the_setup() {
+    // A simulator folder without its venv.
+    let dir = out_dir("novenv");
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("rtik_sim.py"), "").unwrap();
+    let o = rtik_tests::run(
+        "rtik-client",
+        &[
+            "robot",
+            "--sim",
+            "--instance",
+            &instance("rb-novenv"),
+            "--sim-dir",
+            dir.to_str().unwrap(),
+            "--out",
+            dir.join("out").to_str().unwrap(),
+        ],
+    );
+    assert_eq!(o.code, Some(2), "{}\n{}", o.stdout, o.stderr);
+    assert!(o.stderr.contains("run bash sim/setup.sh"), "{}", o.stderr);
+    // --clock both needs --sim.
+    let o = rtik_tests::run("rtik-client", &["robot", "--clock", "both"]);
+    assert_eq!(o.code, Some(2));
+    assert!(
+        o.stderr.contains("--clock both needs --sim"),
+        "{}",
+        o.stderr
+    );
+}
+
+#[test]
+fn the_circle_through_the_simulated_arm_on_the_robot_clock() {
+    if !sim_dir().join(".venv/bin/python").exists() {
+        println!(
+            "SKIPPED: {} is missing (run bash sim/setup.sh); .ci/run makes it after cargo test and then runs sim/tests/test_robot_scenario.py, the authoritative check",
+            sim_dir().join(".venv").display()
+        );
+        return;
+    }
+    let _turn = serial();
+    let dir = out_dir("sim");
+    let o = rtik_tests::run(
+        "rtik-client",
+        &[
+            "robot",
+            "--sim",
+            "--clock",
+            "robot",
+            "--skip-goals",
+            "--duration",
+            "2",
+            "--instance",
+            &instance("rb-sim"),
+            "--sim-dir",
+            sim_dir().to_str().unwrap(),
+            "--out",
+            dir.to_str().unwrap(),
+        ],
+    );
+    let s: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.join("summary.json"))
+            .unwrap_or_else(|e| panic!("no summary.json ({e}):\n{}\n{}", o.stdout, o.stderr)),
+    )
+    .unwrap();
+    assert!(
+        matches!(o.code, Some(0) | Some(3)),
+        "{}\n{}",
+        o.stdout,
+        o.stderr
+    );
+    let run = &s["values"]["run_robot"];
+    assert_eq!(run["clock"], "robot", "{s}");
+    assert!(run["joint_states"].as_u64().unwrap() > 1000, "{s}");
+    assert_eq!(run["faults"], 0, "{s}");
+    assert!(
+        run["settled_error_rad"]["circle"].as_f64().unwrap() <= 1e-3,
+        "{s}"
+    );
+    assert!(
+        s["values"]["sim_robot"]["steps"].as_u64().unwrap() > 1000,
+        "{s}"
+    );
+    assert!(
+        s["histograms"]["measured_tip_error_robot"]["count"]
+            .as_u64()
+            .unwrap()
+            > 100,
+        "{s}"
+    );
+}
