@@ -214,6 +214,24 @@ fn demo_starts_a_controller_runs_and_stops_it() {
         log.contains("stopped after"),
         "the demo's controller was stopped cleanly:\n{log}"
     );
+    // The robot part runs when the simulator's venv is there (both clock
+    // modes, no watchdog fault), and says it was skipped and how to enable
+    // it when not.
+    let venv = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../sim/.venv/bin/python");
+    if venv.exists() {
+        let robot = summary(&dir.join("robot"));
+        for clock in ["own", "robot"] {
+            let run = &robot["values"][format!("run_{clock}")];
+            assert!(run["joint_states"].as_u64().unwrap() > 1000, "{robot}");
+            assert_eq!(run["faults"], 0, "{robot}");
+        }
+    } else {
+        assert!(
+            o.stdout.contains("robot: skipped") && o.stdout.contains("bash sim/setup.sh"),
+            "{}",
+            o.stdout
+        );
+    }
 }
 
 /// The processes whose command line is `rtik-controller run --instance
