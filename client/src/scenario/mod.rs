@@ -36,6 +36,8 @@ pub mod pingpong;
 pub mod random;
 pub mod record;
 pub mod replay;
+pub mod robot;
+mod robot_analysis;
 pub mod soak;
 pub mod streams;
 pub mod table1;
