@@ -25,7 +25,7 @@ extern "C" {
 
 /* ---- versions and sizes ------------------------------------------------- */
 /* Version of the byte layout of every payload; a receiver refuses another. */
-#define RTIK_LAYOUT_VERSION 11u
+#define RTIK_LAYOUT_VERSION 12u
 /* The iceoryx2 version every process must use: services refuse others. */
 #define RTIK_ICEORYX2_VERSION "0.10.0"
 /* Joint slots in the per-joint arrays; joint_count says how many are used. */
@@ -241,7 +241,7 @@ typedef struct rtik_target {
     uint64_t client_id;                      /* who sent it: a number the sender picks, the same for all its targets (0 = not said); ... */
 } rtik_target;
 
-/* rtik::JointCommand, 512 bytes, alignment 8 (docs/protocol.md, "JointCommand"). */
+/* rtik::JointCommand, 536 bytes, alignment 8 (docs/protocol.md, "JointCommand"). */
 typedef struct rtik_joint_command {
 #ifdef __cplusplus
     /* the iceoryx2 C++ bindings read the payload's type name from here */
@@ -267,6 +267,9 @@ typedef struct rtik_joint_command {
     uint32_t mode;                           /* the kind of motion served: a mode (below) */
     uint32_t slowing;                        /* why the arm moves slower than asked this tick (below) */
     double speed_override;                   /* the speed override in force this tick, 0 to 1 */
+    uint64_t wake_ns;                        /* CLOCK_MONOTONIC when the tick woke and took its targets and joint states */
+    uint64_t targets_taken;                  /* targets taken from I/target since start (valid or not), this tick's included */
+    uint64_t states_taken;                   /* joint states taken from I/joint_state since start, this tick's included */
 } rtik_joint_command;
 
 /* rtik::Percentiles, 32 bytes, alignment 8 (docs/protocol.md, "Percentiles"). */
@@ -392,7 +395,7 @@ typedef struct rtik_joint_state {
 #define RTIK_STATIC_ASSERT(c, m) _Static_assert(c, m)
 #endif
 RTIK_STATIC_ASSERT(sizeof(rtik_target) == 304, "rtik_target: 304 bytes");
-RTIK_STATIC_ASSERT(sizeof(rtik_joint_command) == 512, "rtik_joint_command: 512 bytes");
+RTIK_STATIC_ASSERT(sizeof(rtik_joint_command) == 536, "rtik_joint_command: 536 bytes");
 RTIK_STATIC_ASSERT(sizeof(rtik_percentiles) == 32, "rtik_percentiles: 32 bytes");
 RTIK_STATIC_ASSERT(sizeof(rtik_status) == 448, "rtik_status: 448 bytes");
 RTIK_STATIC_ASSERT(sizeof(rtik_model_info) == 4032, "rtik_model_info: 4032 bytes");

@@ -327,7 +327,7 @@ def test_observers_take_no_target_publisher_slot(controller):
 
 def test_a_controller_of_another_layout_is_refused_clearly():
     """A stand-in controller (this test's own iceoryx2 node) publishes a command of
-    layout 10 with the layout-11 types: the client refuses it, saying both versions."""
+    the previous layout with this layout's types: the client refuses it, saying both versions."""
     import iceoryx2 as iox2
 
     instance = f"oldlayout{os.getpid()}"
@@ -350,7 +350,7 @@ def test_a_controller_of_another_layout_is_refused_clearly():
 
     def publish():
         cmd = wire.JointCommand()
-        cmd.layout_version = 10
+        cmd.layout_version = wire.LAYOUT_VERSION - 1
         while not done.is_set() and time.monotonic() < stop:
             pubs[wire.COMMAND].send_copy(cmd)
             time.sleep(0.001)
@@ -361,8 +361,8 @@ def test_a_controller_of_another_layout_is_refused_clearly():
         with pytest.raises(rtik.LayoutMismatch) as e:
             rtik.connect(instance, timeout=5.0)
         msg = str(e.value)
-        assert f"instance `{instance}` uses payload layout 10" in msg
-        assert "this package 11" in msg and "matching rtik versions" in msg
+        assert f"instance `{instance}` uses payload layout {wire.LAYOUT_VERSION - 1}" in msg
+        assert f"this package {wire.LAYOUT_VERSION}" in msg and "matching rtik versions" in msg
     finally:
         done.set()
         th.join()
