@@ -375,7 +375,13 @@ fn run_clock(
         let rec = take(conn, &mut stalls, &mut all);
         settled.push(("goals", settled_error(&rec)));
     }
-    // (b) the circle, on track's time base.
+    // (b) the circle, on track's time base, from the ready posture as
+    // `track` is measured (after Table I the seed arm stands near home,
+    // where the circle passes close to singular postures and is paced down
+    // by the joint limits: p99 1.6 units against 0.55 from ready, measured).
+    let ready: Vec<f64> = conn.model().ready().as_slice()[..conn.model().dof()].to_vec();
+    conn.go_to_joints(&ready, 30_000_000_000, |_| {})?;
+    hold(conn, SETTLE_COMMANDS)?;
     let targs = track::Args {
         common: Common {
             out: None,
