@@ -187,6 +187,12 @@ def test_a_reachable_target_is_reached_by_the_simulated_arm(loops, clock):
           f"{lp.status.lateness.p99_ns / 1e3:.0f} us")
     assert err <= TIP_TOL, f"measured tip {tip} vs target {goal}"
     assert lp.status.faults == 0, lp.describe()
+    # The loop thread made no allocation of its own and no call into the
+    # system allocator on either clock (the robot clock's listener wait is
+    # counted with iceoryx2's own, as transport).
+    assert (lp.status.loop_allocations, lp.status.system_allocations) == (0, 0)
+    print(f"clock {clock}: transport allocations {lp.status.transport_allocations} "
+          f"in {lp.status.ticks} ticks")
     # On the robot's clock each tick's deadline is a joint state's stamp; on
     # its own, the deadlines are its grid (a stamp only by chance).
     on_stamps = np.mean([c.deadline_ns in lp.stamps for _, c in lp.commands[10:]])
