@@ -19,6 +19,8 @@ use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use rtik_shared_types::{ClientPorts, JointCommand, ModelInfo, Status, Target};
 
+pub mod scenario;
+
 /// Tests that run busy-polling client processes take turns: on two cores,
 /// several at once would starve the controllers they measure. Poison is
 /// ignored (a failed test must not fail the next).
