@@ -197,6 +197,8 @@ def test_a_reachable_target_is_reached_by_the_simulated_arm(loops, clock):
     # its own, the deadlines are its grid (a stamp only by chance).
     on_stamps = np.mean([c.deadline_ns in lp.stamps for _, c in lp.commands[10:]])
     print(f"clock {clock}: {on_stamps:.1%} of the command deadlines are joint-state stamps")
+    deadlines = [c.deadline_ns for _, c in lp.commands]
+    assert all(a < b for a, b in zip(deadlines, deadlines[1:])), "deadlines only go forward"
     if clock == "robot":
         assert on_stamps > 0.9
     else:

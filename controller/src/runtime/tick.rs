@@ -168,6 +168,7 @@ impl LoopThread {
     fn run_on_robot_clock(&mut self, events: &mut rtrb::Producer<Event>) -> super::Summary {
         let period = self.settings.period_ns;
         let mut last_tick_ns = monotonic_ns();
+        let mut last_deadline_ns = 0;
         loop {
             self.preprocess();
             // Up to two periods after the last tick for the driver's event;
@@ -180,8 +181,13 @@ impl LoopThread {
             let woke_ns = monotonic_ns();
             let newest = self.take_joint_states(woke_ns);
             // The deadline: the newest state's stamp (never after the
-            // wake-up), or, without one, the wake-up itself.
-            let deadline_ns = newest.map_or(woke_ns, |stamp| stamp.min(woke_ns));
+            // wake-up), or, without one, the wake-up itself; never before
+            // the last tick's (a state measured before a tick of our own
+            // but taken after it), so deadlines only go forward.
+            let deadline_ns = newest
+                .map_or(woke_ns, |stamp| stamp.min(woke_ns))
+                .max(last_deadline_ns + 1);
+            last_deadline_ns = deadline_ns;
             last_tick_ns = woke_ns;
             let wake_up = WakeUp {
                 tick: self.robot_ticks,
