@@ -439,8 +439,8 @@ class Sim:
         info = sample.payload().contents
         if info.layout_version != wire.LAYOUT_VERSION:
             return
-        names = info.names()
-        self.controller_model = info.model_name()
+        names = wire.joint_names(info)
+        self.controller_model = wire.model_name(info)
         if names != self.arm.joint_names:
             raise SimError(f"the controller on {self.args.instance} runs model "
                            f"`{self.controller_model}` with joints {', '.join(names)}; this "

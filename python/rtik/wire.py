@@ -1,4 +1,4 @@
-"""rtik's wire contract, wire layout 11 (docs/protocol.md): the payloads as ctypes
+"""rtik's wire contract, wire layout 12 (docs/protocol.md): the payloads as ctypes
 structures (each with the iceoryx2 type name of its Rust twin), the enumerations as
 `IntEnum`s, the limits, the service names and their QoS.
 
