@@ -38,6 +38,7 @@ pub mod record;
 pub mod replay;
 pub mod robot;
 mod robot_analysis;
+mod robot_start;
 pub mod soak;
 pub mod streams;
 pub mod table1;
