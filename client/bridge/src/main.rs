@@ -1,0 +1,60 @@
+//! `rtik-bridge`: an rtik instance on a Zenoh network. Exit code 0 after
+//! SIGINT/SIGTERM, 2 when it cannot start (the message says why), 1 when
+//! it fails while running.
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+use rtik_bridge::{mirror, serve, signal};
+
+#[derive(Parser)]
+#[command(
+    name = "rtik-bridge",
+    version,
+    about = "rtik instances over Zenoh: serve one beside its controller, mirror it on another host"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Cmd,
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// Beside the controller: targets from Zenoh into the instance; its
+    /// commands, status and model out to Zenoh.
+    Serve(serve::Args),
+    /// On another host: a local instance made of a bridged one, for any
+    /// rtik client to connect to.
+    Mirror(mirror::Args),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    signal::install();
+    let started = std::time::Instant::now();
+    let (role, result) = match &cli.command {
+        Cmd::Serve(a) => (
+            "serve",
+            serve::run(a, &signal::stopping).map(|c| c.to_string()),
+        ),
+        Cmd::Mirror(a) => (
+            "mirror",
+            mirror::run(a, &signal::stopping).map(|c| c.to_string()),
+        ),
+    };
+    match result {
+        Ok(counts) => {
+            eprintln!(
+                "rtik-bridge {role}: stopped after {:.1} s: {counts}",
+                started.elapsed().as_secs_f64()
+            );
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("rtik-bridge {role}: {e}");
+            // Started means it ran and failed; an error before the loop is
+            // a set-up error (flags, ports, the session).
+            ExitCode::from(2)
+        }
+    }
+}

@@ -1,0 +1,270 @@
+//! The bridge on the far side: a local instance made of a bridged one. The
+//! commands, status and model from Zenoh are published on the local
+//! instance's services as a controller would; the local targets go out to
+//! Zenoh. Any rtik client connects to the local instance unchanged.
+
+use std::time::Duration;
+
+use iceoryx2::port::update_connections::UpdateConnections;
+use iceoryx2::prelude::*;
+use rtik_shared_types::{
+    monotonic_ns, node, ControllerPorts, JointCommand, ModelInfo, Status, Target, WireBytes,
+};
+use zenoh::handlers::FifoChannel;
+use zenoh::qos::{CongestionControl, Priority};
+use zenoh::Wait;
+
+use crate::net::{check_prefix, BridgeError, Net};
+use crate::payload::decode;
+use crate::watch::{Change, Refusals, Silence, TickGaps};
+use crate::key;
+
+/// Flags of `rtik-bridge mirror`.
+#[derive(clap::Args, Clone, Debug)]
+pub struct Args {
+    /// The Zenoh key prefix of the bridged instance (its serving bridge's
+    /// `--prefix`, by default `rtik/<its instance>`).
+    #[arg(long)]
+    pub prefix: String,
+    /// The local instance to make (no controller may serve it).
+    #[arg(long)]
+    pub instance: String,
+    #[command(flatten)]
+    pub net: Net,
+    /// The longest wait for Zenoh before the local target service is
+    /// polled again, microseconds (the most a target waits here).
+    #[arg(long, default_value_t = 100)]
+    pub poll_us: u64,
+    /// No command for this long is said to be a silent bridge, ms.
+    #[arg(long, default_value_t = 1000)]
+    pub silence_ms: u64,
+}
+
+/// What a mirroring bridge forwarded and refused.
+#[derive(Debug, Default, Clone, PartialEq, Eq)]
+pub struct Counts {
+    /// Commands from Zenoh published on the local instance.
+    pub commands: u64,
+    /// Ticks missing from the command stream as it came over Zenoh.
+    pub missed_ticks: u64,
+    /// Status published locally.
+    pub status: u64,
+    /// Models published locally.
+    pub models: u64,
+    /// Payloads from Zenoh refused (wrong size or layout).
+    pub refused: u64,
+    /// Local targets put on Zenoh.
+    pub targets: u64,
+    /// Local targets refused (another layout).
+    pub targets_refused: u64,
+    /// Puts Zenoh failed.
+    pub put_errors: u64,
+}
+
+impl std::fmt::Display for Counts {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{} command(s) ({} tick(s) missed), {} status, {} model(s) in, {} refused; {} target(s) out, {} refused; {} put error(s)",
+            self.commands, self.missed_ticks, self.status, self.models, self.refused, self.targets, self.targets_refused, self.put_errors
+        )
+    }
+}
+
+/// How often the model is asked for until one comes.
+const MODEL_QUERY_EVERY_NS: u64 = 1_000_000_000;
+
+/// Runs until `stop()` says so; what was forwarded. Logs to stderr.
+pub fn run(args: &Args, stop: &dyn Fn() -> bool) -> Result<Counts, BridgeError> {
+    let prefix = args.prefix.as_str();
+    check_prefix(prefix)?;
+    rtik_shared_types::check_instance(&args.instance)
+        .map_err(|e| BridgeError::Config(e.to_string()))?;
+    set_log_level_from_env_or(LogLevel::Error);
+    let instance = args.instance.as_str();
+    let node = node(Some(&format!("rtik-bridge.mirror.{instance}")))?;
+    // The controller's side of the local instance: the sole publisher of
+    // commands, status and model, the subscriber of targets.
+    let local = ControllerPorts::open(&node, instance)?;
+
+    let session = args.net.open()?;
+    let z = |e: zenoh::Error| BridgeError::Zenoh(format!("Zenoh, on `{prefix}`: {e}"));
+    let (k_target, k_command, k_status, k_model) = (
+        key(prefix, "target"),
+        key(prefix, "command"),
+        key(prefix, "status"),
+        key(prefix, "model"),
+    );
+    let commands_in = session
+        .declare_subscriber(&k_command)
+        .with(FifoChannel::new(2048))
+        .wait()
+        .map_err(z)?;
+    let status_in = session
+        .declare_subscriber(&k_status)
+        .with(FifoChannel::new(256))
+        .wait()
+        .map_err(z)?;
+    let model_in = session
+        .declare_subscriber(&k_model)
+        .with(FifoChannel::new(16))
+        .wait()
+        .map_err(z)?;
+    // A goal must not be lost: targets block on a congested link (this
+    // process waits, the controller does not).
+    let targets_out = session
+        .declare_publisher(k_target.clone())
+        .congestion_control(CongestionControl::Block)
+        .priority(Priority::RealTime)
+        .express(true)
+        .wait()
+        .map_err(z)?;
+    eprintln!(
+        "rtik-bridge mirror: Zenoh `{prefix}` as local instance `{instance}` (zid {}); asking for its model",
+        session.zid()
+    );
+
+    let poll = Duration::from_micros(args.poll_us.max(1));
+    let mut counts = Counts::default();
+    let mut refusals = Refusals::default();
+    let mut local_refusals = Refusals::default();
+    let mut silence = Silence::new(args.silence_ms * 1_000_000);
+    let mut gaps = TickGaps::default();
+    let mut model: Option<ModelInfo> = None;
+    let mut query: Option<zenoh::handlers::FifoChannelHandler<zenoh::query::Reply>> = None;
+    let (mut last_query_ns, mut said_no_model) = (0u64, false);
+    let send = |what: &str, e: iceoryx2::port::SendError| {
+        BridgeError::Transport(format!(
+            "iceoryx2: publish {what} on local instance `{instance}`: {e:?}"
+        ))
+    };
+    let refuse = |refusals: &mut Refusals, r: crate::payload::Refused| {
+        if let Some(line) = refusals.refuse(&r) {
+            eprintln!("rtik-bridge mirror: {line}");
+        }
+    };
+    while !stop() {
+        // Commands, at the controller's rate: wait for one up to `poll`.
+        let mut next = commands_in.recv_timeout(poll).map_err(z)?;
+        while let Some(sample) = next {
+            match decode::<JointCommand>(&k_command, &sample.payload().to_bytes()) {
+                Ok(c) => {
+                    gaps.see(c.tick);
+                    match silence.seen(monotonic_ns()) {
+                        Some(Change::First) => eprintln!(
+                            "rtik-bridge mirror: commands come from `{prefix}`; local instance `{instance}` is served"
+                        ),
+                        Some(Change::Resumed) => eprintln!(
+                            "rtik-bridge mirror: commands come from `{prefix}` again"
+                        ),
+                        _ => {}
+                    }
+                    local.commands.send_copy(c).map_err(|e| send("a command", e))?;
+                    counts.commands += 1;
+                }
+                Err(r) => refuse(&mut refusals, r),
+            }
+            next = commands_in.try_recv().map_err(z)?;
+        }
+        counts.missed_ticks = gaps.missed;
+        while let Some(sample) = status_in.try_recv().map_err(z)? {
+            match decode::<Status>(&k_status, &sample.payload().to_bytes()) {
+                Ok(s) => {
+                    local.status.send_copy(s).map_err(|e| send("a status", e))?;
+                    counts.status += 1;
+                }
+                Err(r) => refuse(&mut refusals, r),
+            }
+        }
+        // The model: as put when it changes, or as answered to a query
+        // (asked once a second until one comes).
+        let mut models = Vec::new();
+        while let Some(sample) = model_in.try_recv().map_err(z)? {
+            models.push(sample.payload().to_bytes().into_owned());
+        }
+        if let Some(q) = &query {
+            match q.try_recv() {
+                Ok(Some(reply)) => match reply.result() {
+                    Ok(sample) => models.push(sample.payload().to_bytes().into_owned()),
+                    Err(e) => {
+                        if !said_no_model {
+                            eprintln!(
+                                "rtik-bridge mirror: the bridge on `{prefix}` has no model yet ({}): is its controller running? waiting",
+                                String::from_utf8_lossy(&e.payload().to_bytes())
+                            );
+                            said_no_model = true;
+                        }
+                    }
+                },
+                Ok(None) => {}
+                // The query's replies are all in (or it timed out).
+                Err(_) => query = None,
+            }
+        }
+        for bytes in models {
+            match decode::<ModelInfo>(&k_model, &bytes) {
+                Ok(m) => {
+                    if model.is_none_or(|old| old.hash != m.hash) {
+                        local.model.send_copy(m).map_err(|e| send("the model", e))?;
+                        counts.models += 1;
+                        eprintln!(
+                            "rtik-bridge mirror: model `{}` ({} joints) from `{prefix}` published on `{instance}/model`",
+                            m.name(),
+                            m.joint_count
+                        );
+                    }
+                    model = Some(m);
+                }
+                Err(r) => refuse(&mut refusals, r),
+            }
+        }
+        let now = monotonic_ns();
+        if model.is_none() && query.is_none() && now - last_query_ns > MODEL_QUERY_EVERY_NS {
+            if last_query_ns != 0 && !said_no_model {
+                eprintln!(
+                    "rtik-bridge mirror: no bridge answers for `{prefix}` yet: start `rtik-bridge serve` beside the controller (same --prefix), and check --listen/--connect; waiting"
+                );
+                said_no_model = true;
+            }
+            last_query_ns = now;
+            query = Some(
+                session
+                    .get(&k_model)
+                    .timeout(Duration::from_millis(500))
+                    .with(FifoChannel::new(8))
+                    .wait()
+                    .map_err(z)?,
+            );
+        }
+        counts.refused = refusals.count;
+        // The model publisher sends once: a client that came since gets it
+        // from the history here (as in the controller's loop).
+        let _ = local.model.update_connections();
+        // Local targets out.
+        while let Some(s) = local.targets.receive().map_err(|e| {
+            BridgeError::Transport(format!(
+                "iceoryx2: receive on local instance `{instance}`: {e:?}"
+            ))
+        })? {
+            let t: &Target = s.payload();
+            match decode::<Target>(&format!("{instance}/target"), t.as_bytes()) {
+                Ok(t) => match targets_out.put(t.as_bytes()).wait() {
+                    Ok(()) => counts.targets += 1,
+                    Err(e) => {
+                        counts.put_errors += 1;
+                        eprintln!("rtik-bridge mirror: put a target on `{k_target}`: {e}");
+                    }
+                },
+                Err(r) => refuse(&mut local_refusals, r),
+            }
+        }
+        counts.targets_refused = local_refusals.count;
+        if silence.check(monotonic_ns()) == Some(Change::Stopped) {
+            eprintln!(
+                "rtik-bridge mirror: no command from `{prefix}` for {} ms: its controller, its bridge or the network is down; clients of `{instance}` see a silent controller; waiting",
+                args.silence_ms
+            );
+        }
+    }
+    Ok(counts)
+}

@@ -1,0 +1,231 @@
+//! The bridge beside the controller: Zenoh targets into the instance, the
+//! instance's commands, status and model out to Zenoh.
+
+use std::time::Duration;
+
+use iceoryx2::prelude::*;
+use rtik_shared_types::{
+    monotonic_ns, node, open_target_service, JointCommand, ModelInfo,
+    ObserverPorts, PortsError, Status, Target, WireBytes,
+};
+use zenoh::handlers::FifoChannel;
+use zenoh::qos::{CongestionControl, Priority};
+use zenoh::Wait;
+
+use crate::net::{check_prefix, BridgeError, Net};
+use crate::payload::decode;
+use crate::watch::{Change, Refusals, Silence, TickGaps};
+use crate::{default_prefix, key};
+
+/// Flags of `rtik-bridge serve`.
+#[derive(clap::Args, Clone, Debug)]
+pub struct Args {
+    /// The controller's instance on this host.
+    #[arg(long, default_value = rtik_shared_types::DEFAULT_INSTANCE)]
+    pub instance: String,
+    /// The Zenoh key prefix [default: rtik/<instance>].
+    #[arg(long)]
+    pub prefix: Option<String>,
+    #[command(flatten)]
+    pub net: Net,
+    /// The longest wait for Zenoh before the instance's services are
+    /// polled again, microseconds (the most a command waits here).
+    #[arg(long, default_value_t = 100)]
+    pub poll_us: u64,
+    /// No command for this long is said to be a silent controller, ms.
+    #[arg(long, default_value_t = 1000)]
+    pub silence_ms: u64,
+}
+
+/// What a serving bridge forwarded and refused.
+#[derive(Debug, Default, Clone, PartialEq, Eq)]
+pub struct Counts {
+    /// Targets from Zenoh sent to the instance.
+    pub targets: u64,
+    /// Payloads from Zenoh refused (wrong size or layout).
+    pub refused: u64,
+    /// Commands put on Zenoh.
+    pub commands: u64,
+    /// Ticks missing from the instance's command stream as this bridge
+    /// received it (its subscriber buffer overflowed: it fell behind).
+    pub missed_ticks: u64,
+    /// Status put on Zenoh.
+    pub status: u64,
+    /// Models put on Zenoh or answered to a query.
+    pub models: u64,
+    /// Puts Zenoh failed (a closed session).
+    pub put_errors: u64,
+}
+
+impl std::fmt::Display for Counts {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{} target(s) in, {} refused; {} command(s), {} status, {} model(s) out; {} tick(s) missed, {} put error(s)",
+            self.targets, self.refused, self.commands, self.status, self.models, self.missed_ticks, self.put_errors
+        )
+    }
+}
+
+/// Runs until `stop()` says so; what was forwarded. Logs to stderr.
+pub fn run(args: &Args, stop: &dyn Fn() -> bool) -> Result<Counts, BridgeError> {
+    let prefix = args
+        .prefix
+        .clone()
+        .unwrap_or_else(|| default_prefix(&args.instance));
+    check_prefix(&prefix)?;
+    rtik_shared_types::check_instance(&args.instance)
+        .map_err(|e| BridgeError::Config(e.to_string()))?;
+    set_log_level_from_env_or(LogLevel::Error);
+    let instance = args.instance.as_str();
+    let node = node(Some(&format!("rtik-bridge.serve.{instance}")))?;
+    let targets_out = open_target_service(&node, instance)
+        .map_err(PortsError::from)?
+        .publisher_builder()
+        .create()
+        .map_err(|error| PortsError::Publisher {
+            service: rtik_shared_types::target_service_name(instance),
+            error,
+        })?;
+    let ports = ObserverPorts::open(&node, instance)?;
+
+    let session = args.net.open()?;
+    let z = |e: zenoh::Error| BridgeError::Zenoh(format!("Zenoh, on `{prefix}`: {e}"));
+    let (k_target, k_command, k_status, k_model) = (
+        key(&prefix, "target"),
+        key(&prefix, "command"),
+        key(&prefix, "status"),
+        key(&prefix, "model"),
+    );
+    let targets_in = session
+        .declare_subscriber(&k_target)
+        .with(FifoChannel::new(1024))
+        .wait()
+        .map_err(z)?;
+    // The command stream is the newest that matters: a congested network
+    // drops samples (counted by the far side as missing ticks) rather than
+    // block this bridge; status likewise. Express: no batching delay.
+    let commands_out = session
+        .declare_publisher(k_command.clone())
+        .congestion_control(CongestionControl::Drop)
+        .priority(Priority::RealTime)
+        .express(true)
+        .wait()
+        .map_err(z)?;
+    let status_out = session
+        .declare_publisher(k_status.clone())
+        .congestion_control(CongestionControl::Drop)
+        .express(true)
+        .wait()
+        .map_err(z)?;
+    let model_out = session
+        .declare_publisher(k_model.clone())
+        .congestion_control(CongestionControl::Block)
+        .wait()
+        .map_err(z)?;
+    let model_queries = session
+        .declare_queryable(&k_model)
+        .with(FifoChannel::new(64))
+        .wait()
+        .map_err(z)?;
+    eprintln!(
+        "rtik-bridge serve: instance `{instance}` on Zenoh `{prefix}/{{target,command,status,model}}` (zid {}); waiting for its controller",
+        session.zid()
+    );
+
+    let poll = Duration::from_micros(args.poll_us.max(1));
+    let mut counts = Counts::default();
+    let mut refusals = Refusals::default();
+    let mut silence = Silence::new(args.silence_ms * 1_000_000);
+    let mut gaps = TickGaps::default();
+    let mut model: Option<ModelInfo> = None;
+    let put_err = |counts: &mut Counts, what: &str, e: zenoh::Error| {
+        counts.put_errors += 1;
+        if counts.put_errors.is_power_of_two() {
+            eprintln!("rtik-bridge serve: put {what} on `{prefix}`: {e} ({} so far)", counts.put_errors);
+        }
+    };
+    while !stop() {
+        // Zenoh to the instance: wait for a target up to `poll`, then
+        // take the rest at once.
+        let mut next = targets_in.recv_timeout(poll).map_err(z)?;
+        while let Some(sample) = next {
+            match decode::<Target>(&k_target, &sample.payload().to_bytes()) {
+                Ok(t) => {
+                    targets_out.send_copy(t).map_err(|e| {
+                        BridgeError::Transport(format!("iceoryx2: send a target on `{instance}/target`: {e:?}"))
+                    })?;
+                    counts.targets += 1;
+                }
+                Err(r) => {
+                    if let Some(line) = refusals.refuse(&r) {
+                        eprintln!("rtik-bridge serve: {line}");
+                    }
+                }
+            }
+            next = targets_in.try_recv().map_err(z)?;
+        }
+        counts.refused = refusals.count;
+        // The instance to Zenoh.
+        let recv = |e: iceoryx2::port::ReceiveError| {
+            BridgeError::Transport(format!("iceoryx2: receive on instance `{instance}`: {e:?}"))
+        };
+        while let Some(s) = ports.commands.receive().map_err(recv)? {
+            let c: &JointCommand = s.payload();
+            gaps.see(c.tick);
+            match silence.seen(monotonic_ns()) {
+                Some(Change::First) => eprintln!(
+                    "rtik-bridge serve: the controller on `{instance}` publishes; forwarding"
+                ),
+                Some(Change::Resumed) => eprintln!(
+                    "rtik-bridge serve: the controller on `{instance}` publishes again; forwarding"
+                ),
+                _ => {}
+            }
+            match commands_out.put(c.as_bytes()).wait() {
+                Ok(()) => counts.commands += 1,
+                Err(e) => put_err(&mut counts, "a command", e),
+            }
+        }
+        counts.missed_ticks = gaps.missed;
+        while let Some(s) = ports.status.receive().map_err(recv)? {
+            let st: &Status = s.payload();
+            match status_out.put(st.as_bytes()).wait() {
+                Ok(()) => counts.status += 1,
+                Err(e) => put_err(&mut counts, "a status", e),
+            }
+        }
+        while let Some(s) = ports.model.receive().map_err(recv)? {
+            let m: ModelInfo = *s.payload();
+            if model.is_none_or(|old| old.hash != m.hash) {
+                match model_out.put(m.as_bytes()).wait() {
+                    Ok(()) => counts.models += 1,
+                    Err(e) => put_err(&mut counts, "the model", e),
+                }
+            }
+            model = Some(m);
+        }
+        while let Some(q) = model_queries.try_recv().map_err(z)? {
+            let answer = match &model {
+                Some(m) => q.reply(&k_model, m.as_bytes()).wait(),
+                None => q
+                    .reply_err(format!(
+                        "no controller has announced a model on instance `{instance}` yet"
+                    ))
+                    .wait(),
+            };
+            match answer {
+                Ok(()) if model.is_some() => counts.models += 1,
+                Ok(()) => {}
+                Err(e) => put_err(&mut counts, "a model reply", e),
+            }
+        }
+        if silence.check(monotonic_ns()) == Some(Change::Stopped) {
+            eprintln!(
+                "rtik-bridge serve: no command from the controller on `{instance}` for {} ms: it stopped or stalls; the bridge waits and forwards again when it publishes",
+                args.silence_ms
+            );
+        }
+    }
+    Ok(counts)
+}
