@@ -88,6 +88,8 @@ pub struct Connection {
     pub heartbeat: Duration,
     /// The controller's model, rebuilt from its announcement.
     model: rtik_kinematics::Model,
+    /// The announcement's hash (equal models, equal hashes).
+    model_hash: u64,
     /// The limits every command keeps, from the same announcement.
     limits: crate::limits::CommandLimits,
     ports: ObserverPorts,
@@ -169,6 +171,7 @@ impl Connection {
             instance: instance.to_string(),
             heartbeat,
             model,
+            model_hash: info.hash,
             limits,
             ports,
             targets,
@@ -201,6 +204,12 @@ impl Connection {
     /// The controller's model (its FK, limits and reach).
     pub fn model(&self) -> &rtik_kinematics::Model {
         &self.model
+    }
+
+    /// The hash of the controller's model announcement: two instances
+    /// with equal hashes serve the same model.
+    pub fn model_hash(&self) -> u64 {
+        self.model_hash
     }
 
     /// The limits every command of the controller keeps.

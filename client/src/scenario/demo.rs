@@ -187,6 +187,7 @@ pub fn run(args: &Args) -> Result<Report, DemoError> {
     let lat_args = latency::Args {
         common: c.clone(),
         duration: 5.0,
+        via: None,
     };
     let lat = latency::run(&mut conn, &lat_args, &base.join(latency::NAME))?;
     let lat_pass = finish(lat)?;

@@ -25,49 +25,60 @@ const TARGET_INTERVAL_NS: u64 = 300_000_000;
 pub struct Args {
     #[command(flatten)]
     pub common: Common,
-    /// Seconds to measure.
+    /// Seconds to measure (each path).
     #[arg(long, default_value_t = 10.0)]
     pub duration: f64,
+    /// Measure the same again through this instance, a bridge's mirror of
+    /// `--instance` (`rtik-bridge mirror`), and report it beside the
+    /// shared-memory path.
+    #[arg(long)]
+    pub via: Option<String>,
 }
 
 /// A target's progress: (sequence, intended send time, reacted, settled).
 type Pending = (u64, u64, bool, bool);
 
-/// Latency: IPC (command publish to receive), reaction (target's intended
-/// send time to the first command serving it) and settle (to converged),
-/// from CLOCK_MONOTONIC stamps, with targets on a fixed schedule; the
-/// controller's own lateness and compute time from Status; and a raw
-/// iceoryx2 ping-pong of the same payload size as the baseline, its echo
-/// side on the controller's core.
-pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, ClientError> {
-    let duration = Duration::from_secs_f64(args.duration);
-    let mut r = Report::new(out, NAME, &conn.instance);
-    let baseline = pingpong::measure(
-        &format!("{}-pingpong-{}", conn.instance, std::process::id()),
-        args.common.controller_cpu,
-        20_000,
-    )
-    .map_err(ClientError::Transport)?;
-    let (mut ipc, mut reaction, mut settle) = (
-        latency_histogram(),
-        latency_histogram(),
-        latency_histogram(),
-    );
-    let mut stalls = StallLog::new(super::period_ns(conn));
-    // Every command against the limits the controller announced.
-    let mut limits = super::limit_check(conn);
-    let steal = Steal::start(args.common.controller_cpu, args.common.cpu);
-    let (mut reaction_at, mut settle_at) = (Vec::new(), Vec::new());
+/// One path's figures: through shared memory, or through a bridge.
+struct PathFigures {
+    ipc: hdrhistogram::Histogram<u64>,
+    reaction: hdrhistogram::Histogram<u64>,
+    settle: hdrhistogram::Histogram<u64>,
+    reaction_at: Vec<(u64, f64)>,
+    settle_at: Vec<(u64, f64)>,
+    ticks: TickGaps,
+    commands: u64,
+    stalls: StallLog,
+    limits: crate::limits::LimitCheck,
+}
+
+/// Targets on the fixed schedule for `duration` through `conn`, and
+/// every command that comes back.
+fn measure(conn: &mut Connection, duration: Duration) -> Result<PathFigures, ClientError> {
+    let mut f = PathFigures {
+        ipc: latency_histogram(),
+        reaction: latency_histogram(),
+        settle: latency_histogram(),
+        reaction_at: Vec::new(),
+        settle_at: Vec::new(),
+        ticks: TickGaps::default(),
+        commands: 0,
+        stalls: StallLog::new(super::period_ns(conn)),
+        // Every command against the limits the controller announced.
+        limits: super::limit_check(conn),
+    };
+    // Commands published before the measurement (while the baseline ran,
+    // or the other path was measured) wait in the subscriber's buffer:
+    // taken now, their age is not an IPC latency.
+    while conn.poll_command()?.is_some() {}
     let start = monotonic_ns();
     let end = start + duration.as_nanos() as u64;
     let mut next_send = start;
-    let (mut ticks, mut commands) = (TickGaps::default(), 0u64);
     let mut pending: Vec<Pending> = Vec::with_capacity(1 + (duration.as_secs() as usize + 1) * 20);
     let mut k = 0u64;
     while monotonic_ns() < end {
         let now = monotonic_ns();
         if now >= next_send {
-            stalls.late(next_send, now);
+            f.stalls.late(next_send, now);
             let seq = conn.next_sequence();
             let a = k as f64 * 0.7;
             let p = [20.0 + 2.0 * a.cos(), 2.0 * a.sin(), 30.0];
@@ -82,28 +93,74 @@ pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, Cli
             continue;
         };
         let c = rcv.command;
-        commands += 1;
-        record(&mut ipc, rcv.receive_ns.saturating_sub(c.publish_ns));
-        ticks.see(c.tick);
-        limits.push(&c);
-        stalls.command(c.deadline_ns, c.publish_ns);
+        f.commands += 1;
+        record(&mut f.ipc, rcv.receive_ns.saturating_sub(c.publish_ns));
+        f.ticks.see(c.tick);
+        f.limits.push(&c);
+        f.stalls.command(c.deadline_ns, c.publish_ns);
         // The client off its core: commands wait in its buffer.
-        stalls.late(c.publish_ns, rcv.receive_ns);
+        f.stalls.late(c.publish_ns, rcv.receive_ns);
         if let Some(p) = pending.iter_mut().find(|p| p.0 == c.target_sequence) {
             if !p.2 {
                 p.2 = true;
                 let ns = rcv.receive_ns.saturating_sub(p.1);
-                record(&mut reaction, ns);
-                reaction_at.push((rcv.receive_ns, ns as f64 * 1e-6));
+                record(&mut f.reaction, ns);
+                f.reaction_at.push((rcv.receive_ns, ns as f64 * 1e-6));
             }
             if !p.3 && rcv.state == ControllerState::Converged {
                 p.3 = true;
                 let ns = rcv.receive_ns.saturating_sub(p.1);
-                record(&mut settle, ns);
-                settle_at.push((rcv.receive_ns, ns as f64 * 1e-6));
+                record(&mut f.settle, ns);
+                f.settle_at.push((rcv.receive_ns, ns as f64 * 1e-6));
             }
         }
     }
+    Ok(f)
+}
+
+/// Latency: IPC (command publish to receive), reaction (target's intended
+/// send time to the first command serving it) and settle (to converged),
+/// from CLOCK_MONOTONIC stamps, with targets on a fixed schedule; the
+/// controller's own lateness and compute time from Status; and a raw
+/// iceoryx2 ping-pong of the same payload size as the baseline, its echo
+/// side on the controller's core. With `--via`, the same again through a
+/// bridge's mirror of the instance (`rtik-bridge mirror`), reported beside
+/// the shared-memory path.
+pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, ClientError> {
+    let duration = Duration::from_secs_f64(args.duration);
+    let mut r = Report::new(out, NAME, &conn.instance);
+    let baseline = pingpong::measure(
+        &format!("{}-pingpong-{}", conn.instance, std::process::id()),
+        args.common.controller_cpu,
+        20_000,
+    )
+    .map_err(ClientError::Transport)?;
+    let steal = Steal::start(args.common.controller_cpu, args.common.cpu);
+    let local = measure(conn, duration)?;
+    let bridged = match &args.via {
+        Some(via) => {
+            let mut b = Connection::open(via, args.common.heartbeat())?;
+            if b.model_hash() != conn.model_hash() {
+                return Err(ClientError::Transport(format!(
+                    "instance `{via}` has another model than `{}`: --via names the bridge's mirror of this instance",
+                    conn.instance
+                )));
+            }
+            Some((via.clone(), measure(&mut b, duration)?))
+        }
+        None => None,
+    };
+    let PathFigures {
+        ipc,
+        reaction,
+        settle,
+        reaction_at,
+        settle_at,
+        ticks,
+        commands,
+        stalls,
+        limits,
+    } = local;
     let missed = ticks.missed;
     let status = conn.poll_status().unwrap_or_default();
     let ratio = ipc.value_at_quantile(0.5) as f64 / baseline.value_at_quantile(0.5).max(1) as f64;
@@ -136,6 +193,9 @@ pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, Cli
     ));
     check_stream(&mut r, missed, 0);
     limits.report(&mut r);
+    if let Some((via, b)) = &bridged {
+        report_bridged(&mut r, via, b, &ipc, &reaction, &steal);
+    }
     if reaction.is_empty() {
         r.fail("no target was served");
     }
@@ -154,12 +214,84 @@ pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, Cli
                 ("ipc (publish -> receive)", &ipc),
                 ("baseline ping-pong, one way", &baseline),
                 ("reaction (send -> first command)", &reaction),
-            ],
+            ]
+            .into_iter()
+            .chain(bridged.iter().flat_map(|(_, b)| {
+                [
+                    ("bridged ipc (publish -> receive)", &b.ipc),
+                    ("bridged reaction (send -> first command)", &b.reaction),
+                ]
+            }))
+            .collect::<Vec<_>>(),
         ),
     );
     r.histogram("ipc_latency", ipc);
     r.histogram("baseline_pingpong", baseline);
     r.histogram("reaction_latency", reaction);
     r.histogram("settle_time", settle);
+    if let Some((_, b)) = bridged {
+        r.histogram("bridged_ipc_latency", b.ipc);
+        r.histogram("bridged_reaction_latency", b.reaction);
+        r.histogram("bridged_settle_time", b.settle);
+    }
     Ok(r)
+}
+
+/// The bridged path beside the shared-memory one: the same rows, the
+/// ratios of the medians, its own stream and limit checks.
+fn report_bridged(
+    r: &mut Report,
+    via: &str,
+    b: &PathFigures,
+    ipc: &hdrhistogram::Histogram<u64>,
+    reaction: &hdrhistogram::Histogram<u64>,
+    steal: &Steal,
+) {
+    r.line(format!(
+        "bridged through instance `{via}` for the same time: {} commands, {} missed tick(s)",
+        b.commands, b.ticks.missed
+    ));
+    r.line(percentile_row("bridged ipc (publish -> receive)", &b.ipc));
+    r.line(percentile_row(
+        "bridged reaction (send -> first cmd)",
+        &b.reaction,
+    ));
+    r.line(percentile_row("bridged settle (send -> converged)", &b.settle));
+    let split_catch_up = CatchUp::default();
+    for (name, samples) in [
+        ("bridged reaction", &b.reaction_at),
+        ("bridged settle", &b.settle_at),
+    ] {
+        let f = split(samples, b.stalls.stalls(), split_catch_up);
+        report_figure(r, name, "ms", &f, None);
+    }
+    let p50 = |h: &hdrhistogram::Histogram<u64>| h.value_at_quantile(0.5) as f64;
+    let ipc_ratio = p50(&b.ipc) / p50(ipc).max(1.0);
+    let reaction_ratio = p50(&b.reaction) / p50(reaction).max(1.0);
+    r.line(format!(
+        "  bridged / shared memory, p50: ipc {ipc_ratio:.1}x, reaction {reaction_ratio:.2}x (reported, not judged: the bridge adds two hops and a network)"
+    ));
+    report_machine(r, &b.stalls, steal);
+    check_stream(r, b.ticks.missed, 0);
+    b.limits.report(r);
+    if b.reaction.is_empty() {
+        r.fail(format!("no target sent through `{via}` was served"));
+    }
+    let h = |h: &hdrhistogram::Histogram<u64>| {
+        json!({"p50": h.value_at_quantile(0.5), "p99": h.value_at_quantile(0.99),
+               "p999": h.value_at_quantile(0.999), "max": h.max(), "n": h.len()})
+    };
+    r.value(
+        "bridged",
+        json!({
+            "via": via,
+            "commands": b.commands,
+            "missed_ticks": b.ticks.missed,
+            "ipc_ns": h(&b.ipc),
+            "reaction_ns": h(&b.reaction),
+            "settle_ns": h(&b.settle),
+            "ipc_over_shared_memory_p50": ipc_ratio,
+            "reaction_over_shared_memory_p50": reaction_ratio,
+        }),
+    );
 }
