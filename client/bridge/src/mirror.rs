@@ -14,10 +14,10 @@ use zenoh::handlers::FifoChannel;
 use zenoh::qos::{CongestionControl, Priority};
 use zenoh::Wait;
 
+use crate::key;
 use crate::net::{check_prefix, BridgeError, Net};
 use crate::payload::decode;
 use crate::watch::{Change, Refusals, Silence, TickGaps};
-use crate::key;
 
 /// Flags of `rtik-bridge mirror`.
 #[derive(clap::Args, Clone, Debug)]
@@ -159,7 +159,10 @@ pub fn run(args: &Args, stop: &dyn Fn() -> bool) -> Result<Counts, BridgeError> 
                         ),
                         _ => {}
                     }
-                    local.commands.send_copy(c).map_err(|e| send("a command", e))?;
+                    local
+                        .commands
+                        .send_copy(c)
+                        .map_err(|e| send("a command", e))?;
                     counts.commands += 1;
                 }
                 Err(r) => refuse(&mut refusals, r),

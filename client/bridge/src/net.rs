@@ -148,7 +148,11 @@ pub fn check_prefix(prefix: &str) -> Result<(), BridgeError> {
     if prefix.contains(['*', '$', '?', '#']) {
         return bad("no wildcards");
     }
-    if prefix.is_empty() || prefix.starts_with('/') || prefix.ends_with('/') || prefix.contains("//") {
+    if prefix.is_empty()
+        || prefix.starts_with('/')
+        || prefix.ends_with('/')
+        || prefix.contains("//")
+    {
         return bad("no empty chunk");
     }
     zenoh::key_expr::KeyExpr::try_from(format!("{prefix}/target"))
@@ -164,7 +168,13 @@ mod tests {
     fn endpoints_must_be_tcp_host_port() {
         assert!(check_endpoint("--listen", "tcp/127.0.0.1:7447").is_ok());
         assert!(check_endpoint("--listen", "tcp/[::1]:7447").is_ok());
-        for bad in ["127.0.0.1:7447", "udp/1.2.3.4:7447", "tcp/host", "tcp/:1", "tcp/h:99999"] {
+        for bad in [
+            "127.0.0.1:7447",
+            "udp/1.2.3.4:7447",
+            "tcp/host",
+            "tcp/:1",
+            "tcp/h:99999",
+        ] {
             let e = check_endpoint("--connect", bad).unwrap_err().to_string();
             assert!(e.contains(bad) && e.contains("tcp/HOST:PORT"), "{e}");
         }

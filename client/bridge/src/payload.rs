@@ -133,6 +133,8 @@ mod tests {
         t.layout_version = LAYOUT_VERSION + 1;
         let e = decode::<Target>("rtik/a/target", t.as_bytes()).unwrap_err();
         assert!(matches!(e, Refused::Layout { theirs, .. } if theirs == LAYOUT_VERSION + 1));
-        assert!(e.to_string().contains(&format!("layout {}", LAYOUT_VERSION + 1)));
+        assert!(e
+            .to_string()
+            .contains(&format!("layout {}", LAYOUT_VERSION + 1)));
     }
 }

@@ -5,8 +5,8 @@ use std::time::Duration;
 
 use iceoryx2::prelude::*;
 use rtik_shared_types::{
-    monotonic_ns, node, open_target_service, JointCommand, ModelInfo,
-    ObserverPorts, PortsError, Status, Target, WireBytes,
+    monotonic_ns, node, open_target_service, JointCommand, ModelInfo, ObserverPorts, PortsError,
+    Status, Target, WireBytes,
 };
 use zenoh::handlers::FifoChannel;
 use zenoh::qos::{CongestionControl, Priority};
@@ -102,19 +102,20 @@ pub fn run(args: &Args, stop: &dyn Fn() -> bool) -> Result<Counts, BridgeError> 
         .with(FifoChannel::new(1024))
         .wait()
         .map_err(z)?;
-    // The command stream is the newest that matters: a congested network
-    // drops samples (counted by the far side as missing ticks) rather than
-    // block this bridge; status likewise. Express: no batching delay.
+    // Nothing is dropped: on a congested link a put waits (this process,
+    // never the controller), and the instance's commands wait meanwhile in
+    // this bridge's subscriber buffer (a second of them at 1 kHz); the far
+    // side counts any tick that still goes missing. Express: no batching.
     let commands_out = session
         .declare_publisher(k_command.clone())
-        .congestion_control(CongestionControl::Drop)
+        .congestion_control(CongestionControl::Block)
         .priority(Priority::RealTime)
         .express(true)
         .wait()
         .map_err(z)?;
     let status_out = session
         .declare_publisher(k_status.clone())
-        .congestion_control(CongestionControl::Drop)
+        .congestion_control(CongestionControl::Block)
         .express(true)
         .wait()
         .map_err(z)?;
@@ -142,7 +143,10 @@ pub fn run(args: &Args, stop: &dyn Fn() -> bool) -> Result<Counts, BridgeError> 
     let put_err = |counts: &mut Counts, what: &str, e: zenoh::Error| {
         counts.put_errors += 1;
         if counts.put_errors.is_power_of_two() {
-            eprintln!("rtik-bridge serve: put {what} on `{prefix}`: {e} ({} so far)", counts.put_errors);
+            eprintln!(
+                "rtik-bridge serve: put {what} on `{prefix}`: {e} ({} so far)",
+                counts.put_errors
+            );
         }
     };
     while !stop() {
@@ -153,7 +157,9 @@ pub fn run(args: &Args, stop: &dyn Fn() -> bool) -> Result<Counts, BridgeError> 
             match decode::<Target>(&k_target, &sample.payload().to_bytes()) {
                 Ok(t) => {
                     targets_out.send_copy(t).map_err(|e| {
-                        BridgeError::Transport(format!("iceoryx2: send a target on `{instance}/target`: {e:?}"))
+                        BridgeError::Transport(format!(
+                            "iceoryx2: send a target on `{instance}/target`: {e:?}"
+                        ))
                     })?;
                     counts.targets += 1;
                 }

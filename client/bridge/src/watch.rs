@@ -10,16 +10,29 @@ pub struct Refusals {
     /// How many so far.
     pub count: u64,
     next_log: u64,
+    /// The kinds (where from, which check) logged already.
+    kinds: Vec<(String, bool)>,
 }
 
 impl Refusals {
-    /// Counts `r`; the line to log, for the 1st, 10th, 100th, ... refusal.
+    /// Counts `r`; the line to log: for the first refusal of each kind
+    /// (where from, which check), and for the 10th, 100th, ... in all.
     pub fn refuse(&mut self, r: &Refused) -> Option<String> {
         self.count += 1;
-        if self.count < self.next_log.max(1) {
+        let kind = match r {
+            Refused::Length { from, .. } => (from.clone(), true),
+            Refused::Layout { from, .. } => (from.clone(), false),
+        };
+        let new_kind = !self.kinds.contains(&kind);
+        if new_kind && self.kinds.len() < 64 {
+            self.kinds.push(kind);
+        }
+        if !new_kind && self.count < self.next_log {
             return None;
         }
-        self.next_log = self.count.saturating_mul(10);
+        if self.count >= self.next_log {
+            self.next_log = self.count.saturating_mul(10).max(10);
+        }
         Some(format!("{r} ({} refused so far)", self.count))
     }
 }
@@ -110,11 +123,28 @@ mod tests {
             theirs: 1,
         };
         let mut f = Refusals::default();
-        let logged: Vec<u64> = (1..=1000)
-            .filter_map(|i| f.refuse(&r).map(|_| i))
-            .collect();
+        let logged: Vec<u64> = (1..=1000).filter_map(|i| f.refuse(&r).map(|_| i)).collect();
         assert_eq!(logged, vec![1, 10, 100, 1000]);
         assert_eq!(f.count, 1000);
+        // Another kind is said at once, then counted with the rest.
+        let short = Refused::Length {
+            from: "k".into(),
+            type_name: "rtik::Target",
+            want: 304,
+            got: 3,
+        };
+        assert!(f.refuse(&short).unwrap().contains("1001 refused so far"));
+        assert_eq!(f.refuse(&short), None);
+        let elsewhere = Refused::Length {
+            from: "j".into(),
+            type_name: "rtik::Target",
+            want: 304,
+            got: 3,
+        };
+        assert!(
+            f.refuse(&elsewhere).is_some(),
+            "another source is another kind"
+        );
     }
 
     #[test]

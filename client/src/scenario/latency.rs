@@ -256,7 +256,10 @@ fn report_bridged(
         "bridged reaction (send -> first cmd)",
         &b.reaction,
     ));
-    r.line(percentile_row("bridged settle (send -> converged)", &b.settle));
+    r.line(percentile_row(
+        "bridged settle (send -> converged)",
+        &b.settle,
+    ));
     let split_catch_up = CatchUp::default();
     for (name, samples) in [
         ("bridged reaction", &b.reaction_at),
