@@ -5,8 +5,9 @@
 //! commands come back byte for byte; the latency report measures the
 //! bridged path beside the shared-memory one; payloads of the wrong size or
 //! layout put on Zenoh are refused, named and counted; a silent peer is
-//! said, and the mirror serves again when it comes back; set-up errors exit
-//! 2 with what to do.
+//! said, and the mirror serves again when it comes back; a held port or an
+//! instance a controller serves exits 2 with what to do (flag errors:
+//! `client/bridge/tests/cli.rs`).
 
 use std::collections::HashMap;
 use std::time::{Duration, Instant};
@@ -326,52 +327,9 @@ fn a_silent_peer_is_said_and_the_mirror_serves_again_when_it_comes_back() {
 }
 
 #[test]
-fn set_up_errors_exit_2_and_say_what_to_do() {
+fn a_held_port_or_a_served_instance_exits_2_and_says_what_to_do() {
     let _turn = rtik_tests::serial();
     let name = instance("b-setup");
-    let cases: [(&[&str], &str); 4] = [
-        (
-            &[
-                "serve",
-                "--instance",
-                &name,
-                "--listen",
-                "udp/127.0.0.1:7447",
-            ],
-            "an endpoint is `tcp/HOST:PORT`",
-        ),
-        (
-            &["serve", "--instance", &name, "--prefix", "rtik/*"],
-            "no wildcards",
-        ),
-        (
-            &[
-                "mirror",
-                "--prefix",
-                "rtik/x",
-                "--instance",
-                &name,
-                "--mode",
-                "router",
-            ],
-            "use `peer` or `client`",
-        ),
-        (
-            &[
-                "serve",
-                "--instance",
-                &name,
-                "--zenoh-config",
-                "/nonexistent/z.json5",
-            ],
-            "cannot read the Zenoh config `/nonexistent/z.json5`",
-        ),
-    ];
-    for (args, want) in cases {
-        let o = rtik_tests::run("rtik-bridge", args);
-        assert_eq!(o.code, Some(2), "{args:?}: {}", o.stderr);
-        assert!(o.stderr.contains(want), "{args:?}: {}", o.stderr);
-    }
     // A port another process holds.
     let held = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
     let ep = endpoint(held.local_addr().unwrap().port());

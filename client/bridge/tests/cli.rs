@@ -1,0 +1,73 @@
+//! `rtik-bridge`'s set-up errors, the binary itself: each exits 2 and says
+//! what to do. (The bridges at work, with a controller, are in
+//! `tests/tests/bridge.rs`; this file also makes cargo build the binary
+//! those tests run.)
+
+use std::process::Command;
+
+fn run(args: &[&str]) -> (Option<i32>, String) {
+    let o = Command::new(env!("CARGO_BIN_EXE_rtik-bridge"))
+        .args(args)
+        .output()
+        .expect("run rtik-bridge");
+    (
+        o.status.code(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn bad_flags_exit_2_and_say_what_to_do() {
+    let instance = format!("cli{}", std::process::id());
+    let cases: [(&[&str], &str); 5] = [
+        (
+            &[
+                "serve",
+                "--instance",
+                &instance,
+                "--listen",
+                "udp/127.0.0.1:7447",
+            ],
+            "an endpoint is `tcp/HOST:PORT`",
+        ),
+        (
+            &["serve", "--instance", &instance, "--prefix", "rtik/*"],
+            "no wildcards",
+        ),
+        (
+            &[
+                "mirror",
+                "--prefix",
+                "rtik/x",
+                "--instance",
+                &instance,
+                "--mode",
+                "router",
+            ],
+            "use `peer` or `client`",
+        ),
+        (
+            &[
+                "serve",
+                "--instance",
+                &instance,
+                "--zenoh-config",
+                "/nonexistent/z.json5",
+            ],
+            "cannot read the Zenoh config `/nonexistent/z.json5`",
+        ),
+        (&["serve", "--instance", "bad name"], "instance"),
+    ];
+    for (args, want) in cases {
+        let (code, err) = run(args);
+        assert_eq!(code, Some(2), "{args:?}: {err}");
+        assert!(err.contains(want), "{args:?}: {err}");
+    }
+}
+
+#[test]
+fn a_mirror_needs_a_prefix() {
+    let (code, err) = run(&["mirror", "--instance", "x"]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("--prefix"), "{err}");
+}
