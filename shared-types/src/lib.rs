@@ -34,6 +34,7 @@ mod bytes;
 mod enums;
 mod joint_state;
 mod model;
+pub mod stop;
 mod target;
 pub use bytes::WireBytes;
 pub use enums::{

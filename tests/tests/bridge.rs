@@ -92,6 +92,32 @@ fn zenoh_peer(port: u16) -> zenoh::Session {
     zenoh::open(c).wait().expect("a Zenoh session")
 }
 
+/// A controller on `name`, a serving bridge beside it and a mirror of it
+/// as `far`, the mirror served.
+struct Bridged {
+    controller: Controller,
+    serve: Proc,
+    mirror: Proc,
+    port: u16,
+}
+
+impl Bridged {
+    fn start(name: &str, far: &str, bridge_flags: &[&str]) -> Bridged {
+        let port = free_port();
+        let controller = Controller::start(name, &["--cpu", "1", "--duration", "300"]);
+        let mut serve = serve(name, port, bridge_flags);
+        let mut mirror = mirror(name, far, port, bridge_flags);
+        said(&mut serve, "publishes; forwarding");
+        said(&mut mirror, "is served");
+        Bridged {
+            controller,
+            serve,
+            mirror,
+            port,
+        }
+    }
+}
+
 /// SIGTERM, then the exit code and stderr.
 fn stop(mut p: Proc) -> (Option<i32>, String) {
     p.signal(libc::SIGTERM);
@@ -104,12 +130,12 @@ fn targets_cross_two_bridges_commands_come_back_byte_for_byte_and_latency_is_rep
 ) {
     let _turn = rtik_tests::serial();
     let (name, far) = (instance("b-pass"), instance("b-pass-far"));
-    let port = free_port();
-    let _c = Controller::start(&name, &["--cpu", "1", "--duration", "300"]);
-    let mut s = serve(&name, port, &[]);
-    let mut m = mirror(&name, &far, port, &[]);
-    said(&mut s, "publishes; forwarding");
-    said(&mut m, "is served");
+    let Bridged {
+        controller: _c,
+        serve: s,
+        mirror: mut m,
+        ..
+    } = Bridged::start(&name, &far, &[]);
     said(&mut m, "published on");
 
     // The same ticks seen on both instances are the same bytes.
@@ -206,12 +232,12 @@ fn targets_cross_two_bridges_commands_come_back_byte_for_byte_and_latency_is_rep
 fn payloads_of_the_wrong_size_or_layout_on_zenoh_are_refused_named_and_counted() {
     let _turn = rtik_tests::serial();
     let (name, far) = (instance("b-bad"), instance("b-bad-far"));
-    let port = free_port();
-    let _c = Controller::start(&name, &["--cpu", "1", "--duration", "300"]);
-    let mut s = serve(&name, port, &[]);
-    let mut m = mirror(&name, &far, port, &[]);
-    said(&mut s, "publishes; forwarding");
-    said(&mut m, "is served");
+    let Bridged {
+        controller: _c,
+        serve: mut s,
+        mirror: mut m,
+        port,
+    } = Bridged::start(&name, &far, &[]);
     let z = zenoh_peer(port);
     let prefix = format!("rtik/{name}");
     // Give the test's session time to learn the bridges' subscriptions.
@@ -297,12 +323,12 @@ fn payloads_of_the_wrong_size_or_layout_on_zenoh_are_refused_named_and_counted()
 fn a_silent_peer_is_said_and_the_mirror_serves_again_when_it_comes_back() {
     let _turn = rtik_tests::serial();
     let (name, far) = (instance("b-quiet"), instance("b-quiet-far"));
-    let port = free_port();
-    let mut c = Controller::start(&name, &["--cpu", "1", "--duration", "300"]);
-    let mut s = serve(&name, port, &["--silence-ms", "300"]);
-    let mut m = mirror(&name, &far, port, &["--silence-ms", "300"]);
-    said(&mut s, "publishes; forwarding");
-    said(&mut m, "is served");
+    let Bridged {
+        controller: mut c,
+        serve: mut s,
+        mirror: mut m,
+        port,
+    } = Bridged::start(&name, &far, &["--silence-ms", "300"]);
     // The serving bridge dies: the mirror says so.
     s.signal(libc::SIGKILL);
     let _ = s.wait_within(Duration::ZERO);

@@ -22,10 +22,9 @@ pub mod mirror;
 pub mod net;
 pub mod payload;
 pub mod serve;
-pub mod signal;
-mod watch;
+pub mod watch;
 
-pub use net::{BridgeError, Net};
+pub use net::{BridgeError, Link, Net};
 
 /// The Zenoh key of `service` (`target`, `command`, `status`, `model`)
 /// under `prefix`.

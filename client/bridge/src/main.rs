@@ -5,7 +5,8 @@
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
-use rtik_bridge::{mirror, serve, signal};
+use rtik_bridge::{mirror, serve};
+use rtik_shared_types::stop;
 
 #[derive(Parser)]
 #[command(
@@ -30,16 +31,16 @@ enum Cmd {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    signal::install();
+    stop::install();
     let started = std::time::Instant::now();
     let (role, result) = match &cli.command {
         Cmd::Serve(a) => (
             "serve",
-            serve::run(a, &signal::stopping).map(|c| c.to_string()),
+            serve::run(a, &stop::requested).map(|c| c.to_string()),
         ),
         Cmd::Mirror(a) => (
             "mirror",
-            mirror::run(a, &signal::stopping).map(|c| c.to_string()),
+            mirror::run(a, &stop::requested).map(|c| c.to_string()),
         ),
     };
     match result {

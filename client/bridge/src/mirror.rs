@@ -15,9 +15,9 @@ use zenoh::qos::{CongestionControl, Priority};
 use zenoh::Wait;
 
 use crate::key;
-use crate::net::{check_prefix, BridgeError, Net};
+use crate::net::{check_prefix, BridgeError, Link};
 use crate::payload::decode;
-use crate::watch::{Change, Refusals, Silence, TickGaps};
+use crate::watch::{Change, Refusals, TickGaps};
 
 /// Flags of `rtik-bridge mirror`.
 #[derive(clap::Args, Clone, Debug)]
@@ -30,14 +30,7 @@ pub struct Args {
     #[arg(long)]
     pub instance: String,
     #[command(flatten)]
-    pub net: Net,
-    /// The longest wait for Zenoh before the local target service is
-    /// polled again, microseconds (the most a target waits here).
-    #[arg(long, default_value_t = 100)]
-    pub poll_us: u64,
-    /// No command for this long is said to be a silent bridge, ms.
-    #[arg(long, default_value_t = 1000)]
-    pub silence_ms: u64,
+    pub link: Link,
 }
 
 /// What a mirroring bridge forwarded and refused.
@@ -87,7 +80,7 @@ pub fn run(args: &Args, stop: &dyn Fn() -> bool) -> Result<Counts, BridgeError> 
     // commands, status and model, the subscriber of targets.
     let local = ControllerPorts::open(&node, instance)?;
 
-    let session = args.net.open()?;
+    let session = args.link.net.open()?;
     let z = |e: zenoh::Error| BridgeError::Zenoh(format!("Zenoh, on `{prefix}`: {e}"));
     let (k_target, k_command, k_status, k_model) = (
         key(prefix, "target"),
@@ -124,11 +117,11 @@ pub fn run(args: &Args, stop: &dyn Fn() -> bool) -> Result<Counts, BridgeError> 
         session.zid()
     );
 
-    let poll = Duration::from_micros(args.poll_us.max(1));
+    let poll = args.link.poll();
     let mut counts = Counts::default();
     let mut refusals = Refusals::default();
     let mut local_refusals = Refusals::default();
-    let mut silence = Silence::new(args.silence_ms * 1_000_000);
+    let mut silence = args.link.silence();
     let mut gaps = TickGaps::default();
     let mut model: Option<ModelInfo> = None;
     let mut query: Option<zenoh::handlers::FifoChannelHandler<zenoh::query::Reply>> = None;
@@ -265,7 +258,7 @@ pub fn run(args: &Args, stop: &dyn Fn() -> bool) -> Result<Counts, BridgeError> 
         if silence.check(monotonic_ns()) == Some(Change::Stopped) {
             eprintln!(
                 "rtik-bridge mirror: no command from `{prefix}` for {} ms: its controller, its bridge or the network is down; clients of `{instance}` see a silent controller; waiting",
-                args.silence_ms
+                args.link.silence_ms
             );
         }
     }

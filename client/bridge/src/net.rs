@@ -2,6 +2,7 @@
 //! Zenoh config file), the key prefix, and the bridge's errors.
 
 use std::path::PathBuf;
+use std::time::Duration;
 
 use zenoh::Wait;
 
@@ -23,6 +24,34 @@ pub struct Net {
     /// Find no peers by UDP multicast (use --listen and --connect).
     #[arg(long)]
     pub no_multicast_scouting: bool,
+}
+
+/// How a bridge runs: its Zenoh network, how often it polls shared
+/// memory, when it says a stream went silent.
+#[derive(clap::Args, Clone, Debug, Default)]
+pub struct Link {
+    #[command(flatten)]
+    pub net: Net,
+    /// The longest wait on Zenoh before the instance's shared-memory side
+    /// is polled again, microseconds: the most a sample from shared memory
+    /// waits in the bridge.
+    #[arg(long, default_value_t = 100)]
+    pub poll_us: u64,
+    /// No command for this long is said to be a silence, ms.
+    #[arg(long, default_value_t = 1000)]
+    pub silence_ms: u64,
+}
+
+impl Link {
+    /// The longest wait on Zenoh in one pass.
+    pub fn poll(&self) -> Duration {
+        Duration::from_micros(self.poll_us.max(1))
+    }
+
+    /// The command stream's silence watch.
+    pub fn silence(&self) -> crate::watch::Silence {
+        crate::watch::Silence::new(self.silence_ms.saturating_mul(1_000_000))
+    }
 }
 
 /// Why a bridge could not start or had to stop.

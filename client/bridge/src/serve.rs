@@ -1,8 +1,6 @@
 //! The bridge beside the controller: Zenoh targets into the instance, the
 //! instance's commands, status and model out to Zenoh.
 
-use std::time::Duration;
-
 use iceoryx2::prelude::*;
 use rtik_shared_types::{
     monotonic_ns, node, open_target_service, JointCommand, ModelInfo, ObserverPorts, PortsError,
@@ -12,9 +10,9 @@ use zenoh::handlers::FifoChannel;
 use zenoh::qos::{CongestionControl, Priority};
 use zenoh::Wait;
 
-use crate::net::{check_prefix, BridgeError, Net};
+use crate::net::{check_prefix, BridgeError, Link};
 use crate::payload::decode;
-use crate::watch::{Change, Refusals, Silence, TickGaps};
+use crate::watch::{Change, Refusals, TickGaps};
 use crate::{default_prefix, key};
 
 /// Flags of `rtik-bridge serve`.
@@ -27,14 +25,7 @@ pub struct Args {
     #[arg(long)]
     pub prefix: Option<String>,
     #[command(flatten)]
-    pub net: Net,
-    /// The longest wait for Zenoh before the instance's services are
-    /// polled again, microseconds (the most a command waits here).
-    #[arg(long, default_value_t = 100)]
-    pub poll_us: u64,
-    /// No command for this long is said to be a silent controller, ms.
-    #[arg(long, default_value_t = 1000)]
-    pub silence_ms: u64,
+    pub link: Link,
 }
 
 /// What a serving bridge forwarded and refused.
@@ -89,7 +80,7 @@ pub fn run(args: &Args, stop: &dyn Fn() -> bool) -> Result<Counts, BridgeError> 
         })?;
     let ports = ObserverPorts::open(&node, instance)?;
 
-    let session = args.net.open()?;
+    let session = args.link.net.open()?;
     let z = |e: zenoh::Error| BridgeError::Zenoh(format!("Zenoh, on `{prefix}`: {e}"));
     let (k_target, k_command, k_status, k_model) = (
         key(&prefix, "target"),
@@ -134,10 +125,10 @@ pub fn run(args: &Args, stop: &dyn Fn() -> bool) -> Result<Counts, BridgeError> 
         session.zid()
     );
 
-    let poll = Duration::from_micros(args.poll_us.max(1));
+    let poll = args.link.poll();
     let mut counts = Counts::default();
     let mut refusals = Refusals::default();
-    let mut silence = Silence::new(args.silence_ms * 1_000_000);
+    let mut silence = args.link.silence();
     let mut gaps = TickGaps::default();
     let mut model: Option<ModelInfo> = None;
     let put_err = |counts: &mut Counts, what: &str, e: zenoh::Error| {
@@ -229,7 +220,7 @@ pub fn run(args: &Args, stop: &dyn Fn() -> bool) -> Result<Counts, BridgeError> 
         if silence.check(monotonic_ns()) == Some(Change::Stopped) {
             eprintln!(
                 "rtik-bridge serve: no command from the controller on `{instance}` for {} ms: it stopped or stalls; the bridge waits and forwards again when it publishes",
-                args.silence_ms
+                args.link.silence_ms
             );
         }
     }

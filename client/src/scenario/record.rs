@@ -8,7 +8,6 @@
 //! reported, and the exit code says whether the recording is whole.
 
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
 use iceoryx2::prelude::*;
@@ -18,12 +17,6 @@ use rtik_shared_types::{
 };
 
 use crate::recording::{Recorder, RecordingError, TOPICS};
-
-static STOP: AtomicBool = AtomicBool::new(false);
-
-extern "C" fn on_signal(_: libc::c_int) {
-    STOP.store(true, Ordering::SeqCst);
-}
 
 /// Flags of `record`.
 #[derive(clap::Args, Clone, Debug)]
@@ -77,15 +70,7 @@ pub struct Recorded {
 
 /// Records until stopped; the counts.
 pub fn run(args: &Args) -> Result<Recorded, RecordError> {
-    // SAFETY: the handler only stores to an atomic (async-signal-safe);
-    // sigaction gets a zeroed, valid struct.
-    unsafe {
-        let mut sa: libc::sigaction = std::mem::zeroed();
-        sa.sa_sigaction = on_signal as *const () as usize;
-        libc::sigemptyset(&mut sa.sa_mask);
-        libc::sigaction(libc::SIGINT, &sa, std::ptr::null_mut());
-        libc::sigaction(libc::SIGTERM, &sa, std::ptr::null_mut());
-    }
+    rtik_shared_types::stop::install();
     set_log_level_from_env_or(LogLevel::Error);
     let inst = &args.instance;
     let n = node(None).map_err(RecordError::Ports)?;
@@ -118,7 +103,7 @@ pub fn run(args: &Args) -> Result<Recorded, RecordError> {
     let end = args.duration.map(|d| t0 + (d * 1e9) as u64);
     let mut last_tick: Option<u64> = None;
     let mut missed = 0;
-    while !STOP.load(Ordering::Relaxed) && end.is_none_or(|e| monotonic_ns() < e) {
+    while !rtik_shared_types::stop::requested() && end.is_none_or(|e| monotonic_ns() < e) {
         let mut any = false;
         while let Ok(Some(s)) = o.commands.receive() {
             let c = *s.payload();

@@ -4,35 +4,15 @@
 //! function, each called once at start (never per tick) except
 //! [`wait_until`].
 
-use std::sync::atomic::{AtomicBool, Ordering};
-
 use rtik_shared_types::monotonic_ns;
 
 use crate::config::WaitStrategy;
 
-static STOP: AtomicBool = AtomicBool::new(false);
-
-extern "C" fn on_signal(_: libc::c_int) {
-    STOP.store(true, Ordering::SeqCst);
-}
-
-/// SIGINT and SIGTERM ask the loop to finish its tick and stop.
-pub fn install_signal_handlers() {
-    // SAFETY: the handler only stores to an atomic, which is
-    // async-signal-safe; sigaction is given a zeroed, valid struct.
-    unsafe {
-        let mut sa: libc::sigaction = std::mem::zeroed();
-        sa.sa_sigaction = on_signal as *const () as usize;
-        libc::sigemptyset(&mut sa.sa_mask);
-        libc::sigaction(libc::SIGINT, &sa, std::ptr::null_mut());
-        libc::sigaction(libc::SIGTERM, &sa, std::ptr::null_mut());
-    }
-}
-
-/// Whether SIGINT or SIGTERM has come.
-pub fn stop_requested() -> bool {
-    STOP.load(Ordering::Relaxed)
-}
+/// SIGINT and SIGTERM ask the loop to finish its tick and stop
+/// ([`rtik_shared_types::stop`]); the loop polls [`stop_requested`].
+pub use rtik_shared_types::stop::{
+    install as install_signal_handlers, requested as stop_requested,
+};
 
 /// Timer slack of 1 ns for the calling thread: the kernel may otherwise
 /// defer its wake-ups by 50 us.

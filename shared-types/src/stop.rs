@@ -1,4 +1,6 @@
-//! SIGINT and SIGTERM ask the bridge to stop after the pass it is in.
+//! SIGINT and SIGTERM as a request to stop: every rtik process that runs
+//! until signalled (the controller, `rtik-client record`, `rtik-bridge`)
+//! installs these handlers and polls [`requested`] between its passes.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -8,7 +10,7 @@ extern "C" fn on_signal(_: libc::c_int) {
     STOP.store(true, Ordering::SeqCst);
 }
 
-/// Installs the handlers.
+/// Installs the handlers for SIGINT and SIGTERM.
 pub fn install() {
     // SAFETY: the handler only stores to an atomic, which is
     // async-signal-safe; sigaction is given a zeroed, valid struct.
@@ -21,7 +23,8 @@ pub fn install() {
     }
 }
 
-/// Whether a signal asked to stop.
-pub fn stopping() -> bool {
-    STOP.load(Ordering::SeqCst)
+/// Whether SIGINT or SIGTERM has come (an atomic load: wait-free, fit for
+/// a real-time loop).
+pub fn requested() -> bool {
+    STOP.load(Ordering::Relaxed)
 }
