@@ -222,6 +222,7 @@ pub fn run(args: &Args) -> Result<Report, DemoError> {
                 model: "seed".into(),
                 tip_link: None,
                 sim_dir: Some(sim_dir),
+                sim_cpu: None,
                 duration: 3.0,
                 speed: None,
                 skip_goals: true,

@@ -102,6 +102,9 @@ pub struct Args {
     /// of the workspace this binary was built in, else ./sim].
     #[arg(long)]
     pub sim_dir: Option<PathBuf>,
+    /// With --sim: the simulator's core [default: --cpu, the client's].
+    #[arg(long)]
+    pub sim_cpu: Option<usize>,
     /// Seconds of the circle.
     #[arg(long, default_value_t = 5.0)]
     pub duration: f64,

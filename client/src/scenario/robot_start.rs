@@ -139,6 +139,11 @@ pub(super) fn start(
         dir.display()
     );
     let ctl = spawn(&controller, &ca, &dir.join("controller.log"), None)?;
-    let sim = spawn(&py, &sa, &dir.join("sim.log"), Some(c.cpu))?;
+    let sim = spawn(
+        &py,
+        &sa,
+        &dir.join("sim.log"),
+        Some(args.sim_cpu.unwrap_or(c.cpu)),
+    )?;
     Ok((ctl, sim))
 }
