@@ -1,11 +1,11 @@
 //! `rtik-bridge`: an rtik instance on a Zenoh network. Exit code 0 after
 //! SIGINT/SIGTERM, 2 when it cannot start (the message says why), 1 when
-//! it fails while running.
+//! iceoryx2 or Zenoh fails while it runs.
 
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
-use rtik_bridge::{mirror, serve};
+use rtik_bridge::{mirror, serve, BridgeError};
 use rtik_shared_types::stop;
 
 #[derive(Parser)]
@@ -53,9 +53,12 @@ fn main() -> ExitCode {
         }
         Err(e) => {
             eprintln!("rtik-bridge {role}: {e}");
-            // Started means it ran and failed; an error before the loop is
-            // a set-up error (flags, ports, the session).
-            ExitCode::from(2)
+            match e {
+                // iceoryx2 or Zenoh failed while the bridge ran.
+                BridgeError::Transport(_) => ExitCode::from(1),
+                // Before the loop: flags, the Zenoh config, ports, the session.
+                _ => ExitCode::from(2),
+            }
         }
     }
 }

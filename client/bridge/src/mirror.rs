@@ -82,6 +82,8 @@ pub fn run(args: &Args, stop: &dyn Fn() -> bool) -> Result<Counts, BridgeError> 
 
     let session = args.link.net.open()?;
     let z = |e: zenoh::Error| BridgeError::Zenoh(format!("Zenoh, on `{prefix}`: {e}"));
+    // Once running, a Zenoh failure is a failure while running (exit 1).
+    let lost = |e: zenoh::Error| BridgeError::Transport(format!("Zenoh, on `{prefix}`: {e}"));
     let (k_target, k_command, k_status, k_model) = (
         key(prefix, "target"),
         key(prefix, "command"),
@@ -138,7 +140,7 @@ pub fn run(args: &Args, stop: &dyn Fn() -> bool) -> Result<Counts, BridgeError> 
     };
     while !stop() {
         // Commands, at the controller's rate: wait for one up to `poll`.
-        let mut next = commands_in.recv_timeout(poll).map_err(z)?;
+        let mut next = commands_in.recv_timeout(poll).map_err(lost)?;
         while let Some(sample) = next {
             match decode::<JointCommand>(&k_command, &sample.payload().to_bytes()) {
                 Ok(c) => {
@@ -160,10 +162,10 @@ pub fn run(args: &Args, stop: &dyn Fn() -> bool) -> Result<Counts, BridgeError> 
                 }
                 Err(r) => refuse(&mut refusals, r),
             }
-            next = commands_in.try_recv().map_err(z)?;
+            next = commands_in.try_recv().map_err(lost)?;
         }
         counts.missed_ticks = gaps.missed;
-        while let Some(sample) = status_in.try_recv().map_err(z)? {
+        while let Some(sample) = status_in.try_recv().map_err(lost)? {
             match decode::<Status>(&k_status, &sample.payload().to_bytes()) {
                 Ok(s) => {
                     local.status.send_copy(s).map_err(|e| send("a status", e))?;
@@ -175,7 +177,7 @@ pub fn run(args: &Args, stop: &dyn Fn() -> bool) -> Result<Counts, BridgeError> 
         // The model: as put when it changes, or as answered to a query
         // (asked once a second until one comes).
         let mut models = Vec::new();
-        while let Some(sample) = model_in.try_recv().map_err(z)? {
+        while let Some(sample) = model_in.try_recv().map_err(lost)? {
             models.push(sample.payload().to_bytes().into_owned());
         }
         if let Some(q) = &query {
@@ -229,7 +231,7 @@ pub fn run(args: &Args, stop: &dyn Fn() -> bool) -> Result<Counts, BridgeError> 
                     .timeout(Duration::from_millis(500))
                     .with(FifoChannel::new(8))
                     .wait()
-                    .map_err(z)?,
+                    .map_err(lost)?,
             );
         }
         counts.refused = refusals.count;

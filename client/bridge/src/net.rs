@@ -63,7 +63,7 @@ pub enum BridgeError {
     Zenoh(String),
     /// The instance's iceoryx2 ports could not be made.
     Ports(rtik_shared_types::PortsError),
-    /// iceoryx2 failed while running.
+    /// iceoryx2 or Zenoh failed while the bridge ran.
     Transport(String),
 }
 

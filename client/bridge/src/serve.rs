@@ -82,6 +82,8 @@ pub fn run(args: &Args, stop: &dyn Fn() -> bool) -> Result<Counts, BridgeError> 
 
     let session = args.link.net.open()?;
     let z = |e: zenoh::Error| BridgeError::Zenoh(format!("Zenoh, on `{prefix}`: {e}"));
+    // Once running, a Zenoh failure is a failure while running (exit 1).
+    let lost = |e: zenoh::Error| BridgeError::Transport(format!("Zenoh, on `{prefix}`: {e}"));
     let (k_target, k_command, k_status, k_model) = (
         key(&prefix, "target"),
         key(&prefix, "command"),
@@ -143,7 +145,7 @@ pub fn run(args: &Args, stop: &dyn Fn() -> bool) -> Result<Counts, BridgeError> 
     while !stop() {
         // Zenoh to the instance: wait for a target up to `poll`, then
         // take the rest at once.
-        let mut next = targets_in.recv_timeout(poll).map_err(z)?;
+        let mut next = targets_in.recv_timeout(poll).map_err(lost)?;
         while let Some(sample) = next {
             match decode::<Target>(&k_target, &sample.payload().to_bytes()) {
                 Ok(t) => {
@@ -160,7 +162,7 @@ pub fn run(args: &Args, stop: &dyn Fn() -> bool) -> Result<Counts, BridgeError> 
                     }
                 }
             }
-            next = targets_in.try_recv().map_err(z)?;
+            next = targets_in.try_recv().map_err(lost)?;
         }
         counts.refused = refusals.count;
         // The instance to Zenoh.
@@ -202,7 +204,7 @@ pub fn run(args: &Args, stop: &dyn Fn() -> bool) -> Result<Counts, BridgeError> 
             }
             model = Some(m);
         }
-        while let Some(q) = model_queries.try_recv().map_err(z)? {
+        while let Some(q) = model_queries.try_recv().map_err(lost)? {
             let answer = match &model {
                 Some(m) => q.reply(&k_model, m.as_bytes()).wait(),
                 None => q
