@@ -39,6 +39,14 @@ pub enum ClientError {
     Unsupported(String),
     /// iceoryx2 failed otherwise.
     Transport(String),
+    /// The controller's watchdog tripped while a command of another state
+    /// was awaited (`--feedback state` only): it brakes and holds, and
+    /// refuses motions until a reset, so the wait would never end.
+    Faulted {
+        instance: String,
+        /// The fault reason's name from its Status (`?` if none came).
+        reason: String,
+    },
 }
 
 impl std::fmt::Display for ClientError {
@@ -61,6 +69,10 @@ impl std::fmt::Display for ClientError {
             ClientError::Unknown(e) => write!(f, "{e}"),
             ClientError::Unsupported(e) => write!(f, "{e}"),
             ClientError::Transport(e) => write!(f, "iceoryx2: {e}"),
+            ClientError::Faulted { instance, reason } => write!(
+                f,
+                "the controller on instance `{instance}` faulted (`{reason}`): it brakes to rest, holds, and refuses motions until a reset; its log says why and what to do (a robot driver late or stopped: give it a core of its own), then send a reset or restart it"
+            ),
         }
     }
 }
@@ -439,6 +451,9 @@ impl Connection {
     }
 
     /// Busy-polls until a command satisfying `pred` arrives.
+    /// [`ClientError::Faulted`] at the first command in `fault` that `pred`
+    /// does not take: a faulted controller holds until a reset, so no
+    /// other state would come.
     pub fn wait_command(
         &mut self,
         mut pred: impl FnMut(&Received) -> bool,
@@ -447,6 +462,25 @@ impl Connection {
             if let Some(r) = self.poll_command()? {
                 if pred(&r) {
                     return Ok(r);
+                }
+                if r.state == ControllerState::Fault {
+                    // The Status of the change goes out in the same tick:
+                    // give it a moment to arrive, for its reason.
+                    let t0 = monotonic_ns();
+                    let mut st = self.poll_status();
+                    while st.is_none_or(|s| s.state != ControllerState::Fault as u32)
+                        && monotonic_ns() - t0 < 100_000_000
+                    {
+                        std::thread::sleep(Duration::from_millis(1));
+                        st = self.poll_status();
+                    }
+                    let reason = st
+                        .and_then(|s| rtik_shared_types::FaultReason::try_from(s.fault_reason).ok())
+                        .map_or("?", |f| f.name());
+                    return Err(ClientError::Faulted {
+                        instance: self.instance.clone(),
+                        reason: reason.to_string(),
+                    });
                 }
             } else {
                 std::hint::spin_loop();

@@ -129,3 +129,82 @@ fn the_circle_through_the_simulated_arm_on_the_robot_clock() {
         "{s}"
     );
 }
+
+/// A watchdog fault in the middle of a wait ends the wait with the reason:
+/// the controller holds until a reset, so a wait for `converged` ran to its
+/// patience (30 s here) and one for rest (`robot`'s, after each part) never
+/// ended: a loaded machine once left `robot` waiting three minutes after a
+/// `dropped` fault. Here a driver of the test's own publishes joint states,
+/// then goes silent while a goal is under way.
+#[test]
+fn a_fault_during_a_wait_ends_it_with_the_reason_instead_of_hanging() {
+    use std::sync::atomic::{AtomicBool, Ordering};
+    use std::sync::{mpsc, Arc};
+    use std::time::Duration;
+
+    use rtik_client::connection::{ClientError, Connection};
+    use rtik_shared_types::{monotonic_ns, JointState, STATE_POSITION, STATE_VELOCITY};
+
+    let _turn = serial();
+    let name = instance("rb-fault");
+    let _c = Controller::start(
+        &name,
+        &["--cpu", "1", "--feedback", "state", "--duration", "120"],
+    );
+    let silent = Arc::new(AtomicBool::new(false));
+    let driver = {
+        let (name, silent) = (name.clone(), silent.clone());
+        std::thread::spawn(move || {
+            let node = rtik_shared_types::node(None).expect("node");
+            let publisher = rtik_shared_types::open_joint_state_service(&node, &name)
+                .expect("service")
+                .publisher_builder()
+                .create()
+                .expect("publisher");
+            let mut s = JointState {
+                joint_count: 8,
+                valid: STATE_POSITION | STATE_VELOCITY,
+                ..Default::default()
+            };
+            let mut k = 0;
+            while !silent.load(Ordering::SeqCst) {
+                k += 1;
+                s.sequence = k;
+                s.stamp_ns = monotonic_ns();
+                publisher.send_copy(s).expect("send a joint state");
+                std::thread::sleep(Duration::from_millis(1));
+            }
+        })
+    };
+    let (tx, rx) = mpsc::channel();
+    let waiter = {
+        let (name, silent) = (name.clone(), silent.clone());
+        std::thread::spawn(move || {
+            let mut conn = Connection::open(&name, Duration::from_secs(10)).expect("connect");
+            // The driver goes silent with a far goal under way.
+            let far = [0.6, -0.5, 0.4, 0.5, -0.3, 0.4, 0.2, -0.3];
+            silent.store(true, Ordering::SeqCst);
+            let r = conn.go_to_joints(&far, 30_000_000_000, |_| {});
+            tx.send(r.map(|d| d.is_some())).unwrap();
+        })
+    };
+    let r = rx
+        .recv_timeout(rtik_tests::PATIENCE)
+        .expect("the wait ended");
+    waiter.join().unwrap();
+    driver.join().unwrap();
+    match r {
+        Err(e @ ClientError::Faulted { .. }) => {
+            let ClientError::Faulted { reason, .. } = &e else {
+                unreachable!()
+            };
+            assert_eq!(reason, "no_state", "{e}");
+            let m = e.to_string();
+            assert!(
+                m.contains(&format!("`{name}` faulted (`no_state`)")) && m.contains("reset"),
+                "{m}"
+            );
+        }
+        other => panic!("expected a fault, got {other:?}"),
+    }
+}

@@ -472,7 +472,19 @@ pub fn run(args: &Args) -> Result<Report, DemoError> {
             })?;
             pin(c.cpu);
             check_controller(&mut conn, Some(clock))?;
-            parts.extend(run_clock(&mut conn, args, clock, &dir, &mut sum)?);
+            match run_clock(&mut conn, args, clock, &dir, &mut sum) {
+                Ok(p) => parts.extend(p),
+                // The watchdog tripped mid-run: this clock's run fails
+                // with the reason (the controller holds until a reset),
+                // and the next clock mode still runs.
+                Err(DemoError::Client(e @ ClientError::Faulted { .. })) => {
+                    let why = format!("clock {}: {e}", clock.name());
+                    println!("{why}");
+                    sum.fail(why.clone());
+                    parts.push((clock.name().to_string(), Verdict::Fail, why));
+                }
+                Err(e) => return Err(e),
+            }
             drop(conn);
             drop(ctl);
             drop(sim);
