@@ -66,6 +66,9 @@ impl Shape {
     }
 }
 
+/// The time the streamed trajectory takes to reach its speed, s.
+pub const RAMP_S: f64 = 0.5;
+
 /// The continuous path the streamed samples are drawn from: the shape at
 /// the distance travelled `t` seconds after the stream's start, on the seed
 /// arm's geometry scaled by `scale`; before the start, its first point
@@ -74,9 +77,6 @@ impl Shape {
 /// a trajectory that starts at full speed asks an infinite acceleration,
 /// and any arm within its limits starts behind it (1.4 units on the seed
 /// arm at 20 units/s, measured).
-/// The time the streamed trajectory takes to reach its speed, s.
-pub const RAMP_S: f64 = 0.5;
-
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Reference {
     pub shape: Shape,
