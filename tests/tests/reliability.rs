@@ -17,11 +17,25 @@ fn state(s: u32) -> ControllerState {
 }
 
 /// Dead nodes on this machine (listing creates no node, so cleans nothing).
+/// Dead nodes on this machine that are whole (their details readable). A
+/// dead node without details is one iceoryx2 0.10 left half-removed: a
+/// tag of a service already gone keeps every later cleanup failing (the
+/// iceoryx2 cleanup races of upstream issues #1578 and #1967). That
+/// happened once in 20 kills on a loaded machine here, and no rtik process
+/// can finish it through iceoryx2's API. It is printed, not counted
+/// (docs/reliability.md says how to remove it by hand).
 fn dead_nodes() -> usize {
     let mut dead = 0;
     Node::<ipc::Service>::list(Config::global_config(), |s| {
-        if matches!(s, NodeState::Dead(_)) {
-            dead += 1;
+        if let NodeState::Dead(view) = &s {
+            if view.details().is_some() {
+                dead += 1;
+            } else {
+                println!(
+                    "a half-removed dead node (iceoryx2 left it): {:?}",
+                    view.id()
+                );
+            }
         }
         CallbackProgression::Continue
     })
