@@ -16,6 +16,7 @@ from rtik.wire import (  # noqa: E402
     STATE_POSITION, STATE_VELOCITY, FaultReason, JointCommand, JointState, Kind, ModelInfo,
     Percentiles, RejectReason, State, Status, Target, _text, check_instance,
 )
+from rtik.wire import open_service as _open_service  # noqa: E402
 
 __all__ = ["LAYOUT_VERSION", "MAX_JOINTS", "ICEORYX2_VERSION", "JointCommand", "JointState",
            "ModelInfo", "Percentiles", "Status", "Target", "check_instance", "open_service",
@@ -59,20 +60,9 @@ def open_event_service(node, instance: str, which: str = "joint_state_ready"):
 
 def open_service(node, instance: str, which: str):
     """Opens (or creates) `<instance>/<which>` with exactly the documented QoS."""
-    import iceoryx2 as iox2
-
-    payload, q = SERVICES[which]
     name = f"{instance}/{which}"
     try:
-        return (node.service_builder(iox2.ServiceName.new(name))
-                .publish_subscribe(payload)
-                .max_publishers(q.max_publishers)
-                .max_subscribers(q.max_subscribers)
-                .max_nodes(q.max_nodes)
-                .subscriber_max_buffer_size(q.subscriber_buffer)
-                .history_size(q.history)
-                .enable_safe_overflow(True)
-                .open_or_create())
+        return _open_service(node, instance, which)
     except Exception as e:  # iceoryx2 raises its own exception types
         raise RuntimeError(
             f"cannot open iceoryx2 service `{name}`: {e!r} (another payload type or "

@@ -208,19 +208,10 @@ class Client:
 
     # -- ports ---------------------------------------------------------------
     def _service(self, which):
-        iox2 = _iox2()
-        payload, q = SERVICES[which]
+        _iox2()
         name = wire.service_name(self.instance, which)
         try:
-            return (self._node.service_builder(iox2.ServiceName.new(name))
-                    .publish_subscribe(payload)
-                    .max_publishers(q.max_publishers)
-                    .max_subscribers(q.max_subscribers)
-                    .max_nodes(q.max_nodes)
-                    .subscriber_max_buffer_size(q.subscriber_buffer)
-                    .history_size(q.history)
-                    .enable_safe_overflow(q.safe_overflow)
-                    .open_or_create())
+            return wire.open_service(self._node, self.instance, which)
         except Exception as e:  # iceoryx2 raises its own exception types
             raise PortError(f"cannot open iceoryx2 service `{name}`: {_advice(e)} ({e!r})") from e
 

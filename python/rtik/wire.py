@@ -517,3 +517,22 @@ def service_name(instance: str, service: str) -> str:
         known = ", ".join(list(SERVICES) + list(EVENT_SERVICES))
         raise ValueError(f"unknown rtik service `{service}`: use one of {known}")
     return f"{instance}/{service}"
+
+
+def open_service(node, instance: str, which: str):
+    """Opens (or creates) `<instance>/<which>` on an iceoryx2 `node` with exactly the
+    documented QoS. iceoryx2's own exception comes through unchanged: the client and
+    the simulator each add their advice."""
+    import iceoryx2 as iox2
+
+    payload, q = SERVICES[which]
+    name = service_name(instance, which)
+    return (node.service_builder(iox2.ServiceName.new(name))
+            .publish_subscribe(payload)
+            .max_publishers(q.max_publishers)
+            .max_subscribers(q.max_subscribers)
+            .max_nodes(q.max_nodes)
+            .subscriber_max_buffer_size(q.subscriber_buffer)
+            .history_size(q.history)
+            .enable_safe_overflow(q.safe_overflow)
+            .open_or_create())
