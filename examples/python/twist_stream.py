@@ -43,7 +43,12 @@ def main():
             print(f"tip moved {math.sqrt(sum(m * m for m in moved)):.3f} units: "
                   f"({', '.join(f'{m:.3f}' for m in moved)})")
             print(f"slowing seen: {', '.join(sorted(str(s) for s in slowed))}")
+            # The Status of the change goes out in the same tick as the command, and
+            # may not have been read yet.
             st = c.last_status
+            if st.state != rtik.State.HOLDING:
+                st = next((s for s in c.status(timeout=args.timeout)
+                           if s.state == rtik.State.HOLDING), st)
             print(f"status: {st.describe()}; stream timeouts {st.stream_timeouts}")
     except rtik.RtikError as e:
         print(f"twist_stream.py: {e}", file=sys.stderr)
