@@ -1,5 +1,6 @@
 /*
- * rtik.h: rtik's wire contract for C and C++, wire layout 11 (docs/protocol.md).
+ * rtik.h: rtik's wire contract for C and C++ (docs/protocol.md); its layout version
+ * is RTIK_LAYOUT_VERSION below.
  *
  * Every payload the controller and its clients exchange over iceoryx2 0.10.0, the
  * enumerations of their uint32_t fields, the limits a Target must keep, the service
@@ -25,7 +26,7 @@ extern "C" {
 
 /* ---- versions and sizes ------------------------------------------------- */
 /* Version of the byte layout of every payload; a receiver refuses another. */
-#define RTIK_LAYOUT_VERSION 12u
+#define RTIK_LAYOUT_VERSION 13u
 /* The iceoryx2 version every process must use: services refuse others. */
 #define RTIK_ICEORYX2_VERSION "0.10.0"
 /* Joint slots in the per-joint arrays; joint_count says how many are used. */
@@ -60,6 +61,7 @@ extern "C" {
 /* ---- services: "<instance>/<name>", the instance "rtik" unless told -------- */
 #define RTIK_DEFAULT_INSTANCE "rtik"
 #define RTIK_SERVICE_TARGET "target"
+#define RTIK_SERVICE_HALT "halt"   /* a second copy of every halt and resume, sent after the first */
 #define RTIK_SERVICE_COMMAND "command"
 #define RTIK_SERVICE_STATUS "status"
 #define RTIK_SERVICE_MODEL "model"
@@ -77,6 +79,12 @@ extern "C" {
 #define RTIK_TARGET_MAX_NODES RTIK_MAX_NODES
 #define RTIK_TARGET_SUBSCRIBER_BUFFER 64
 #define RTIK_TARGET_HISTORY 0
+
+#define RTIK_HALT_MAX_PUBLISHERS 4
+#define RTIK_HALT_MAX_SUBSCRIBERS 8
+#define RTIK_HALT_MAX_NODES RTIK_MAX_NODES
+#define RTIK_HALT_SUBSCRIBER_BUFFER 16
+#define RTIK_HALT_HISTORY 0
 
 #define RTIK_COMMAND_MAX_PUBLISHERS 1
 #define RTIK_COMMAND_MAX_SUBSCRIBERS RTIK_MAX_OBSERVERS
@@ -183,6 +191,7 @@ typedef enum rtik_reject_reason {
     RTIK_REJECT_FAULTED = 15,
     RTIK_REJECT_NO_STATE = 16,
     RTIK_REJECT_NO_SEQUENCE = 17,
+    RTIK_REJECT_CANNOT_STOP = 18,
 } rtik_reject_reason;
 
 /* Feedback (docs/protocol.md, "Feedback"), in Status.feedback (a uint32_t). */
@@ -208,6 +217,9 @@ typedef enum rtik_fault_reason {
     RTIK_FAULT_NON_FINITE = 6,
     RTIK_FAULT_OUT_OF_LIMITS = 7,
     RTIK_FAULT_DIVERGED = 8,
+    RTIK_FAULT_STAMP_AHEAD = 9,
+    RTIK_FAULT_STALL = 10,
+    RTIK_FAULT_CANNOT_STOP = 11,
 } rtik_fault_reason;
 
 /* Joint kind (docs/protocol.md, "Joint kind"), in ModelInfo.kinds (a uint32_t). */
@@ -223,7 +235,7 @@ typedef struct rtik_target {
     /* the iceoryx2 C++ bindings read the payload's type name from here */
     static constexpr const char* IOX2_TYPE_NAME = RTIK_TARGET_TYPE_NAME;
 #endif
-    uint32_t layout_version;                 /* must be 11 (LAYOUT_VERSION) or the target is rejected */
+    uint32_t layout_version;                 /* must be RTIK_LAYOUT_VERSION or the target is rejected */
     uint32_t task;                           /* goal and twist: a task (below): 0 = position, 1 = pose (position and orientation) */
     uint64_t sequence;                       /* the sender's number, echoed in every command serving it; from 1 (0 means "none" in ... */
     uint64_t send_time_ns;                   /* CLOCK_MONOTONIC at (intended) send time */
@@ -247,7 +259,7 @@ typedef struct rtik_joint_command {
     /* the iceoryx2 C++ bindings read the payload's type name from here */
     static constexpr const char* IOX2_TYPE_NAME = RTIK_JOINT_COMMAND_TYPE_NAME;
 #endif
-    uint32_t layout_version;                 /* must be 11 (LAYOUT_VERSION) */
+    uint32_t layout_version;                 /* must be RTIK_LAYOUT_VERSION */
     uint32_t state;                          /* controller state (below) */
     uint64_t tick;                           /* tick number from 0; ticks skipped after an overrun are not numbered */
     uint64_t deadline_ns;                    /* the tick's absolute deadline, CLOCK_MONOTONIC */
@@ -284,13 +296,13 @@ typedef struct rtik_percentiles {
     uint64_t max_ns;                         /* maximum, ns */
 } rtik_percentiles;
 
-/* rtik::Status, 448 bytes, alignment 8 (docs/protocol.md, "Status"). */
+/* rtik::Status, 480 bytes, alignment 8 (docs/protocol.md, "Status"). */
 typedef struct rtik_status {
 #ifdef __cplusplus
     /* the iceoryx2 C++ bindings read the payload's type name from here */
     static constexpr const char* IOX2_TYPE_NAME = RTIK_STATUS_TYPE_NAME;
 #endif
-    uint32_t layout_version;                 /* must be 11 (LAYOUT_VERSION) */
+    uint32_t layout_version;                 /* must be RTIK_LAYOUT_VERSION */
     uint32_t state;                          /* controller state (below) */
     uint32_t pid;                            /* the controller's process id */
     uint32_t joint_count;                    /* joints of the model */
@@ -337,6 +349,10 @@ typedef struct rtik_status {
     uint64_t target_client_id;               /* client_id of the target being served, or last served (0 = none, or not said) */
     uint64_t rejected_client_id;             /* client_id of the last target rejected (0 = none, or not said) */
     uint64_t rejected_sequence;              /* sequence of the last target rejected (0 = none); last_reject_reason says why. A Status ... */
+    uint64_t stalls;                         /* the loop's own stalls since start: ticks after a gap longer than the state timeout */
+    uint64_t targets_lost;                   /* targets missing by their senders' sequence numbers (client_id 0 excluded) */
+    uint64_t halts_recovered;                /* halts and resumes taken from their copy on I/halt (the original was overwritten) */
+    uint64_t wakeups_ignored;                /* clock = robot: wake-ups that were not ticks */
 } rtik_status;
 
 /* rtik::ModelInfo, 4032 bytes, alignment 8 (docs/protocol.md, "ModelInfo"). */
@@ -376,7 +392,7 @@ typedef struct rtik_joint_state {
     /* the iceoryx2 C++ bindings read the payload's type name from here */
     static constexpr const char* IOX2_TYPE_NAME = RTIK_JOINT_STATE_TYPE_NAME;
 #endif
-    uint32_t layout_version;                 /* must be 11 (LAYOUT_VERSION) */
+    uint32_t layout_version;                 /* must be RTIK_LAYOUT_VERSION */
     uint32_t joint_count;                    /* joints used in position, velocity and effort (the model's) */
     uint64_t sequence;                       /* the driver's sample number, from 1, one more per sample */
     uint64_t stamp_ns;                       /* when the driver measured the sample, CLOCK_MONOTONIC */
@@ -397,7 +413,7 @@ typedef struct rtik_joint_state {
 RTIK_STATIC_ASSERT(sizeof(rtik_target) == 304, "rtik_target: 304 bytes");
 RTIK_STATIC_ASSERT(sizeof(rtik_joint_command) == 536, "rtik_joint_command: 536 bytes");
 RTIK_STATIC_ASSERT(sizeof(rtik_percentiles) == 32, "rtik_percentiles: 32 bytes");
-RTIK_STATIC_ASSERT(sizeof(rtik_status) == 448, "rtik_status: 448 bytes");
+RTIK_STATIC_ASSERT(sizeof(rtik_status) == 480, "rtik_status: 480 bytes");
 RTIK_STATIC_ASSERT(sizeof(rtik_model_info) == 4032, "rtik_model_info: 4032 bytes");
 RTIK_STATIC_ASSERT(sizeof(rtik_joint_state) == 416, "rtik_joint_state: 416 bytes");
 

@@ -43,6 +43,64 @@ from sim_model import (  # noqa: E402,F401
 from sim_report import percentiles, print_report  # noqa: E402,F401
 
 PERIOD_NS = 1_000_000  # the 1 kHz physics step
+# The reflex's limits until the controller's model says its own (its defaults).
+DEFAULT_LIMITS = (math.radians(180.0), math.radians(600.0), math.radians(30000.0))
+
+
+class Brake:
+    """The communication reflex: from the last command's state (q, qd, qdd), to rest
+    as fast as the velocity, acceleration and jerk limits allow, each joint on its own,
+    within the position limits; one call per physics step. A real arm does the same
+    when its commands stop (libfranka stops after missed cycles)."""
+
+    def __init__(self, q, qd, qdd, limits, lower, upper, dt):
+        self.q, self.qd, self.qdd = q.copy(), qd.copy(), qdd.copy()
+        self.v_max, self.a_max, self.j_max = (np.asarray(x, dtype=float) for x in limits)
+        self.lower, self.upper, self.dt = lower, upper, dt
+
+    def at_rest(self):
+        return bool(np.all(self.qd == 0.0) and np.all(self.qdd == 0.0))
+
+    def step(self):
+        for i in range(len(self.q)):
+            v, a = self.qd[i], self.qdd[i]
+            v_new, a_new = self._joint(v, a, self.a_max[i], self.j_max[i])
+            self.q[i] = min(max(self.q[i] + 0.5 * (v + v_new) * self.dt, self.lower[i]),
+                            self.upper[i])
+            self.qd[i], self.qdd[i] = v_new, a_new
+
+    def _joint(self, v, a, a_max, j_max):
+        """One step of one joint: the hardest braking (acceleration within a_max, its
+        change within one step of jerk) from which the deceleration can still be ramped
+        off before the velocity reaches zero."""
+        dt = self.dt
+        if abs(a) <= j_max * dt and abs(v + 0.5 * a * dt) <= 0.5 * j_max * dt * dt:
+            return 0.0, 0.0   # rounding-sized: at rest within one step of jerk
+        s = math.copysign(1.0, v if v != 0.0 else -a)
+        lo, hi = max(-a_max, a - j_max * dt), min(a_max, a + j_max * dt)
+
+        def after(a_new):
+            return v + 0.5 * (a + a_new) * dt
+
+        def can_ramp_off(a_new):
+            v_new = after(a_new)
+            braking = -s * a_new
+            return s * v_new >= 0.0 and (braking <= 0.0 or braking * braking / (2.0 * j_max) <= s * v_new)
+
+        least, most = (hi, lo) if s > 0 else (lo, hi)   # least and most braking
+        if can_ramp_off(most):
+            a_new = most
+        elif not can_ramp_off(least):
+            a_new = least
+        else:
+            for _ in range(40):
+                mid = 0.5 * (least + most)
+                if can_ramp_off(mid):
+                    least = mid
+                else:
+                    most = mid
+            a_new = least
+        return after(a_new), a_new
 
 
 # ---------------------------------------------------------------- pacing
@@ -123,6 +181,12 @@ class Sim:
         self.sequence = 0
         self.track_err = []        # max |measured - commanded| over joints, per step after the first command
         self.warned = set()
+        # the communication reflex: commands stop for --command-timeout-ms -> brake
+        self.last_command_ns = None
+        self.brake = None
+        self.brake_said = False
+        self.reflexes = 0
+        self.limits = DEFAULT_LIMITS
 
     def _push_joint(self, spec):
         if spec in self.arm.joint_names:
@@ -173,6 +237,10 @@ class Sim:
             return
         names = wire.joint_names(info)
         self.controller_model = wire.model_name(info)
+        n = info.joint_count
+        self.limits = (np.array(info.command_max_velocity[:n]),
+                       np.array(info.command_max_acceleration[:n]),
+                       np.array(info.command_max_jerk[:n]))
         if names != self.arm.joint_names:
             raise SimError(f"the controller on {self.args.instance} runs model "
                            f"`{self.controller_model}` with joints {', '.join(names)}; this "
@@ -203,6 +271,11 @@ class Sim:
         if newest is not None:
             q, qd, qdd, state = newest
             if np.all(np.isfinite(q)) and np.all(np.isfinite(qd)) and np.all(np.isfinite(qdd)):
+                self.last_command_ns = now_ns()
+                if self.brake is not None and self.brake_said:
+                    print(f"rtik_sim: commands again after the reflex brake (step {self.steps})",
+                          flush=True)
+                self.brake = None
                 self.follow(q, qd, qdd)
             else:
                 self.commands_bad += 1
@@ -242,8 +315,35 @@ class Sim:
                         f"posture: the controller must start from the arm's posture (run it "
                         f"with --feedback state, or --start at the sim's posture); holding")
 
+    def watch_commands(self):
+        """The communication reflex. A command late by more than a period starts a
+        brake of the setpoint from the last command's state to rest within the
+        limits (so the arm never holds a moving command); a command again ends it.
+        Silence past --command-timeout-ms makes it the reflex: said, and counted."""
+        if not self.following or self.last_command_ns is None:
+            return
+        silent_ns = now_ns() - self.last_command_ns
+        if self.brake is None and silent_ns > 1.5 * PERIOD_NS:
+            self.brake = Brake(self.target_q, self.target_qd, self.target_qdd, self.limits,
+                               self.arm.lower, self.arm.upper, PERIOD_NS / 1e9)
+            self.brake_said = False
+        if self.brake is not None and not self.brake_said and \
+                silent_ns > self.args.command_timeout_ms * 1e6:
+            self.brake_said = True
+            self.reflexes += 1
+            print(f"rtik_sim: no JointCommand for {silent_ns / 1e6:.0f} ms (--command-timeout-ms "
+                  f"{self.args.command_timeout_ms:g}): braking to rest within the limits, as a "
+                  f"real arm does; is the controller running? (step {self.steps})", flush=True)
+
     def physics_step(self, t_s):
         arm, d = self.arm, self.d
+        if self.brake is not None and not self.brake.at_rest():
+            self.brake.step()
+            self.target_q, self.target_qd, self.target_qdd = (
+                self.brake.q.copy(), self.brake.qd.copy(), self.brake.qdd.copy())
+            if self.brake.at_rest() and self.brake_said:
+                print(f"rtik_sim: at rest after the reflex brake (step {self.steps}); holding",
+                      flush=True)
         d.ctrl[arm.pos_act] = self.target_q
         d.ctrl[arm.vel_act] = self.target_qd
         if self.feedforward:
@@ -331,6 +431,7 @@ class Sim:
             if self.model_sub is not None:
                 self.check_controller_model()
             self.take_commands()
+            self.watch_commands()
             for _ in range(behind + 1):
                 t_s = (k + 1) * PERIOD_NS / 1e9
                 self.physics_step(t_s)
@@ -374,6 +475,7 @@ class Sim:
             "commands_received": self.commands,
             "commands_ignored": self.commands_bad,
             "commands_refused": self.commands_refused,
+            "reflex_brakes": self.reflexes,
             "last_command_state": (None if self.last_command_state is None
                                    else wire.STATE_NAMES.get(self.last_command_state,
                                                              self.last_command_state)),
@@ -417,6 +519,9 @@ def build_parser():
                     help="the motors carry the arm's weight (on, default) or plain PD (off)")
     ap.add_argument("--feedforward", choices=["on", "off"], default="on",
                     help="add the inertia feed-forward M(q) qddot of the command (on, default)")
+    ap.add_argument("--command-timeout-ms", type=float, default=20.0,
+                    help="brake to rest within the limits when no command came for this long "
+                         "while following one (the communication reflex; default 20 ms)")
     ap.add_argument("--seed", type=int, default=1, help="random seed for --drop and --noise")
     ap.add_argument("--require-controller", type=float, metavar="SECONDS",
                     help="exit 2 when no command came within this time")
@@ -439,6 +544,8 @@ def check_args(args):
         bad.append("--accept-within must be above 0 rad")
     if args.nan_after is not None and not args.nan_after >= 0:
         bad.append("--nan-after must be 0 or more seconds")
+    if not (math.isfinite(args.command_timeout_ms) and 1 <= args.command_timeout_ms <= 10_000):
+        bad.append("--command-timeout-ms must be from 1 to 10000")
     if not (math.isfinite(args.noise) and args.noise >= 0):
         bad.append("--noise must be 0 or more radians")
     if args.push_at is not None:

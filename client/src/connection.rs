@@ -94,6 +94,9 @@ pub struct Received {
     pub receive_ns: u64,
 }
 
+/// A publisher of targets (on `I/target` or `I/halt`).
+type TargetPublisher = Publisher<ipc::Service, Target, ()>;
+
 /// Ports to one instance, with a heartbeat on the command stream.
 pub struct Connection {
     pub instance: String,
@@ -106,7 +109,8 @@ pub struct Connection {
     limits: crate::limits::CommandLimits,
     ports: ObserverPorts,
     /// `<instance>/target`: none for an observer ([`Connection::observe`]).
-    targets: Option<Publisher<ipc::Service, Target, ()>>,
+    /// `I/target` and `I/halt` (none for an observer).
+    targets: Option<(TargetPublisher, TargetPublisher)>,
     /// Set on every target sent: this process's id times 2^32 plus the
     /// connection's number in it.
     client_id: u64,
@@ -157,18 +161,28 @@ impl Connection {
         set_log_level_from_env_or(LogLevel::Error);
         let node = node(None).map_err(ClientError::Ports)?;
         let ports = ObserverPorts::open(&node, instance).map_err(ClientError::Ports)?;
-        let targets = if publish {
-            let t = rtik_shared_types::open_target_service(&node, instance)
-                .map_err(|e| ClientError::Ports(e.into()))?
+        let publisher = |service: Result<rtik_shared_types::TargetService, _>, name: String| {
+            service
+                .map_err(|e: rtik_shared_types::ServiceError| ClientError::Ports(e.into()))?
                 .publisher_builder()
                 .create()
                 .map_err(|error| {
                     ClientError::Ports(PortsError::Publisher {
-                        service: rtik_shared_types::target_service_name(instance),
+                        service: name,
                         error,
                     })
-                })?;
-            Some(t)
+                })
+        };
+        let targets = if publish {
+            let targets = publisher(
+                rtik_shared_types::open_target_service(&node, instance),
+                rtik_shared_types::target_service_name(instance),
+            )?;
+            let halts = publisher(
+                rtik_shared_types::open_halt_service(&node, instance),
+                rtik_shared_types::halt_service_name(instance),
+            )?;
+            Some((targets, halts))
         } else {
             None
         };
@@ -243,15 +257,13 @@ impl Connection {
 
     /// Sends `t` with this connection's client id.
     pub fn send(&self, mut t: Target) -> Result<(), ClientError> {
-        let Some(targets) = &self.targets else {
+        let Some((targets, halts)) = &self.targets else {
             return Err(ClientError::Transport(
                 "an observer connection cannot send targets (open it with Connection::open)".into(),
             ));
         };
         t.client_id = self.client_id;
-        targets
-            .send_copy(t)
-            .map(|_| ())
+        rtik_shared_types::send_target(targets, halts, &t)
             .map_err(|e| ClientError::Transport(format!("send target: {e:?}")))
     }
 

@@ -318,6 +318,29 @@ fn run_config_errors_name_the_flag_or_the_file_line() {
 }
 
 #[test]
+fn limits_scaled_out_of_their_range_are_refused_before_starting() {
+    // Each value is in range; velocity_scale takes the velocity limit of
+    // the default (180 deg/s) to 3e-4 rad/s, below what the output keeps.
+    let instance = format!("cli-scale-{}", std::process::id());
+    let o = rtik(&[
+        "run",
+        "--instance",
+        &instance,
+        "--velocity-scale",
+        "0.0001",
+        "--duration",
+        "1",
+    ]);
+    assert_ne!(o.status.code(), Some(0));
+    let e = stderr(&o);
+    assert!(
+        e.contains("joint 0's velocity limit") && e.contains("outside 1e-3 to 1e3"),
+        "{e}"
+    );
+    assert!(e.contains("velocity_scale"), "{e}");
+}
+
+#[test]
 fn urdf_models_work_in_solve_and_ik_bench_with_their_chain_named() {
     let panda = concat!(env!("CARGO_MANIFEST_DIR"), "/../models/panda.urdf");
     // The flange of the ready posture, reached from the ready start.

@@ -184,6 +184,7 @@ class Client:
         self.last_status = None
         self.model = None
         self._publisher = None
+        self._halt_publisher = None
         self._subs = {}
         self._sent = {}       # sequence -> (kind, send_ns)
         self._rejected = {}   # sequence -> Status that named it
@@ -200,7 +201,8 @@ class Client:
             for which in (wire.COMMAND, wire.STATUS, wire.MODEL):
                 self._subs[which] = self._subscriber(which)
             if not observe:
-                self._publisher = self._target_publisher()
+                self._publisher = self._target_publisher(wire.TARGET)
+                self._halt_publisher = self._target_publisher(wire.HALT)
             self._wait_for_controller(float(timeout))
         except BaseException:
             self.close()
@@ -232,11 +234,11 @@ class Client:
             raise PortError(f"cannot subscribe to `{name}` ({e!r}): check /dev/shm space and "
                             f"permissions") from e
 
-    def _target_publisher(self):
-        name = wire.service_name(self.instance, wire.TARGET)
-        q = SERVICES[wire.TARGET][1]
+    def _target_publisher(self, which):
+        name = wire.service_name(self.instance, which)
+        q = SERVICES[which][1]
         try:
-            return self._service(wire.TARGET).publisher_builder().create()
+            return self._service(which).publisher_builder().create()
         except PortError:
             raise
         except Exception as e:
@@ -505,6 +507,10 @@ class Client:
             target.send_time_ns = now_ns()
         target.client_id = self.client_id
         self._publisher.send_copy(target)
+        if target.kind in (Kind.HALT, Kind.RESUME):
+            # A second copy: the controller takes it if a flood of targets after
+            # this one overwrote the first in its buffer (docs/protocol.md).
+            self._halt_publisher.send_copy(target)
         # send_copy returns once the sample is in the controller's queue
         delivered_ns = now_ns()
         try:
@@ -586,8 +592,9 @@ class Client:
     # -- closing -------------------------------------------------------------
     def close(self):
         """Gives back the ports and the node (a second call does nothing)."""
-        ports = list(self._subs.values()) + ([self._publisher] if self._publisher else [])
-        self._subs, self._publisher = {}, None
+        publishers = [p for p in (self._publisher, self._halt_publisher) if p]
+        ports = list(self._subs.values()) + publishers
+        self._subs, self._publisher, self._halt_publisher = {}, None, None
         for p in ports:
             try:
                 p.delete()

@@ -1,4 +1,4 @@
-"""rtik's wire contract, wire layout 12 (docs/protocol.md): the payloads as ctypes
+"""rtik's wire contract (docs/protocol.md; `LAYOUT_VERSION` below): the payloads as ctypes
 structures (each with the iceoryx2 type name of its Rust twin), the enumerations as
 `IntEnum`s, the limits, the service names and their QoS.
 
@@ -12,7 +12,7 @@ from ctypes import c_double, c_uint8, c_uint32, c_uint64
 from dataclasses import dataclass
 
 #: Version of the byte layout of every payload; a receiver refuses another.
-LAYOUT_VERSION = 12
+LAYOUT_VERSION = 13
 #: Joint slots in the per-joint arrays; `joint_count` says how many are used.
 MAX_JOINTS = 16
 #: Bytes of `Status.model_name` and `ModelInfo.name` (UTF-8, NUL-padded).
@@ -146,6 +146,7 @@ class RejectReason(_WireEnum):
     FAULTED = 15
     NO_STATE = 16
     NO_SEQUENCE = 17
+    CANNOT_STOP = 18
 
 
 class Feedback(_WireEnum):
@@ -171,6 +172,9 @@ class FaultReason(_WireEnum):
     NON_FINITE = 6
     OUT_OF_LIMITS = 7
     DIVERGED = 8
+    STAMP_AHEAD = 9
+    STALL = 10
+    CANNOT_STOP = 11
 
 
 class JointKind(_WireEnum):
@@ -358,6 +362,10 @@ class Status(_Payload):
         ("target_client_id", c_uint64),
         ("rejected_client_id", c_uint64),
         ("rejected_sequence", c_uint64),
+        ("stalls", c_uint64),
+        ("targets_lost", c_uint64),
+        ("halts_recovered", c_uint64),
+        ("wakeups_ignored", c_uint64),
     ]
 
     @staticmethod
@@ -475,6 +483,7 @@ MAX_OBSERVERS = 40
 MAX_NODES = 48
 
 TARGET_QOS = Qos(4, 8, MAX_NODES, 64, 0)
+HALT_QOS = Qos(4, 8, MAX_NODES, 16, 0)
 COMMAND_QOS = Qos(1, MAX_OBSERVERS, MAX_NODES, 1024, 0)
 STATUS_QOS = Qos(1, MAX_OBSERVERS, MAX_NODES, 16, 1)
 MODEL_QOS = Qos(1, MAX_OBSERVERS, MAX_NODES, 1, 1)
@@ -483,6 +492,8 @@ JOINT_STATE_READY_QOS = EventQos(2, 2, MAX_NODES)
 
 # Service names: `<instance>/<name>`.
 TARGET = "target"
+#: A second copy of every halt and resume, sent after the one on `target`.
+HALT = "halt"
 COMMAND = "command"
 STATUS = "status"
 MODEL = "model"
@@ -492,6 +503,7 @@ JOINT_STATE_READY = "joint_state_ready"
 #: publish-subscribe service -> (payload, QoS)
 SERVICES = {
     TARGET: (Target, TARGET_QOS),
+    HALT: (Target, HALT_QOS),
     COMMAND: (JointCommand, COMMAND_QOS),
     STATUS: (Status, STATUS_QOS),
     MODEL: (ModelInfo, MODEL_QOS),

@@ -4,6 +4,7 @@ with a message; nothing here bounds how fast the machine is."""
 import ctypes
 import math
 import os
+import signal
 import pathlib
 import time
 import tomllib
@@ -135,6 +136,27 @@ def test_a_timed_out_wait_says_the_last_state_and_rejection(controller):
         msg = str(e.value)
         assert f"last rejected: target {bad} of client {b.client_id:#x}, non_finite" in msg
         assert "(another client's)" in msg and f"this client is {a.client_id:#x}" in msg
+
+
+def test_a_halt_survives_a_flood_of_targets_after_it(controller):
+    """The package sends each halt twice (I/target, then I/halt): with the controller
+    stopped while a halt and 300 goals go out, its buffer keeps only the newest 64 of
+    them, and the copy of the halt is taken in its place."""
+    ctl = controller()
+    with ctl.connect() as c:
+        n = c.model.joint_count
+        far = [-0.8 * (i % 2 * 2 - 1) for i in range(n)]
+        c.wait_for(rtik.State.TRACKING, c.joints(far), HANG_GUARD_S)
+        ctl.proc.send_signal(signal.SIGSTOP)
+        try:
+            c.halt()
+            for k in range(300):
+                c.joints([0.01 * (k % 5)] * n)
+        finally:
+            ctl.proc.send_signal(signal.SIGCONT)
+        st = next(s for s in c.status(timeout=HANG_GUARD_S) if s.state == rtik.State.HALTED)
+        assert st.halts == 1 and st.halts_recovered == 1
+        assert st.targets_lost == 300 - 64
 
 
 def test_joints_halt_resume(controller):

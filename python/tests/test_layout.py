@@ -129,7 +129,8 @@ def test_services_and_qos_are_the_documented_rows():
     assert f"up to {wire.MAX_OBSERVERS} at" in DOC
     assert wire.service_name("I", wire.JOINT_STATE_READY) == "I/joint_state_ready"
     assert [wire.service_name("rtik", s) for s in wire.SERVICES] == [
-        "rtik/target", "rtik/command", "rtik/status", "rtik/model", "rtik/joint_state"]
+        "rtik/target", "rtik/halt", "rtik/command", "rtik/status", "rtik/model",
+        "rtik/joint_state"]
 
 
 def test_bad_instance_and_service_names_are_refused_clearly():

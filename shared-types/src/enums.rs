@@ -210,6 +210,10 @@ wire_enum! {
         /// `sequence` is 0, which means "none" in `Status` and
         /// `JointCommand`: number targets from 1.
         NoSequence = 17 => "no_sequence",
+        /// A `reset` from a measured state that cannot be brought to rest
+        /// within the limits (beyond a position limit, or moving toward one
+        /// too fast to stop before it): bring the arm inside them first.
+        CannotStop = 18 => "cannot_stop",
     }
 }
 
@@ -262,6 +266,18 @@ wire_enum! {
         /// Measured and commanded positions apart by more than
         /// `resync_bound` (the arm was moved, or the driver restarted).
         Diverged = 8 => "diverged",
+        /// A `stamp_ns` ahead of the controller's clock by more than a
+        /// period: refused, never the reference later states are judged
+        /// against (the driver's clock is not `CLOCK_MONOTONIC`, or lies).
+        StampAhead = 9 => "stamp_ahead",
+        /// The controller's own loop did not tick for longer than the state
+        /// timeout (stopped, or starved of CPU): it brakes from the measured
+        /// state, never from its stale command.
+        Stall = 10 => "stall",
+        /// The measured state cannot be brought to rest within the limits
+        /// (beyond a position limit, or moving toward one too fast to stop
+        /// before it): no command goes out from it.
+        CannotStop = 11 => "cannot_stop",
     }
 }
 

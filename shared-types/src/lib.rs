@@ -32,6 +32,7 @@ use iceoryx2::prelude::*;
 
 mod bytes;
 mod enums;
+mod intake;
 mod joint_state;
 mod model;
 pub mod stop;
@@ -40,6 +41,7 @@ pub use bytes::WireBytes;
 pub use enums::{
     Clock, ControllerState, FaultReason, Feedback, Frame, Kind, Mode, RejectReason, Slowing, Task,
 };
+pub use intake::{Intake, INTAKE_CLIENTS, INTAKE_HALTS};
 pub use joint_state::*;
 pub use model::{JointKindWire, ModelInfo};
 pub use target::*;
@@ -55,7 +57,7 @@ pub use services::*;
 
 /// Version of the byte layout of every payload below. A receiver refuses a
 /// payload whose version differs.
-pub const LAYOUT_VERSION: u32 = 12;
+pub const LAYOUT_VERSION: u32 = 13;
 
 /// Joint slots in [`JointCommand`]: the controller's model has at most this
 /// many joints; `joint_count` says how many are used.
@@ -335,6 +337,20 @@ pub struct Status {
     pub rejected_client_id: u64,
     /// `sequence` of the last target rejected (0: none).
     pub rejected_sequence: u64,
+    /// The loop's own stalls since start: ticks after a gap longer than the
+    /// state timeout (the controller stopped, or starved of CPU).
+    pub stalls: u64,
+    /// Targets missing by their senders' sequence numbers (per
+    /// `client_id`, 0 excluded): overwritten in `I/target` before a tick
+    /// took them.
+    pub targets_lost: u64,
+    /// Halts and resumes taken from their copy on `I/halt` because the
+    /// original on `I/target` was overwritten.
+    pub halts_recovered: u64,
+    /// `clock = robot`: wake-ups that were not ticks (a notification with no
+    /// new joint state, a state stamped too soon, or one ahead of the wall
+    /// clock).
+    pub wakeups_ignored: u64,
 }
 
 impl Default for Status {
@@ -387,6 +403,10 @@ impl Default for Status {
             target_client_id: 0,
             rejected_client_id: 0,
             rejected_sequence: 0,
+            stalls: 0,
+            targets_lost: 0,
+            halts_recovered: 0,
+            wakeups_ignored: 0,
         }
     }
 }

@@ -24,9 +24,10 @@ use iceoryx2::port::subscriber::{Subscriber, SubscriberCreateError};
 use iceoryx2::prelude::*;
 
 use crate::{
-    monotonic_ns, open_command_service, open_joint_state_service, open_model_service,
-    open_status_service, open_target_service, JointCommand, ModelInfo, ServiceError, Status,
-    Target, COMMAND_QOS, JOINT_STATE_QOS, LAYOUT_VERSION, MODEL_QOS, STATUS_QOS, TARGET_QOS,
+    monotonic_ns, open_command_service, open_halt_service, open_joint_state_service,
+    open_model_service, open_status_service, open_target_service, JointCommand, ModelInfo,
+    ServiceError, Status, Target, COMMAND_QOS, HALT_QOS, JOINT_STATE_QOS, LAYOUT_VERSION,
+    MODEL_QOS, STATUS_QOS, TARGET_QOS,
 };
 
 /// Why a node or a port could not be made: says which, and what to do.
@@ -177,6 +178,8 @@ pub fn remove_dead_nodes() -> u64 {
 pub struct ControllerPorts {
     /// `<instance>/target`, drained every tick.
     pub targets: Subscriber<ipc::Service, Target, ()>,
+    /// `<instance>/halt`, drained every tick before `targets`.
+    pub halts: Subscriber<ipc::Service, Target, ()>,
     /// `<instance>/command`, one sample a tick.
     pub commands: Publisher<ipc::Service, JointCommand, ()>,
     /// `<instance>/status`.
@@ -193,6 +196,7 @@ impl ControllerPorts {
     /// instance (the command and status services take one publisher).
     pub fn open(node: &Node<ipc::Service>, instance: &str) -> Result<Self, PortsError> {
         let target_svc = open_target_service(node, instance)?;
+        let halt_svc = open_halt_service(node, instance)?;
         let command_svc = open_command_service(node, instance)?;
         let status_svc = open_status_service(node, instance)?;
         let model_svc = open_model_service(node, instance)?;
@@ -228,6 +232,14 @@ impl ControllerPorts {
                 service: crate::target_service_name(instance),
                 error,
             })?;
+        let halts = halt_svc
+            .subscriber_builder()
+            .buffer_size(HALT_QOS.subscriber_buffer)
+            .create()
+            .map_err(|error| PortsError::Subscriber {
+                service: crate::halt_service_name(instance),
+                error,
+            })?;
         let joint_states = joint_state_svc
             .subscriber_builder()
             .buffer_size(JOINT_STATE_QOS.subscriber_buffer)
@@ -238,6 +250,7 @@ impl ControllerPorts {
             })?;
         Ok(ControllerPorts {
             targets,
+            halts,
             commands,
             status,
             model,
@@ -301,12 +314,29 @@ impl std::error::Error for WaitError {}
 pub struct ClientPorts {
     /// `<instance>/target`.
     pub targets: Publisher<ipc::Service, Target, ()>,
+    /// `<instance>/halt`: every halt and resume goes here too, after
+    /// `targets` ([`ClientPorts::send`] does both).
+    pub halts: Publisher<ipc::Service, Target, ()>,
     /// `<instance>/command` (buffers a second of commands at 1 kHz).
     pub commands: Subscriber<ipc::Service, JointCommand, ()>,
     /// `<instance>/status` (delivers the last Status on connecting).
     pub status: Subscriber<ipc::Service, Status, ()>,
     /// `<instance>/model` (delivers the controller's model on connecting).
     pub model: Subscriber<ipc::Service, ModelInfo, ()>,
+}
+
+/// Sends `t` on `targets`, and again on `halts` when it is a halt or a
+/// resume (the copy the controller takes if a flood overwrote the first).
+pub fn send_target(
+    targets: &Publisher<ipc::Service, Target, ()>,
+    halts: &Publisher<ipc::Service, Target, ()>,
+    t: &Target,
+) -> Result<(), iceoryx2::port::SendError> {
+    targets.send_copy(*t)?;
+    if t.kind == crate::Kind::Halt as u32 || t.kind == crate::Kind::Resume as u32 {
+        halts.send_copy(*t)?;
+    }
+    Ok(())
 }
 
 /// An observer's side of an instance (a monitor, a recorder, a
@@ -332,13 +362,28 @@ impl ClientPorts {
                 service: crate::target_service_name(instance),
                 error,
             })?;
+        let halts = open_halt_service(node, instance)?
+            .publisher_builder()
+            .create()
+            .map_err(|error| PortsError::Publisher {
+                service: crate::halt_service_name(instance),
+                error,
+            })?;
         let o = ObserverPorts::open(node, instance)?;
         Ok(ClientPorts {
             targets,
+            halts,
             commands: o.commands,
             status: o.status,
             model: o.model,
         })
+    }
+
+    /// Sends a target on `<instance>/target`, and a halt or resume a second
+    /// time on `<instance>/halt`, so that no flood of targets after it can
+    /// make the controller lose it.
+    pub fn send(&self, t: &Target) -> Result<(), iceoryx2::port::SendError> {
+        send_target(&self.targets, &self.halts, t)
     }
 
     /// Waits up to `timeout` for the first [`JointCommand`]: a controller

@@ -61,6 +61,16 @@ pub const TARGET_QOS: Qos = Qos {
     history: 0,
 };
 
+/// The copies of halts and resumes (see [`halt_service_name`]): as many
+/// publishers as `target`; rarely used, so a small buffer.
+pub const HALT_QOS: Qos = Qos {
+    max_publishers: 4,
+    max_subscribers: 8,
+    max_nodes: MAX_NODES,
+    subscriber_buffer: 16,
+    history: 0,
+};
+
 /// Commands: one publisher (the controller: a second one is refused), every
 /// tick. The buffer lets a client be descheduled for ~1 s at 1 kHz without
 /// losing a command.
@@ -106,6 +116,7 @@ pub const JOINT_STATE_QOS: Qos = Qos {
 pub fn qos_of(service: &str) -> Option<Qos> {
     match service.rsplit_once('/').map(|(_, s)| s)? {
         "target" => Some(TARGET_QOS),
+        "halt" => Some(HALT_QOS),
         "command" => Some(COMMAND_QOS),
         "status" => Some(STATUS_QOS),
         "model" => Some(MODEL_QOS),
@@ -226,6 +237,14 @@ pub fn target_service_name(instance: &str) -> String {
     format!("{instance}/target")
 }
 
+/// `<instance>/halt`: a second copy of every halt and resume a sender
+/// puts on `<instance>/target`, sent after the first. A flood of targets
+/// can overwrite the first in the controller's buffer; the copy makes sure
+/// a halt is never lost (see [`crate::Intake`]).
+pub fn halt_service_name(instance: &str) -> String {
+    format!("{instance}/halt")
+}
+
 /// `<instance>/command`.
 pub fn command_service_name(instance: &str) -> String {
     format!("{instance}/command")
@@ -280,6 +299,15 @@ pub fn open_target_service(
 ) -> Result<TargetService, ServiceError> {
     check_instance(instance)?;
     open_service!(node, target_service_name(instance), Target, TARGET_QOS)
+}
+
+/// Opens (or creates) `<instance>/halt`.
+pub fn open_halt_service(
+    node: &Node<ipc::Service>,
+    instance: &str,
+) -> Result<TargetService, ServiceError> {
+    check_instance(instance)?;
+    open_service!(node, halt_service_name(instance), Target, HALT_QOS)
 }
 
 /// Opens (or creates) `<instance>/command`.

@@ -100,7 +100,8 @@ fn payloads() -> Vec<Payload> {
                 speed_override, requested_override, halts, stream_timeouts, states_received,
                 states_rejected, state_age_ns, state_error, feedback, clock, fault_reason,
                 reserved, faults, resets, states_missed, state_sequence, state_delay_ns,
-                target_client_id, rejected_client_id, rejected_sequence),
+                target_client_id, rejected_client_id, rejected_sequence, stalls, targets_lost,
+                halts_recovered, wakeups_ignored),
         ),
         payload::<ModelInfo>(
             "rtik_model_info",
@@ -176,6 +177,7 @@ fn numbers() -> Vec<(String, f64)> {
     ];
     for (svc, q) in [
         ("TARGET", TARGET_QOS),
+        ("HALT", HALT_QOS),
         ("COMMAND", COMMAND_QOS),
         ("STATUS", STATUS_QOS),
         ("MODEL", MODEL_QOS),
@@ -220,6 +222,7 @@ fn strings() -> Vec<(String, String)> {
             "RTIK_SERVICE_TARGET".into(),
             suffix(&target_service_name("I")),
         ),
+        ("RTIK_SERVICE_HALT".into(), suffix(&halt_service_name("I"))),
         (
             "RTIK_SERVICE_COMMAND".into(),
             suffix(&command_service_name("I")),

@@ -152,7 +152,8 @@ fn payload_sizes_alignments_and_offsets_are_those_the_document_states() {
         states_received: "u64", states_rejected: "u64", state_age_ns: "u64", state_error: "f64",
         feedback: "u32", clock: "u32", fault_reason: "u32", reserved: "u32", faults: "u64",
         resets: "u64", states_missed: "u64", state_sequence: "u64", state_delay_ns: "u64",
-        target_client_id: "u64", rejected_client_id: "u64", rejected_sequence: "u64"),
+        target_client_id: "u64", rejected_client_id: "u64", rejected_sequence: "u64",
+        stalls: "u64", targets_lost: "u64", halts_recovered: "u64", wakeups_ignored: "u64"),
     );
     check::<ModelInfo>(
         &d,
@@ -199,6 +200,7 @@ fn qos_version_and_enumerations_are_those_the_document_states() {
     assert!(d.contains(&format!("must be {LAYOUT_VERSION} (`LAYOUT_VERSION`)")));
     for (svc, ty, q) in [
         ("target", "Target", TARGET_QOS),
+        ("halt", "Target", HALT_QOS),
         ("command", "JointCommand", COMMAND_QOS),
         ("status", "Status", STATUS_QOS),
         ("model", "ModelInfo", MODEL_QOS),
@@ -240,6 +242,7 @@ fn qos_version_and_enumerations_are_those_the_document_states() {
     );
     assert!(d.contains(&row), "missing or different: {row}");
     assert_eq!(joint_state_ready_service_name("I"), "I/joint_state_ready");
+    assert_eq!(halt_service_name("I"), "I/halt");
     fn same_name<T: ZeroCopySend + WireBytes>() {
         // SAFETY: type_name only reads a static string.
         assert_eq!(T::TYPE_NAME, unsafe { <T as ZeroCopySend>::type_name() });

@@ -58,6 +58,8 @@ class Loop:
         self.status = None
         self.last_state = None
         self.stamps = set()       # every joint state's stamp_ns seen
+        self.keep_states = False  # keep every joint state in self.states
+        self.states = []
         self.sequence = 0
         self.wait("the controller's first Status",
                   lambda: self.status is not None)
@@ -80,6 +82,8 @@ class Loop:
         while (s := self.state.receive()) is not None:
             self.last_state = wire.JointState.from_buffer_copy(s.payload().contents)
             self.stamps.add(self.last_state.stamp_ns)
+            if self.keep_states:
+                self.states.append(self.last_state)
 
     def wait(self, what, cond, also_dead=()):
         end = time.monotonic() + HANG_GUARD_S
@@ -278,6 +282,52 @@ def test_killing_the_simulator_faults_no_state_without_a_jump_and_reset_resumes(
     # the limits again.
     i = next(k for k, (_, c) in enumerate(lp.commands) if c is after[0])
     command_steps_within_limits(lp.commands[i:], limits)
+
+
+def measured_motion(states, window_s=0.005):
+    """The largest measured joint speed, and the largest change of measured velocity
+    per second over `window_s` windows (shorter ones see the physics' own jitter)."""
+    t = np.array([s.stamp_ns for s in states]) / 1e9
+    v = np.array([s.velocity[:8] for s in states])
+    speed = np.abs(v).max(axis=0)
+    acc = np.zeros(8)
+    j = 0
+    for i in range(len(t)):
+        while j < len(t) and t[j] < t[i] + window_s:
+            j += 1
+        if j == len(t):
+            break
+        acc = np.maximum(acc, np.abs(v[j] - v[i]) / (t[j] - t[i]))
+    return speed, acc
+
+
+def test_killing_the_controller_mid_motion_makes_the_simulator_brake_within_the_limits(loops):
+    lp = loops("ckill")
+    lp.wait("holding", lambda: lp.in_state("holding") and lp.commands)
+    q = np.radians([-60, 80, -60, 80, -60, 80, -60, 80])
+    lp.send(wire.KIND_JOINTS, joints=q)
+    lp.wait("tracking", lambda: lp.in_state("tracking"))
+    lp.wait("up to speed", lambda: np.abs(np.array(lp.commands[-1][1].qdot[:8])).max() > 2.0)
+    lp.keep_states = True
+    c = lp.procs.pop("rtik-controller")
+    c.kill()
+    c.wait()
+    # The simulator brakes to rest: its measured joints stop.
+    lp.wait("the arm at rest", lambda: len(lp.states) > 100 and
+            np.abs(np.array(lp.states[-1].velocity[:8])).max() < 1e-3,
+            also_dead=("rtik-controller",))
+    v_lim = np.radians(180.0)
+    a_lim = np.radians(600.0)      # the seed arm's commands: 180 deg/s, 600 deg/s^2
+    speed, acc = measured_motion(lp.states)
+    print(f"after the controller died: measured speed at most {speed.max() / v_lim:.3f} of "
+          f"the limit, acceleration (5 ms windows) at most {acc.max() / a_lim:.3f}")
+    assert speed.max() <= v_lim * 1.05, speed
+    # The setpoint keeps the limits exactly (its own test); the arm follows it
+    # through the PD actuators, a little behind.
+    assert acc.max() <= a_lim * 1.25, acc
+    out = stop(lp.procs.pop("rtik_sim"))
+    assert "braking to rest within the limits" in out, out
+    assert "at rest after the reflex brake" in out, out
 
 
 def test_a_push_that_moves_the_arm_trips_diverged(loops):

@@ -19,6 +19,8 @@ use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use rtik_shared_types::{ClientPorts, JointCommand, ModelInfo, Status, Target};
 
+pub mod driver;
+pub mod limits;
 pub mod scenario;
 
 /// Tests that run busy-polling client processes take turns: on two cores,
@@ -318,6 +320,7 @@ impl Controller {
 pub struct Client {
     pub node: Node<ipc::Service>,
     pub targets: Publisher<ipc::Service, Target, ()>,
+    pub halts: Publisher<ipc::Service, Target, ()>,
     pub commands: Subscriber<ipc::Service, JointCommand, ()>,
     pub status: Subscriber<ipc::Service, Status, ()>,
     pub model: Subscriber<ipc::Service, ModelInfo, ()>,
@@ -331,6 +334,7 @@ impl Client {
         Client {
             node,
             targets: ports.targets,
+            halts: ports.halts,
             commands: ports.commands,
             status: ports.status,
             model: ports.model,
@@ -338,7 +342,7 @@ impl Client {
     }
 
     pub fn send(&self, t: Target) {
-        self.targets.send_copy(t).expect("send target");
+        rtik_shared_types::send_target(&self.targets, &self.halts, &t).expect("send target");
     }
 
     /// Receives commands until one satisfies `pred` (panics after PATIENCE).

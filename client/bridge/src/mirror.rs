@@ -123,6 +123,7 @@ pub fn run(args: &Args, stop: &dyn Fn() -> bool) -> Result<Counts, BridgeError> 
     let mut counts = Counts::default();
     let mut refusals = Refusals::default();
     let mut local_refusals = Refusals::default();
+    let mut intake = rtik_shared_types::Intake::default();
     let mut silence = args.link.silence();
     let mut gaps = TickGaps::default();
     let mut model: Option<ModelInfo> = None;
@@ -238,24 +239,32 @@ pub fn run(args: &Args, stop: &dyn Fn() -> bool) -> Result<Counts, BridgeError> 
         // The model publisher sends once: a client that came since gets it
         // from the history here (as in the controller's loop).
         let _ = local.model.update_connections();
-        // Local targets out.
-        while let Some(s) = local.targets.receive().map_err(|e| {
+        // Local targets out, each sender's in order, with the copies on
+        // `I/halt` standing in for halts a flood overwrote (as the
+        // controller does).
+        let receive_error = |e: iceoryx2::port::ReceiveError| {
             BridgeError::Transport(format!(
                 "iceoryx2: receive on local instance `{instance}`: {e:?}"
             ))
-        })? {
+        };
+        while let Some(s) = local.halts.receive().map_err(receive_error)? {
+            intake.hold(s.payload());
+        }
+        let mut forward = |t: &Target| match targets_out.put(t.as_bytes()).wait() {
+            Ok(()) => counts.targets += 1,
+            Err(e) => {
+                counts.put_errors += 1;
+                eprintln!("rtik-bridge mirror: put a target on `{k_target}`: {e}");
+            }
+        };
+        while let Some(s) = local.targets.receive().map_err(receive_error)? {
             let t: &Target = s.payload();
             match decode::<Target>(&format!("{instance}/target"), t.as_bytes()) {
-                Ok(t) => match targets_out.put(t.as_bytes()).wait() {
-                    Ok(()) => counts.targets += 1,
-                    Err(e) => {
-                        counts.put_errors += 1;
-                        eprintln!("rtik-bridge mirror: put a target on `{k_target}`: {e}");
-                    }
-                },
+                Ok(t) => intake.target(&t, &mut forward),
                 Err(r) => refuse(&mut local_refusals, r),
             }
         }
+        intake.end_tick(&mut forward);
         counts.targets_refused = local_refusals.count;
         if silence.check(monotonic_ns()) == Some(Change::Stopped) {
             eprintln!(

@@ -3,8 +3,8 @@
 
 use iceoryx2::prelude::*;
 use rtik_shared_types::{
-    monotonic_ns, node, open_target_service, JointCommand, ModelInfo, ObserverPorts, PortsError,
-    Status, Target, WireBytes,
+    monotonic_ns, node, open_halt_service, open_target_service, send_target, JointCommand,
+    ModelInfo, ObserverPorts, PortsError, Status, Target, WireBytes,
 };
 use zenoh::handlers::FifoChannel;
 use zenoh::qos::{CongestionControl, Priority};
@@ -78,6 +78,15 @@ pub fn run(args: &Args, stop: &dyn Fn() -> bool) -> Result<Counts, BridgeError> 
             service: rtik_shared_types::target_service_name(instance),
             error,
         })?;
+    // Halts and resumes go out twice, as every sender's do.
+    let halts_out = open_halt_service(&node, instance)
+        .map_err(PortsError::from)?
+        .publisher_builder()
+        .create()
+        .map_err(|error| PortsError::Publisher {
+            service: rtik_shared_types::halt_service_name(instance),
+            error,
+        })?;
     let ports = ObserverPorts::open(&node, instance)?;
 
     let session = args.link.net.open()?;
@@ -149,7 +158,7 @@ pub fn run(args: &Args, stop: &dyn Fn() -> bool) -> Result<Counts, BridgeError> 
         while let Some(sample) = next {
             match decode::<Target>(&k_target, &sample.payload().to_bytes()) {
                 Ok(t) => {
-                    targets_out.send_copy(t).map_err(|e| {
+                    send_target(&targets_out, &halts_out, &t).map_err(|e| {
                         BridgeError::Transport(format!(
                             "iceoryx2: send a target on `{instance}/target`: {e:?}"
                         ))

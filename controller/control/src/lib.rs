@@ -37,7 +37,7 @@ pub use self::core::{
     TickOutput, OVERRIDE_RATE,
 };
 pub use path::{Path, PathBounds, Progress};
-pub use schedule::{Schedule, WakeUp};
-pub use smoother::{JointSmoother, MotionLimits};
+pub use schedule::{RobotClock, Schedule, WakeUp, ROBOT_CLOCK_BURST};
+pub use smoother::{JointSmoother, LimitError, MotionLimits, MAX_JERK_PER_ACCELERATION};
 pub use stats::{LatencyStats, Recorder};
 pub use velocity::{joint_rate, limit_velocity, task_sigma, twist_velocity, TwistSettings};

@@ -75,6 +75,70 @@ impl Schedule {
     }
 }
 
+/// Ticks a robot-clock loop may run beyond its period's share of wall
+/// time, after a late one: the burst a wall-clock window can hold.
+pub const ROBOT_CLOCK_BURST: f64 = 2.0;
+
+/// Which wake-ups of a loop on the robot's clock are ticks. A tick needs a
+/// new joint state whose stamp moved on by at least half a period since the
+/// last tick's (or, without one, two periods of silence: a tick of the
+/// loop's own, so the watchdog sees it), and a share of wall time: each
+/// tick advances the trajectory one period, so ticks never come faster
+/// than the wall clock allows, up to [`ROBOT_CLOCK_BURST`] after a late one.
+/// Any other wake-up (an extra or early notification, a state stamped too
+/// soon) is ignored and counted; its states wait for the next tick.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RobotClock {
+    period_ns: u64,
+    /// The stamp of the last tick's newest state.
+    last_stamp_ns: Option<u64>,
+    /// Ticks the wall clock allows now, and when that was reckoned.
+    credit: f64,
+    reckoned_ns: Option<u64>,
+    ignored: u64,
+}
+
+impl RobotClock {
+    pub fn new(period_ns: u64) -> RobotClock {
+        assert!(period_ns > 0, "a loop period must be positive");
+        RobotClock {
+            period_ns,
+            last_stamp_ns: None,
+            credit: 1.0,
+            reckoned_ns: None,
+            ignored: 0,
+        }
+    }
+
+    /// A wake-up at `now_ns`: `newest_stamp_ns` is the newest joint state
+    /// taken since the last tick (if any), `silent` that two periods passed
+    /// since the last tick. Whether it is a tick.
+    pub fn admit(&mut self, now_ns: u64, newest_stamp_ns: Option<u64>, silent: bool) -> bool {
+        let since = self.reckoned_ns.map_or(0, |t| now_ns.saturating_sub(t));
+        self.reckoned_ns = Some(now_ns);
+        self.credit = (self.credit + since as f64 / self.period_ns as f64).min(ROBOT_CLOCK_BURST);
+        let moved_on = match (newest_stamp_ns, self.last_stamp_ns) {
+            (Some(stamp), Some(last)) => stamp >= last.saturating_add(self.period_ns / 2),
+            (Some(_), None) => true,
+            (None, _) => false,
+        };
+        if !(moved_on || silent) || self.credit < 1.0 {
+            self.ignored += 1;
+            return false;
+        }
+        self.credit -= 1.0;
+        if moved_on {
+            self.last_stamp_ns = newest_stamp_ns;
+        }
+        true
+    }
+
+    /// Wake-ups that were not ticks.
+    pub fn ignored(&self) -> u64 {
+        self.ignored
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -121,5 +185,75 @@ mod tests {
         let mut s = Schedule::new(0, 100);
         assert!(!s.finish(100));
         assert_eq!(s.next().deadline_ns, 100);
+    }
+
+    const P: u64 = 1_000_000;
+
+    #[test]
+    fn a_state_each_period_is_a_tick_each_period() {
+        let mut c = RobotClock::new(P);
+        for k in 0..1000 {
+            assert!(c.admit(k * P + 30_000, Some(k * P), false), "tick {k}");
+        }
+        assert_eq!(c.ignored(), 0);
+    }
+
+    #[test]
+    fn notifications_without_a_new_state_are_ignored_and_counted() {
+        let mut c = RobotClock::new(P);
+        assert!(c.admit(0, Some(0), false));
+        for i in 1..=5 {
+            assert!(!c.admit(i * P / 5 - 1, None, false));
+        }
+        assert_eq!(c.ignored(), 5);
+        assert!(c.admit(P + 10, Some(P), false));
+    }
+
+    #[test]
+    fn states_stamped_too_soon_wait_for_the_next_tick() {
+        let mut c = RobotClock::new(P);
+        assert!(c.admit(0, Some(0), false));
+        // A second publisher's state a quarter period on.
+        assert!(!c.admit(P / 4, Some(P / 4), false));
+        assert!(c.admit(P, Some(P), false));
+        assert_eq!(c.ignored(), 1);
+    }
+
+    #[test]
+    fn ticks_never_outrun_the_wall_clock_whatever_the_stamps_say() {
+        let mut c = RobotClock::new(P);
+        // States stamped a period apart, but arriving 5 per period.
+        let (mut ticks, mut stamp) = (0u64, 0u64);
+        for i in 0..50_000u64 {
+            if c.admit(i * P / 5, Some(stamp), false) {
+                ticks += 1;
+            }
+            stamp += P;
+        }
+        // 10,000 periods of wall time: at most one tick each, and the burst.
+        assert!(
+            ticks as f64 <= 10_000.0 + ROBOT_CLOCK_BURST,
+            "{ticks} ticks"
+        );
+        assert!(ticks >= 9_999, "{ticks} ticks");
+    }
+
+    #[test]
+    fn a_late_state_may_be_followed_by_a_burst_of_at_most_two() {
+        let mut c = RobotClock::new(P);
+        assert!(c.admit(0, Some(0), false));
+        // Nothing for 10 periods, then three states at once.
+        assert!(c.admit(10 * P, Some(9 * P), false));
+        assert!(c.admit(10 * P + 1, Some(10 * P), false));
+        assert!(!c.admit(10 * P + 2, Some(11 * P), false));
+    }
+
+    #[test]
+    fn two_periods_of_silence_make_a_tick_of_its_own() {
+        let mut c = RobotClock::new(P);
+        assert!(c.admit(0, Some(0), false));
+        assert!(c.admit(2 * P, None, true));
+        assert!(c.admit(4 * P, None, true));
+        assert_eq!(c.ignored(), 0);
     }
 }

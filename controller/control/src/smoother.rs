@@ -64,6 +64,64 @@ impl MotionLimits {
     }
 }
 
+/// The most jerk per unit of acceleration a joint's limits may ask, 1/s:
+/// beyond it the trajectory generator refused steps in the property test
+/// (`tests/carried.rs`), as it did above the jerk range's top.
+pub const MAX_JERK_PER_ACCELERATION: f64 = 2e3;
+
+/// A joint limit the output cannot keep reliably: outside its range
+/// ([`rtik_kinematics::LIMIT_RANGE_VELOCITY`] and the others), or a jerk
+/// too large for its acceleration.
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
+#[error(
+    "joint {joint}'s {what} limit {value:e} per second{power} is outside {least:e} to {most:e}: \
+     give the model (or the joint_*_deg_s* defaults, and velocity_scale, which multiplies them) limits within it"
+)]
+pub struct LimitError {
+    pub joint: usize,
+    pub what: &'static str,
+    /// `""`, `"^2"` or `"^3"`.
+    pub power: &'static str,
+    pub value: f64,
+    pub least: f64,
+    pub most: f64,
+}
+
+impl MotionLimits {
+    /// Every limit of the first `dof` joints within its range, and each
+    /// jerk at most [`MAX_JERK_PER_ACCELERATION`] times its acceleration.
+    pub fn check(&self, dof: usize) -> Result<(), LimitError> {
+        use rtik_kinematics::{LIMIT_RANGE_ACCELERATION, LIMIT_RANGE_JERK, LIMIT_RANGE_VELOCITY};
+        for joint in 0..dof {
+            let a = self.acceleration[joint];
+            let checks = [
+                ("velocity", "", self.velocity[joint], LIMIT_RANGE_VELOCITY),
+                ("acceleration", "^2", a, LIMIT_RANGE_ACCELERATION),
+                ("jerk", "^3", self.jerk[joint], LIMIT_RANGE_JERK),
+                (
+                    "jerk (for its acceleration)",
+                    "^3",
+                    self.jerk[joint],
+                    (0.0, MAX_JERK_PER_ACCELERATION * a),
+                ),
+            ];
+            for (what, power, value, (least, most)) in checks {
+                if !(value >= least && value <= most) {
+                    return Err(LimitError {
+                        joint,
+                        what,
+                        power,
+                        value,
+                        least,
+                        most,
+                    });
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
 /// The commanded joint state and the generator that advances it.
 pub struct JointSmoother {
     otg: Ruckig<0, ThrowErrorHandler>,
@@ -139,20 +197,36 @@ impl JointSmoother {
         self.errors
     }
 
-    /// On `reference` (as clamped a hair inside the limits) and at rest, or
-    /// so near that landing on it exactly, at rest, keeps the jerk limit:
-    /// position within a quarter of `jerk x period^3`, velocity within a
-    /// quarter of `jerk x period^2`, acceleration within a quarter of
-    /// `jerk x period`. (Ruckig stops refining below about 1e-8 rad, so an
-    /// exact test would wait for ever.)
+    /// On `reference` (as clamped into the limits) and at rest, or so near
+    /// that landing on it exactly, at rest, in one period keeps every limit
+    /// with a margin of four: the position within a quarter of what one
+    /// period of jerk, acceleration or velocity moves it, the velocity
+    /// within a quarter of what one period of jerk or acceleration changes
+    /// it, the acceleration within a quarter of one period of jerk.
+    /// (Ruckig stops refining below about 1e-8 rad, so an exact test would
+    /// wait for ever.)
     pub fn settled_at(&self, reference: &JointVector) -> bool {
-        let dt = self.period_s;
         (0..self.dof).all(|i| {
-            let j = 0.25 * self.limits.jerk[i];
-            (self.q[i] - self.target_of(reference[i], i)).abs() <= j * dt * dt * dt
-                && self.qd[i].abs() <= j * dt * dt
-                && self.qdd[i].abs() <= j * dt
+            let (dq, dv, da) = self.landing(i);
+            (self.q[i] - self.target_of(reference[i], i)).abs() <= dq
+                && self.qd[i].abs() <= dv
+                && self.qdd[i].abs() <= da
         })
+    }
+
+    /// Joint `i`'s landing bounds: how far position, velocity and
+    /// acceleration may be from rest for one period to take them there
+    /// within every limit, with a margin of four.
+    fn landing(&self, i: usize) -> (f64, f64, f64) {
+        let dt = self.period_s;
+        let (v, a, j) = (
+            self.limits.velocity[i],
+            self.limits.acceleration[i],
+            self.limits.jerk[i],
+        );
+        let dq = (j * dt * dt * dt).min(a * dt * dt).min(v * dt);
+        let dv = (j * dt * dt).min(a * dt);
+        (0.25 * dq, 0.25 * dv, 0.25 * j * dt)
     }
 
     /// Where the output aims for a reference joint value.
@@ -244,15 +318,50 @@ impl JointSmoother {
         }
     }
 
-    /// At rest to rounding (velocity within a quarter of `jerk x
-    /// period^2`, acceleration within a quarter of `jerk x period`, as in
-    /// [`JointSmoother::settled_at`]), wherever it is.
+    /// Whether a command taking over a state at `q` moving at `qd`
+    /// (acceleration 0, as [`JointSmoother::reset`] takes a measured state,
+    /// its velocity clamped into the limits) can bring it to rest within
+    /// every limit: inside the position limits, and braking at the
+    /// acceleration and jerk limits stops it before a position limit. `Err`
+    /// names the first joint that cannot.
+    pub fn can_stop_from(&self, q: &JointVector, qd: &JointVector) -> Result<(), usize> {
+        for i in 0..self.dof {
+            let (v, a, j) = (
+                self.limits.velocity[i],
+                self.limits.acceleration[i],
+                self.limits.jerk[i],
+            );
+            let speed = qd[i].abs().min(v);
+            if !(q[i] >= self.lower[i] && q[i] <= self.upper[i] && qd[i].is_finite()) {
+                return Err(i);
+            }
+            // The jerk-limited stop from rest in acceleration: exactly this
+            // where the speed reaches a^2/j, an upper bound below it.
+            let distance = speed * speed / (2.0 * a) + speed * a / (2.0 * j);
+            let room = if qd[i] > 0.0 {
+                self.upper[i] - q[i]
+            } else {
+                q[i] - self.lower[i]
+            };
+            if distance > room {
+                return Err(i);
+            }
+        }
+        Ok(())
+    }
+
+    /// At rest to rounding (velocity and acceleration within the landing
+    /// bounds of [`JointSmoother::settled_at`]), wherever it is.
     pub fn at_rest(&self) -> bool {
-        let dt = self.period_s;
         (0..self.dof).all(|i| {
-            let j = 0.25 * self.limits.jerk[i];
-            self.qd[i].abs() <= j * dt * dt && self.qdd[i].abs() <= j * dt
+            let (_, dv, da) = self.landing(i);
+            self.qd[i].abs() <= dv && self.qdd[i].abs() <= da
         })
+    }
+
+    /// Exactly at rest: no velocity, no acceleration.
+    pub fn still(&self) -> bool {
+        (0..self.dof).all(|i| self.qd[i] == 0.0 && self.qdd[i] == 0.0)
     }
 
     /// One period of braking to rest as fast as the acceleration and jerk
@@ -277,15 +386,10 @@ impl JointSmoother {
             self.errors += 1;
             return;
         }
+        // At rest to rounding now, it lands on exact rest at the next call
+        // (or the next `step`), never in this one: the generator's step
+        // already used this period's jerk.
         self.take_output();
-        if self.at_rest() {
-            // The last rounding-sized rest of the stop (within the jerk
-            // limit, as in `step`'s landing).
-            for i in 0..self.dof {
-                self.qd[i] = 0.0;
-                self.qdd[i] = 0.0;
-            }
-        }
     }
 
     fn run(&mut self) -> bool {

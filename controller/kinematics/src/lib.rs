@@ -25,7 +25,7 @@ pub use fk::{ChainState, PoseJacobian, PositionJacobian};
 pub use frame::{Elementary, Frame};
 pub use model::{
     Axis, DhRow, Joint, JointKind, JointSpec, JointVector, Model, ModelBuilder, ModelError,
-    MAX_JOINTS,
+    LIMIT_RANGE_ACCELERATION, LIMIT_RANGE_JERK, LIMIT_RANGE_VELOCITY, MAX_JOINTS,
 };
 pub use model_file::ModelFileError;
 pub use name::UnknownName;

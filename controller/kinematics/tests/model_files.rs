@@ -279,25 +279,32 @@ fn bad_elementary_transform_is_refused() {
 }
 
 #[test]
-fn non_positive_velocity_limit_is_refused() {
-    let msg = err(&CHAIN.replacen(
-        "limits = [-170, 170]",
-        "limits = [-170, 170]\nmax_velocity = -1",
-        1,
-    ));
-    assert_mentions(&msg, &["joints[0].max_velocity", "> 0"]);
+fn a_velocity_limit_outside_its_range_is_refused_with_the_range() {
+    for bad in ["-1", "0", "inf", "nan", "1e9"] {
+        let msg = err(&CHAIN.replacen(
+            "limits = [-170, 170]",
+            &format!("limits = [-170, 170]\nmax_velocity = {bad}"),
+            1,
+        ));
+        assert_mentions(&msg, &["joints[0].max_velocity", "rad/s", "1e-3 to 1e3"]);
+    }
 }
 
 #[test]
-fn non_positive_acceleration_and_jerk_limits_are_refused() {
-    for (key, what) in [("max_acceleration", "acceleration"), ("max_jerk", "jerk")] {
-        for bad in ["0", "-5", "nan"] {
+fn absurd_acceleration_and_jerk_limits_are_refused_with_the_range() {
+    for (key, what, range) in [
+        ("max_acceleration", "acceleration", "1e-2 to 1e5"),
+        ("max_jerk", "jerk", "1e0 to 3e4"),
+    ] {
+        // A jerk of 1e-12 degrees/s^3 was once accepted and exceeded
+        // 2e13 times.
+        for bad in ["0", "-5", "nan", "inf", "1e-12", "1e12"] {
             let msg = err(&CHAIN.replacen(
                 "limits = [-170, 170]",
                 &format!("limits = [-170, 170]\n{key} = {bad}"),
                 1,
             ));
-            assert_mentions(&msg, &[&format!("joints[0].{key}"), what, "> 0"]);
+            assert_mentions(&msg, &[&format!("joints[0].{key}"), what, range]);
         }
     }
 }

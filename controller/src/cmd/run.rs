@@ -104,6 +104,19 @@ impl Output for Printer {
                 "[{at_s:9.3} s] target {sequence} rejected: {}",
                 reason.name()
             ),
+            Report::Stall {
+                at_s,
+                gap_s,
+                feedback,
+            } => println!(
+                "[{at_s:9.3} s] stall: this controller did not tick for {:.1} ms (stopped, or starved of CPU); {}",
+                gap_s * 1e3,
+                if feedback {
+                    "braking from the measured state (fault: stall)"
+                } else {
+                    "the command restarts at rest where it was, as the arm held it"
+                }
+            ),
             Report::Fault {
                 at_s,
                 reason,
@@ -141,5 +154,8 @@ fn fault_meaning(reason: rtik_shared_types::FaultReason) -> &'static str {
         F::NonFinite => "a NaN or infinite measured position or velocity",
         F::OutOfLimits => "a measured position beyond the model's limits",
         F::Diverged => "measured and commanded further apart than resync_bound: the arm was moved, or the driver restarted",
+        F::StampAhead => "a joint state stamped more than a period ahead of this host's CLOCK_MONOTONIC: refused; the driver's clock is another one, or lies",
+        F::Stall => "this controller's own loop did not tick for longer than the state timeout (stopped, or starved of CPU); it braked from the measured state: check what stopped it, then reset",
+        F::CannotStop => "the measured state cannot be brought to rest within the limits (beyond a position limit, or moving toward one too fast to stop before it): no command from it; bring the arm inside its limits, then reset",
     }
 }

@@ -184,13 +184,33 @@ impl RunConfig {
             return Err(self.out_of_range("velocity_scale", self.velocity_scale, allowed));
         }
         positive("cartesian_speed", self.cartesian_speed, " length units / s")?;
-        positive("joint_velocity_deg_s", self.joint_velocity_deg_s, " deg/s")?;
-        positive(
-            "joint_acceleration_deg_s2",
-            self.joint_acceleration_deg_s2,
-            " deg/s^2",
-        )?;
-        positive("joint_jerk_deg_s3", self.joint_jerk_deg_s3, " deg/s^3")?;
+        // The defaults in degrees, within the ranges every limit keeps.
+        for (key, value, (lo, hi), unit) in [
+            (
+                "joint_velocity_deg_s",
+                self.joint_velocity_deg_s,
+                rtik_kinematics::LIMIT_RANGE_VELOCITY,
+                "deg/s",
+            ),
+            (
+                "joint_acceleration_deg_s2",
+                self.joint_acceleration_deg_s2,
+                rtik_kinematics::LIMIT_RANGE_ACCELERATION,
+                "deg/s^2",
+            ),
+            (
+                "joint_jerk_deg_s3",
+                self.joint_jerk_deg_s3,
+                rtik_kinematics::LIMIT_RANGE_JERK,
+                "deg/s^3",
+            ),
+        ] {
+            let (lo, hi) = (lo.to_degrees(), hi.to_degrees());
+            if !(value >= lo && value <= hi) {
+                let allowed = format!("from {lo:.3} to {hi:.0} {unit}");
+                return Err(self.out_of_range(key, value, allowed));
+            }
+        }
         positive("stale_after_s", self.stale_after_s, " s")?;
         if self.clock == super::ClockMode::Robot && self.feedback != super::FeedbackMode::State {
             let allowed =
@@ -296,9 +316,11 @@ mod tests {
             ("orientation_tolerance = 0", "orientation_tolerance = 0 (from c.toml, line 1): must be > 0 rad"),
             ("velocity_scale = 11", "velocity_scale = 11 (from c.toml, line 1): must be > 0 and at most 10 (1: the joint limits; above 1 exceeds them, for a dry run with no robot)"),
             ("cartesian_speed = 0", "cartesian_speed = 0 (from c.toml, line 1): must be > 0 length units / s"),
-            ("joint_velocity_deg_s = nan", "joint_velocity_deg_s = NaN (from c.toml, line 1): must be > 0 deg/s"),
-            ("joint_acceleration_deg_s2 = 0", "joint_acceleration_deg_s2 = 0 (from c.toml, line 1): must be > 0 deg/s^2"),
-            ("joint_jerk_deg_s3 = -3", "joint_jerk_deg_s3 = -3 (from c.toml, line 1): must be > 0 deg/s^3"),
+            ("joint_velocity_deg_s = nan", "joint_velocity_deg_s = NaN (from c.toml, line 1): must be from 0.057 to 57296 deg/s"),
+            ("joint_velocity_deg_s = inf", "joint_velocity_deg_s = inf (from c.toml, line 1): must be from 0.057 to 57296 deg/s"),
+            ("joint_acceleration_deg_s2 = 0", "joint_acceleration_deg_s2 = 0 (from c.toml, line 1): must be from 0.573 to 5729578 deg/s^2"),
+            ("joint_jerk_deg_s3 = -3", "joint_jerk_deg_s3 = -3 (from c.toml, line 1): must be from 57.296 to 1718873 deg/s^3"),
+            ("joint_jerk_deg_s3 = 1e-10", "joint_jerk_deg_s3 = 0.0000000001 (from c.toml, line 1): must be from 57.296 to 1718873 deg/s^3"),
             ("stale_after_s = 0", "stale_after_s = 0 (from c.toml, line 1): must be > 0 s"),
             ("status_hz = 0.01", "status_hz = 0.01 (from c.toml, line 1): must be 0.1 Hz up to the loop rate, rate_hz = 1000 from the default"),
             ("duration_s = 1e11", "duration_s = 100000000000 (from c.toml, line 1): must be > 0 s and at most 1e9 s (leave it out to run until stopped)"),

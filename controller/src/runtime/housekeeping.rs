@@ -56,6 +56,15 @@ pub fn while_running(
                     reason,
                     resynced,
                 }),
+                Event::Stall {
+                    deadline_ns,
+                    gap_ns,
+                    feedback,
+                } => out.report(Report::Stall {
+                    at_s: at(deadline_ns),
+                    gap_s: gap_ns as f64 * 1e-9,
+                    feedback,
+                }),
                 Event::Overrun => overruns += 1,
             }
         }

@@ -156,6 +156,15 @@ fn set_up(
     start: JointVector,
 ) -> Result<(LoopThread, Started), StartError> {
     let mut warnings = Vec::new();
+    // The limits every command will keep are the core's own; ones it
+    // cannot keep are refused before anything is opened.
+    let n = model.dof();
+    let mut announcement = model.to_wire();
+    let core = ControlCore::new(model, cfg.core_config(), start);
+    let limits = *core.smoother().limits();
+    limits
+        .check(n)
+        .map_err(|e| StartError::Config(e.to_string()))?;
     rt::minimal_timer_slack();
     // Affinity and priority: once, here, never per tick.
     if let Some(cpu) = cfg.cpu {
@@ -176,15 +185,6 @@ fn set_up(
     // The model, once: a client that connects later gets it from the
     // history (the loop's preprocess keeps the publisher's connections up).
     // With the limits every command will keep, so clients can check them.
-    let limits = rtik_control::MotionLimits::of(
-        &model,
-        cfg.joint_velocity_deg_s.to_radians(),
-        cfg.joint_acceleration_deg_s2.to_radians(),
-        cfg.joint_jerk_deg_s3.to_radians(),
-        cfg.velocity_scale,
-    );
-    let n = model.dof();
-    let mut announcement = model.to_wire();
     announcement.set_command_limits(
         &limits.velocity.as_slice()[..n],
         &limits.acceleration.as_slice()[..n],
@@ -201,8 +201,6 @@ fn set_up(
         }
     }
     let period_ns = cfg.period_ns();
-    let core_cfg = cfg.core_config();
-    let core = ControlCore::new(model, core_cfg, start);
     let start_ns = monotonic_ns() + period_ns;
     let settings = LoopSettings {
         wait: cfg.wait,

@@ -31,6 +31,12 @@ pub enum Report<'a> {
         sequence: u64,
         reason: RejectReason,
     },
+    /// The loop's own stall (see [`super::Event::Stall`]).
+    Stall {
+        at_s: f64,
+        gap_s: f64,
+        feedback: bool,
+    },
     /// The watchdog tripped (see [`super::Event::Fault`]).
     Fault {
         at_s: f64,

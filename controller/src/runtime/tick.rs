@@ -14,9 +14,12 @@
 //! With `clock = robot` the wait is for the driver's `joint_state_ready`
 //! event instead of a deadline (at most two periods; without a state the
 //! loop ticks on its own at its rate, so the watchdog sees the silence and
-//! a fault still brakes in real time). The states are drained right after
-//! the wake-up, and the tick's deadline is the newest one's `stamp_ns`:
-//! lateness is measured from it.
+//! a fault still brakes in real time). The event only wakes the loop: a
+//! tick needs a new joint state stamped about a period after the last
+//! tick's, within the wall clock's share ([`RobotClock`]), so an extra
+//! notifier cannot speed the arm up; other wake-ups are counted and their
+//! states wait for the next tick. The tick's deadline is the newest state's
+//! `stamp_ns`: lateness is measured from it.
 //!
 //! Nothing here allocates of its own, locks, blocks or prints: events go
 //! into a wait-free ring the main thread drains. (The one exception is
@@ -26,8 +29,11 @@
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
-use rtik_control::{ControlCore, LatencyStats, Schedule, ShellFigures, Tick, WakeUp};
-use rtik_shared_types::{monotonic_ns, Clock, ControllerPorts, ControllerState, RejectReason};
+use rtik_control::{ControlCore, LatencyStats, RobotClock, Schedule, ShellFigures, Tick, WakeUp};
+use rtik_shared_types::{
+    monotonic_ns, Clock, ControllerPorts, ControllerState, Intake, JointState, RejectReason,
+    JOINT_STATE_QOS,
+};
 
 use super::rt;
 use crate::alloc_count::{
@@ -53,6 +59,14 @@ pub enum Event {
         reason: RejectReason,
     },
     Overrun,
+    /// The loop's own stall: no tick for `gap_ns` (longer than the state
+    /// timeout); the command went on from where the arm is.
+    Stall {
+        deadline_ns: u64,
+        gap_ns: u64,
+        /// With feedback `state` (then also a fault, reason `stall`).
+        feedback: bool,
+    },
     /// The watchdog tripped: in `fault`, or (`resynced`) gone on from the
     /// measured posture at once (`auto_resync`).
     Fault {
@@ -96,8 +110,16 @@ pub struct LoopThread {
     ready: Option<Listener<ipc::Service>>,
     robot_ticks: u64,
     robot_overruns: u64,
-    /// Faults already told to the main thread.
+    /// Faults and stalls already told to the main thread.
     faults_told: u64,
+    stalls_told: u64,
+    /// Each tick's targets in their senders' order, halts never lost.
+    intake: Intake,
+    /// `clock = robot`: which wake-ups are ticks, and the joint states
+    /// taken since the last tick (offered to the core at the next tick).
+    robot_clock: RobotClock,
+    states: [JointState; JOINT_STATE_QOS.subscriber_buffer],
+    held_states: usize,
 }
 
 /// What `process` hands to `postprocess`.
@@ -130,6 +152,11 @@ impl LoopThread {
             robot_ticks: 0,
             robot_overruns: 0,
             faults_told: 0,
+            stalls_told: 0,
+            intake: Intake::default(),
+            robot_clock: RobotClock::new(settings.period_ns),
+            states: [JointState::default(); JOINT_STATE_QOS.subscriber_buffer],
+            held_states: 0,
         }
     }
 
@@ -164,7 +191,8 @@ impl LoopThread {
         }
     }
 
-    /// `clock = robot`: each joint state's event starts a tick.
+    /// `clock = robot`: a new joint state of the driver starts a tick (its
+    /// event wakes the loop; see [`RobotClock`] for which wake-ups count).
     fn run_on_robot_clock(&mut self, events: &mut rtrb::Producer<Event>) -> super::Summary {
         let period = self.settings.period_ns;
         let mut last_tick_ns = monotonic_ns();
@@ -179,7 +207,12 @@ impl LoopThread {
                 let _ = in_transport(|| listener.timed_wait(|_| {}, wait));
             }
             let woke_ns = monotonic_ns();
-            let newest = self.take_joint_states(woke_ns);
+            let newest = self.hold_joint_states();
+            let silent = woke_ns >= until;
+            if !self.robot_clock.admit(woke_ns, newest, silent) && !rt::stop_requested() {
+                continue;
+            }
+            self.offer_held_states(woke_ns);
             // The deadline: the newest state's stamp (never after the
             // wake-up), or, without one, the wake-up itself; never before
             // the last tick's (a state measured before a tick of our own
@@ -229,6 +262,31 @@ impl LoopThread {
             }
         }
         newest
+    }
+
+    /// `clock = robot`: drains the driver's joint states into the held
+    /// ones (the oldest make room, as the subscriber's buffer would); the
+    /// newest stamp held, if any.
+    fn hold_joint_states(&mut self) -> Option<u64> {
+        let cap = self.states.len();
+        while let Ok(Some(sample)) = in_transport(|| self.ports.joint_states.receive()) {
+            if self.held_states == cap {
+                self.states.copy_within(1.., 0);
+                self.held_states -= 1;
+            }
+            self.states[self.held_states] = *sample.payload();
+            self.held_states += 1;
+        }
+        self.states[..self.held_states].last().map(|s| s.stamp_ns)
+    }
+
+    /// The held joint states, in order, offered to the core at a tick.
+    fn offer_held_states(&mut self, now_ns: u64) {
+        for i in 0..self.held_states {
+            let s = self.states[i];
+            self.core.offer_state(&s, now_ns);
+        }
+        self.held_states = 0;
     }
 
     fn ticks_and_overruns(&self) -> (u64, u64) {
@@ -287,13 +345,17 @@ impl LoopThread {
         self.stats
             .lateness
             .record(woke_ns.saturating_sub(wake_up.deadline_ns));
-        // Every sample, in the order sent: a halt or an override is never
-        // skipped (a motion replaced by a newer one counts as superseded).
+        // Every sample, in each sender's order: a halt or an override is
+        // never skipped (a motion replaced by a newer one counts as
+        // superseded), and the copies on `I/halt` stand in for any halt or
+        // resume a flood overwrote on `I/target`.
+        while let Ok(Some(sample)) = in_transport(|| self.ports.halts.receive()) {
+            self.intake.hold(sample.payload());
+        }
         let mut rejected = false;
-        while let Ok(Some(sample)) = in_transport(|| self.ports.targets.receive()) {
-            let t = *sample.payload();
-            drop(sample);
-            if let Err(reason) = self.core.offer(&t, 0, woke_ns) {
+        let core = &mut self.core;
+        let mut take = |t: &rtik_shared_types::Target| {
+            if let Err(reason) = core.offer(t, 0, woke_ns) {
                 rejected = true;
                 let _ = events.push(Event::Rejected {
                     deadline_ns: wake_up.deadline_ns,
@@ -301,7 +363,13 @@ impl LoopThread {
                     reason,
                 });
             }
+        };
+        while let Ok(Some(sample)) = in_transport(|| self.ports.targets.receive()) {
+            let t = *sample.payload();
+            drop(sample);
+            self.intake.target(&t, &mut take);
         }
+        self.intake.end_tick(&mut take);
         // The robot driver's joint states: counted, compared with the
         // command and, with feedback state, watched (the core's watchdog).
         // On the robot clock they were taken at the wake-up already.
@@ -351,6 +419,15 @@ impl LoopThread {
                 orientation_error: command.orientation_error,
             });
         }
+        let stalls = self.core.counters().stalls;
+        if stalls > self.stalls_told {
+            self.stalls_told = stalls;
+            let _ = events.push(Event::Stall {
+                deadline_ns: done.wake_up.deadline_ns,
+                gap_ns: self.core.last_stall_ns(),
+                feedback: self.core.config().feedback.mode == rtik_shared_types::Feedback::State,
+            });
+        }
         let faults = self.core.counters().faults;
         if faults > self.faults_told {
             self.faults_told = faults;
@@ -375,6 +452,9 @@ impl LoopThread {
                 system_allocations: system_calls(),
                 pool_high_water_bytes: pool_high_water(),
                 clock: self.settings.clock,
+                targets_lost: self.intake.lost,
+                halts_recovered: self.intake.recovered,
+                wakeups_ignored: self.robot_clock.ignored(),
             };
             let status = *self.core.status(now, &shell, &mut self.stats);
             let _ = in_transport(|| {

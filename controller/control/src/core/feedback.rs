@@ -24,11 +24,16 @@
 
 use rtik_kinematics::JointVector;
 use rtik_shared_types::{
-    ControllerState, FaultReason, Feedback, JointState, LAYOUT_VERSION, STATE_POSITION,
-    STATE_VELOCITY,
+    ControllerState, FaultReason, Feedback, JointState, RejectReason, LAYOUT_VERSION,
+    STATE_POSITION, STATE_VELOCITY,
 };
 
 use super::ControlCore;
+
+/// A forward jump of a driver's sequence numbers larger than this is a
+/// renumbering, not states missed (a driver at 1 MHz would need over an
+/// hour to miss so many).
+const RENUMBERED: u64 = 1 << 32;
 
 /// The last joint state taken, and what the watchdog remembers of it.
 #[derive(Clone, Copy, Debug)]
@@ -100,23 +105,35 @@ impl ControlCore {
         let f = self.cfg.feedback;
         let n = self.model.dof();
         let mut broken = None;
-        if let Some(prev) = &self.watchdog.measured {
+        // Our own stall, not the driver's fault: the states it sent
+        // meanwhile were overwritten in our buffer, and those left are old.
+        let ours = self.stalled_at(now_ns);
+        if s.stamp_ns > now_ns.saturating_add(self.cfg.period_ns) {
+            // Measured in the future: a clock that is not ours, or a lie.
+            // Kept, it would make every true state after it look backwards.
+            broken = Some(FaultReason::StampAhead);
+        } else if let Some(prev) = &self.watchdog.measured {
             if s.stamp_ns == prev.stamp_ns {
                 broken = Some(FaultReason::Frozen);
             } else if s.stamp_ns < prev.stamp_ns {
                 broken = Some(FaultReason::StampBackwards);
-            } else if s.sequence > prev.sequence + 1 {
-                // A driver that restarted numbers from 1 again: no gap.
-                let missed = s.sequence - prev.sequence - 1;
-                self.counters.states_missed += missed;
-                if missed > f.max_missed_states {
+            } else if let Some(gap) = s
+                .sequence
+                .checked_sub(prev.sequence)
+                .filter(|&g| g > 1 && g <= RENUMBERED)
+            {
+                // A lower number is a driver that restarted (or wrapped), a
+                // jump past `RENUMBERED` one that renumbered: no gap.
+                let missed = gap - 1;
+                self.counters.states_missed = self.counters.states_missed.saturating_add(missed);
+                if missed > f.max_missed_states && !ours {
                     broken = Some(FaultReason::Dropped);
                 }
             }
         }
         if matches!(
             broken,
-            Some(FaultReason::Frozen | FaultReason::StampBackwards)
+            Some(FaultReason::Frozen | FaultReason::StampBackwards | FaultReason::StampAhead)
         ) {
             // Not a new measurement: refused, the one before is kept.
             self.counters.states_rejected += 1;
@@ -124,7 +141,7 @@ impl ControlCore {
             return false;
         }
         self.watchdog.delay_ns = now_ns.saturating_sub(s.stamp_ns);
-        if self.watchdog.delay_ns > self.period_ns_times(f.max_state_age_periods) {
+        if self.watchdog.delay_ns > self.period_ns_times(f.max_state_age_periods) && !ours {
             broken = broken.or(Some(FaultReason::Delayed));
         }
         let (lower, upper) = (self.model.lower_limits(), self.model.upper_limits());
@@ -177,12 +194,58 @@ impl ControlCore {
     }
 
     /// Whether a reset may start from the last state: one came within the
-    /// state timeout and broke no check.
-    pub(super) fn can_reset(&self, now_ns: u64) -> bool {
+    /// state timeout and broke no check (else `no_state`), and the arm can
+    /// be brought to rest from it within the limits (else `cannot_stop`).
+    pub(super) fn can_reset(&self, now_ns: u64) -> Result<(), RejectReason> {
         let timeout = self.period_ns_times(self.cfg.feedback.state_timeout_periods);
-        self.watchdog
+        let m = self
+            .watchdog
             .measured
-            .is_some_and(|m| m.sound && now_ns.saturating_sub(m.arrived_ns) <= timeout)
+            .filter(|m| m.sound && now_ns.saturating_sub(m.arrived_ns) <= timeout)
+            .ok_or(RejectReason::NoState)?;
+        self.smoother
+            .can_stop_from(&m.q, &m.qd)
+            .map_err(|_| RejectReason::CannotStop)
+    }
+
+    /// The loop's own stall bound: a gap between ticks longer than the
+    /// state timeout.
+    pub(super) fn stall_bound_ns(&self) -> u64 {
+        self.period_ns_times(self.cfg.feedback.state_timeout_periods)
+    }
+
+    /// Whether `now_ns` comes after a stall of the loop's own (a gap since
+    /// the last tick's wake-up longer than [`Self::stall_bound_ns`]).
+    pub(super) fn stalled_at(&self, now_ns: u64) -> bool {
+        self.last_wake_ns
+            .is_some_and(|w| now_ns.saturating_sub(w) > self.stall_bound_ns())
+    }
+
+    /// After a stall of its own, counted: with feedback `state` the command
+    /// goes on from where the arm is, not from the command sent before the
+    /// gap (the arm held that, and came to rest): from the measured state
+    /// when a fresh one came, else at rest on the last command; and the
+    /// core faults (`stall`). Open loop, it cannot know what the arm did:
+    /// the command goes on from itself, one period on, as before the gap.
+    pub(super) fn after_stall(&mut self, wake_ns: u64) {
+        self.counters.stalls += 1;
+        self.last_stall_ns = self.last_wake_ns.map_or(0, |w| wake_ns.saturating_sub(w));
+        if self.cfg.feedback.mode != Feedback::State || self.state == ControllerState::Waiting {
+            return;
+        }
+        // Whatever else the driver seemed to do meanwhile was ours.
+        self.watchdog.trip = Some(FaultReason::Stall);
+        let fresh = self
+            .watchdog
+            .measured
+            .filter(|m| self.last_wake_ns.is_some_and(|w| m.arrived_ns > w));
+        let (q, qd) = match fresh {
+            Some(m) => (m.q, m.qd),
+            None => (*self.smoother.q(), JointVector::zeros()),
+        };
+        // Only the commanded state: the motion's reference stays where its
+        // mode put it (the fault's brake then holds it where the arm is).
+        self.smoother.reset(&q, &qd);
     }
 
     /// The tick's watchdog work, before any motion: a trip or a silent
@@ -206,6 +269,17 @@ impl ControlCore {
         }
         let first = self.state == ControllerState::Waiting && self.watchdog.measured.is_some();
         if first || self.watchdog.reset {
+            self.watchdog.reset = false;
+            let stoppable = self
+                .watchdog
+                .measured
+                .is_some_and(|m| self.smoother.can_stop_from(&m.q, &m.qd).is_ok());
+            if !stoppable {
+                // No command the arm could follow within the limits: none
+                // from this state (a first one: no command at all).
+                self.enter_fault(FaultReason::CannotStop);
+                return;
+            }
             if !first {
                 self.counters.resets += 1;
             }

@@ -36,6 +36,8 @@ const JOINT_PATH_MARGIN: f64 = 0.7;
 /// in a cycle; never rising, a path from a singular posture crawled all the
 /// way).
 const JOINT_RATE_DECAY: f64 = 0.995;
+/// Turns back along one path before it counts as stuck (see `Active::turns`).
+const MAX_TURNS: u32 = 2;
 /// The least share of its own bounds a Cartesian path keeps.
 const JOINT_PATH_FLOOR: f64 = 0.05;
 /// Goals sent at most this far apart are a stream (a trajectory sampled
@@ -286,8 +288,19 @@ impl ControlCore {
                     // The joints' limits, not the path's own bounds, pace it.
                     self.slowing = Slowing::Limit;
                 }
+                let before = self.progress.speed();
                 let s = self.progress.step(&bounds, o);
+                if before * self.progress.speed() < 0.0 {
+                    a.turns += 1;
+                }
                 self.follow_path(&a, s);
+                if a.turns > MAX_TURNS {
+                    // Swinging about the end: the path cannot be followed
+                    // to rest there; the reference stops, and the search
+                    // (as for a stuck path) decides.
+                    self.begin_search(&a.goal, &a.start_q);
+                    a.phase = Phase::Search;
+                }
                 self.progress.done()
             }
             Phase::Joint { from, to } => {
@@ -477,6 +490,7 @@ impl Active {
             window_tick: 0,
             best_error: f64::INFINITY,
             no_progress: 0,
+            turns: 0,
             joint_rate: JointVector::zeros(),
         }
     }

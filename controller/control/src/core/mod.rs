@@ -96,6 +96,12 @@ pub struct ShellFigures {
     pub pool_high_water_bytes: u64,
     /// What starts a tick.
     pub clock: rtik_shared_types::Clock,
+    /// From the shell's [`rtik_shared_types::Intake`]: targets missing by their
+    /// sequence numbers, and halts and resumes taken from their copy.
+    pub targets_lost: u64,
+    pub halts_recovered: u64,
+    /// From its [`crate::RobotClock`]: wake-ups that were not ticks.
+    pub wakeups_ignored: u64,
 }
 
 /// Target bookkeeping.
@@ -122,6 +128,9 @@ pub struct Counters {
     pub faults: u64,
     pub resets: u64,
     pub states_missed: u64,
+    /// The loop's own stalls: ticks after a gap longer than the state
+    /// timeout.
+    pub stalls: u64,
     /// The last target rejected: its sender and sequence.
     pub rejected_client_id: u64,
     pub rejected_sequence: u64,
@@ -183,6 +192,10 @@ struct Active {
     window_tick: u64,
     best_error: f64,
     no_progress: u64,
+    /// Times the motion along the current path turned back (its speed
+    /// changed sign): once past the end and back is a short new path; more
+    /// is a path the joints' bounds cannot bring to rest on its end.
+    turns: u32,
     /// How far each joint has had to move per unit of path length lately
     /// along the current path (see `goal.rs`, `joint_bounded`): the most,
     /// fading by 0.5% a tick.
@@ -276,6 +289,10 @@ pub struct ControlCore {
     command: JointCommand,
     /// The deadline of tick 0 (the trajectory clock's origin).
     first_deadline_ns: Option<u64>,
+    /// The last tick's wake-up (a gap since it longer than the state
+    /// timeout is the loop's own stall), and the last stall's length.
+    last_wake_ns: Option<u64>,
+    last_stall_ns: u64,
     status: Status,
     status_sequence: u64,
 }
@@ -324,6 +341,8 @@ impl ControlCore {
             search: None,
             command: JointCommand::default(),
             first_deadline_ns: None,
+            last_wake_ns: None,
+            last_stall_ns: 0,
             status: Status::default(),
             status_sequence: 0,
         };
@@ -367,6 +386,11 @@ impl ControlCore {
     /// Why the arm moved slower than asked in the last tick.
     pub fn slowing(&self) -> Slowing {
         self.slowing
+    }
+
+    /// The length of the loop's last stall of its own (0: none yet), ns.
+    pub fn last_stall_ns(&self) -> u64 {
+        self.last_stall_ns
     }
 
     /// The speed override in force, and the one asked for.
@@ -453,9 +477,7 @@ impl ControlCore {
             }
             Kind::Reset => {
                 if self.cfg.feedback.mode == Feedback::State {
-                    if !self.can_reset(now_ns) {
-                        return Err(RejectReason::NoState);
-                    }
+                    self.can_reset(now_ns)?;
                     self.watchdog.reset = true;
                 }
                 return Ok(());
@@ -521,6 +543,10 @@ impl ControlCore {
         let period_s = self.cfg.period_ns as f64 * 1e-9;
         let step = OVERRIDE_RATE * period_s;
         self.override_now += (self.override_target - self.override_now).clamp(-step, step);
+        if self.stalled_at(t.wake_ns) && self.watchdog.started {
+            self.after_stall(t.wake_ns);
+        }
+        self.last_wake_ns = Some(t.wake_ns);
         self.watch(t.deadline_ns);
         let halted = matches!(
             self.state,
@@ -558,7 +584,9 @@ impl ControlCore {
             } else {
                 Slowing::Halt
             };
-            if self.smoother.at_rest() && !fault {
+            // Exactly at rest: the brake lands there the tick after it
+            // reached rest to rounding.
+            if self.smoother.still() && !fault {
                 if timed_out {
                     self.stream = None;
                     self.state = ControllerState::Holding;

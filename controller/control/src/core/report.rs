@@ -83,6 +83,9 @@ impl ControlCore {
         s.system_allocations = shell.system_allocations;
         s.pool_high_water_bytes = shell.pool_high_water_bytes;
         s.clock = shell.clock as u32;
+        s.targets_lost = shell.targets_lost;
+        s.halts_recovered = shell.halts_recovered;
+        s.wakeups_ignored = shell.wakeups_ignored;
         s.lateness = stats.lateness.total();
         s.lateness_interval = stats.lateness.take_interval();
         s.compute = stats.compute.total();
@@ -135,6 +138,7 @@ impl ControlCore {
         s.target_client_id = self.served_client_id;
         s.rejected_client_id = self.counters.rejected_client_id;
         s.rejected_sequence = self.counters.rejected_sequence;
+        s.stalls = self.counters.stalls;
         s.target_age_ns = self
             .last_valid_ns
             .map(|t| now_ns.saturating_sub(t))

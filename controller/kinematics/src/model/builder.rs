@@ -25,7 +25,10 @@
 
 use super::error::ModelError;
 use super::joint::{Axis, Joint, JointKind, JointSpec, Origin};
-use super::{JointVector, Model, MAX_JOINTS};
+use super::{
+    JointVector, Model, LIMIT_RANGE_ACCELERATION, LIMIT_RANGE_JERK, LIMIT_RANGE_VELOCITY,
+    MAX_JOINTS,
+};
 use crate::frame::Frame;
 
 /// Assembles a [`Model`] from joints in any of the three conventions and
@@ -110,21 +113,49 @@ impl ModelBuilder {
                     allowed: "revolute limits within [-720, 720] degrees".into(),
                 });
             }
-            let rate = |value: Option<f64>, key: &str, what: &str| {
-                let v = value.unwrap_or(f64::INFINITY);
-                if v.is_nan() || v <= 0.0 {
+            // A limit not given is none (infinite): the controller's default
+            // applies. One given must be a number in its range.
+            let rate = |value: Option<f64>, key: &str, what: &str, (lo, hi): (f64, f64), unit| {
+                let Some(v) = value else {
+                    return Ok(f64::INFINITY);
+                };
+                if v >= lo && v <= hi {
+                    Ok(v)
+                } else {
                     Err(ModelError {
                         field: field(key),
-                        value: format!("{v}"),
-                        allowed: format!("{what} limit > 0"),
+                        value: format!("{v} {unit}"),
+                        allowed: format!(
+                            "{what} limit from {lo:e} to {hi:e} {unit}, or leave it out for the controller's default"
+                        ),
                     })
-                } else {
-                    Ok(v)
                 }
             };
-            let vel = rate(s.max_velocity, "max_velocity", "a velocity")?;
-            let acc = rate(s.max_acceleration, "max_acceleration", "an acceleration")?;
-            let jerk = rate(s.max_jerk, "max_jerk", "a jerk")?;
+            let per = |p: &str| match s.kind {
+                JointKind::Prismatic => format!("length units/s{p}"),
+                JointKind::Revolute => format!("rad/s{p}"),
+            };
+            let vel = rate(
+                s.max_velocity,
+                "max_velocity",
+                "a velocity",
+                LIMIT_RANGE_VELOCITY,
+                per(""),
+            )?;
+            let acc = rate(
+                s.max_acceleration,
+                "max_acceleration",
+                "an acceleration",
+                LIMIT_RANGE_ACCELERATION,
+                per("^2"),
+            )?;
+            let jerk = rate(
+                s.max_jerk,
+                "max_jerk",
+                "a jerk",
+                LIMIT_RANGE_JERK,
+                per("^3"),
+            )?;
             if !frame_is_finite(&s.origin) || !s.offset.is_finite() {
                 return Err(ModelError {
                     field: field("origin"),

@@ -42,6 +42,15 @@ pub use joint::{Axis, Joint, JointKind, JointSpec};
 /// this long, so kinematics never touches the heap.
 pub const MAX_JOINTS: usize = 16;
 
+/// The joint limits a model may give, and the controller keeps, per second
+/// (velocity), second squared and cubed, in radians or length units:
+/// `(least, most)`. Outside them the trajectory generator's rounding is no
+/// longer small beside the limit (a jerk of 1e-12 was exceeded 2e13 times),
+/// so a model or configuration asking for more is refused.
+pub const LIMIT_RANGE_VELOCITY: (f64, f64) = (1e-3, 1e3);
+pub const LIMIT_RANGE_ACCELERATION: (f64, f64) = (1e-2, 1e5);
+pub const LIMIT_RANGE_JERK: (f64, f64) = (1.0, 3e4);
+
 /// Joint positions (radians or length units), first `n` entries used, the
 /// rest zero.
 pub type JointVector = SVector<f64, MAX_JOINTS>;
