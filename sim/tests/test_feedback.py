@@ -330,6 +330,67 @@ def test_killing_the_controller_mid_motion_makes_the_simulator_brake_within_the_
     assert "at rest after the reflex brake" in out, out
 
 
+def test_stopping_the_controller_mid_motion_faults_stall_and_the_arm_stays_within_its_limits(loops):
+    lp = loops("cstop")
+    lp.wait("holding", lambda: lp.in_state("holding") and lp.commands)
+    q = np.radians([-60, 80, -60, 80, -60, 80, -60, 80])
+    lp.send(wire.KIND_JOINTS, joints=q)
+    lp.wait("up to speed", lambda: np.abs(np.array(lp.commands[-1][1].qdot[:8])).max() > 2.0)
+    lp.keep_states = True
+    c = lp.procs["rtik-controller"]
+    c.send_signal(signal.SIGSTOP)
+    try:
+        end = time.monotonic() + 1.0   # the simulator's reflex brakes the arm meanwhile
+        while time.monotonic() < end:
+            lp.poll()
+            time.sleep(0.002)
+    finally:
+        c.send_signal(signal.SIGCONT)
+    lp.wait("fault stall", lambda: lp.in_state("fault") and lp.status.fault_reason == FAULT["stall"])
+    assert lp.status.stalls == 1, lp.describe()
+    lp.wait("the arm at rest", lambda: np.abs(np.array(lp.states[-1].velocity[:8])).max() < 1e-3)
+    # The controller braked from where the arm was: no command after the gap moves
+    # away from the measured arm faster than the limits allow.
+    gap = max(range(1, len(lp.commands)), key=lambda k: lp.commands[k][0] - lp.commands[k - 1][0])
+    command_steps_within_limits(lp.commands[gap:], np.radians(180.0) * np.ones(8))
+    speed, acc = measured_motion(lp.states)
+    print(f"controller stopped 1 s: measured speed at most {speed.max() / np.radians(180):.3f} "
+          f"of the limit, acceleration at most {acc.max() / np.radians(600):.3f}")
+    assert len(lp.states) > 900, "the states of the stop were all seen"
+    assert speed.max() <= np.radians(180.0) * 1.05 and acc.max() <= np.radians(600.0) * 1.25
+    lp.send(wire.KIND_RESET)
+    lp.wait("holding after the reset", lambda: lp.in_state("holding"))
+    seq = lp.send(wire.KIND_JOINTS, joints=np.radians([0, 30, 0, 30, 0, 30, 0, 30]))
+    lp.wait("converged after the reset",
+            lambda: lp.in_state("converged") and lp.status.target_sequence == seq)
+    out = stop(lp.procs.pop("rtik_sim"))
+    assert "braking to rest within the limits" in out, out
+
+
+def test_stopping_the_simulator_mid_motion_faults_no_state_and_a_reset_recovers(loops):
+    lp = loops("sstop")
+    lp.wait("holding", lambda: lp.in_state("holding") and lp.commands)
+    q = np.radians([-60, 80, -60, 80, -60, 80, -60, 80])
+    lp.send(wire.KIND_JOINTS, joints=q)
+    lp.wait("up to speed", lambda: np.abs(np.array(lp.commands[-1][1].qdot[:8])).max() > 2.0)
+    sim = lp.procs["rtik_sim"]
+    sim.send_signal(signal.SIGSTOP)
+    try:
+        lp.wait("fault no_state", lambda: lp.in_state("fault"))
+    finally:
+        sim.send_signal(signal.SIGCONT)
+    assert lp.status.fault_reason == FAULT["no_state"], lp.describe()
+    lp.wait("braked to rest", lambda: np.abs(np.array(lp.commands[-1][1].qdot[:8])).max() == 0.0)
+    command_steps_within_limits(lp.commands, np.radians(180.0) * np.ones(8))
+    time.sleep(0.1)
+    lp.poll()
+    lp.send(wire.KIND_RESET)
+    lp.wait("holding after the reset", lambda: lp.in_state("holding"))
+    seq = lp.send(wire.KIND_JOINTS, joints=np.radians([0, 30, 0, 30, 0, 30, 0, 30]))
+    lp.wait("converged after the reset",
+            lambda: lp.in_state("converged") and lp.status.target_sequence == seq)
+
+
 def test_a_push_that_moves_the_arm_trips_diverged(loops):
     # 40 N m on sphere1 (its motor holds 30 N m) for 0.3 s from 1.5 s.
     push = ["--push-at", "1.5", "--push-torque", "40", "--push-joint", "sphere1",
