@@ -23,6 +23,9 @@ use rtik_shared_types::{
 /// The channels of a recording, in this order.
 pub const TOPICS: [&str; 5] = ["/target", "/command", "/status", "/model", "/joint_state"];
 
+/// The bytes of messages a chunk of a recording holds before it is written.
+pub const CHUNK_BYTES: u64 = 64 * 1024;
+
 /// The message encoding of every channel.
 pub const MESSAGE_ENCODING: &str = "rtik-repr-c";
 
@@ -34,8 +37,15 @@ pub enum RecordingError {
         path: PathBuf,
         error: std::io::Error,
     },
-    /// The MCAP library refused (a corrupt or truncated file).
+    /// The MCAP library refused (a corrupt file).
     Mcap { path: PathBuf, error: String },
+    /// Writing stopped because the file system is full.
+    DiskFull { path: PathBuf },
+    /// A chunk's CRC does not match its bytes: the file was altered.
+    Tampered { path: PathBuf, error: String },
+    /// The MCAP library failed inside on these bytes (a file no recorder
+    /// wrote).
+    Unreadable { path: PathBuf, why: String },
     /// It is not an rtik recording of this layout version.
     Foreign { path: PathBuf, why: String },
 }
@@ -46,7 +56,22 @@ impl std::fmt::Display for RecordingError {
             RecordingError::Io { path, error } => write!(f, "{}: {error}", path.display()),
             RecordingError::Mcap { path, error } => write!(
                 f,
-                "{}: not a readable MCAP file ({error}); was the recorder stopped before it finished writing? record again",
+                "{}: not a readable MCAP recording ({error}): it is corrupt, or not an rtik recording; record again",
+                path.display()
+            ),
+            RecordingError::DiskFull { path } => write!(
+                f,
+                "{}: disk full: the recording ends at its last complete chunk (replay and read take it up to there); free space on that file system and record again",
+                path.display()
+            ),
+            RecordingError::Tampered { path, error } => write!(
+                f,
+                "{}: {error}: the file was altered or damaged after it was written, so none of it is trusted; record again",
+                path.display()
+            ),
+            RecordingError::Unreadable { path, why } => write!(
+                f,
+                "{}: not a readable MCAP recording (the reader failed on its bytes: {why}): it is corrupt, or not one rtik-client record wrote; record again",
                 path.display()
             ),
             RecordingError::Foreign { path, why } => write!(
@@ -82,8 +107,11 @@ impl Recorder {
             error: e.to_string(),
         };
         let file = File::create(path).map_err(io)?;
+        // Small chunks: a recorder killed (or stopped by a full disk) loses at
+        // most the one it was writing, about 0.1 s of a 1 kHz controller.
         let mut writer = mcap::WriteOptions::new()
             .compression(None)
+            .chunk_size(Some(CHUNK_BYTES))
             .profile("")
             .library(format!("rtik-client {}", env!("CARGO_PKG_VERSION")))
             .create(BufWriter::new(file))
@@ -135,10 +163,7 @@ impl Recorder {
         };
         self.writer
             .write_to_known_channel(&header, payload.as_bytes())
-            .map_err(|e| RecordingError::Mcap {
-                path: self.path.clone(),
-                error: e.to_string(),
-            })?;
+            .map_err(|e| write_error(&self.path, e))?;
         self.counts[channel] += 1;
         Ok(())
     }
@@ -165,11 +190,25 @@ impl Recorder {
 
     /// Writes the summary and closes the file.
     pub fn finish(mut self) -> Result<[u64; 5], RecordingError> {
-        self.writer.finish().map_err(|e| RecordingError::Mcap {
-            path: self.path.clone(),
-            error: e.to_string(),
-        })?;
+        self.writer
+            .finish()
+            .map_err(|e| write_error(&self.path, e))?;
         Ok(self.counts)
+    }
+}
+
+/// A write that failed: the disk full (said as such), or another error.
+fn write_error(path: &Path, e: mcap::McapError) -> RecordingError {
+    match &e {
+        mcap::McapError::Io(io) if io.raw_os_error() == Some(libc::ENOSPC) => {
+            RecordingError::DiskFull {
+                path: path.to_path_buf(),
+            }
+        }
+        _ => RecordingError::Mcap {
+            path: path.to_path_buf(),
+            error: e.to_string(),
+        },
     }
 }
 
@@ -182,6 +221,10 @@ pub struct Recording {
     pub status: Vec<(u64, Status)>,
     pub models: Vec<(u64, ModelInfo)>,
     pub joint_states: Vec<(u64, JointState)>,
+    /// The file ended before its summary (the recorder was killed, or its
+    /// disk filled): what was read is every message up to the last complete
+    /// chunk; this says where it ended.
+    pub ends_early: Option<String>,
 }
 
 fn decode<T: WireBytes>(
@@ -204,19 +247,74 @@ fn decode<T: WireBytes>(
     Ok(())
 }
 
-/// Reads an rtik recording of this layout version.
+/// Reads an rtik recording of this layout version. Every chunk's CRC is
+/// checked (a mismatch refuses the whole file); a file that ends early (a
+/// killed recorder, a full disk) is read up to its last complete chunk and
+/// says so in [`Recording::ends_early`].
 pub fn read(path: &Path) -> Result<Recording, RecordingError> {
     let bytes = std::fs::read(path).map_err(|error| RecordingError::Io {
         path: path.to_path_buf(),
         error,
     })?;
-    let mcap_err = |e: mcap::McapError| RecordingError::Mcap {
-        path: path.to_path_buf(),
-        error: e.to_string(),
+    // The mcap crate panics on some corrupt inputs (4 KB of 0xFF mid-file
+    // did): such a file is refused, never the process killed.
+    let quiet = std::panic::take_hook();
+    std::panic::set_hook(Box::new(|_| {}));
+    let read = std::panic::catch_unwind(|| read_bytes(path, &bytes));
+    std::panic::set_hook(quiet);
+    read.unwrap_or_else(|p| {
+        let why = p
+            .downcast_ref::<String>()
+            .cloned()
+            .or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string()))
+            .unwrap_or_else(|| "a panic in the mcap crate".into());
+        Err(RecordingError::Unreadable {
+            path: path.to_path_buf(),
+            why,
+        })
+    })
+}
+
+fn read_bytes(path: &Path, bytes: &[u8]) -> Result<Recording, RecordingError> {
+    use mcap::read::Options;
+    let mcap_err = |e: mcap::McapError| {
+        match e {
+        mcap::McapError::BadChunkCrc { .. } => RecordingError::Tampered {
+            path: path.to_path_buf(),
+            error: e.to_string(),
+        },
+        mcap::McapError::UnsupportedCompression(c) => RecordingError::Foreign {
+            path: path.to_path_buf(),
+            why: format!(
+                "its chunks are compressed with `{c}`; rtik-client record writes them uncompressed, and reads no other (recompress it with `mcap convert --compression none`)"
+            ),
+        },
+        e => RecordingError::Mcap {
+            path: path.to_path_buf(),
+            error: e.to_string(),
+        },
+    }
     };
+    if !bytes.starts_with(mcap::MAGIC) {
+        return Err(RecordingError::Mcap {
+            path: path.to_path_buf(),
+            error: "it does not start as an MCAP file does".into(),
+        });
+    }
+    let options = Options::IgnoreEndMagic | Options::ValidateChunkCrcs;
     let mut r = Recording::default();
-    for m in mcap::MessageStream::new(&bytes).map_err(mcap_err)? {
-        let m = m.map_err(mcap_err)?;
+    for m in mcap::MessageStream::new_with_options(bytes, options).map_err(mcap_err)? {
+        let m = match m {
+            Ok(m) => m,
+            // A file cut short: everything up to the last complete chunk.
+            Err(e @ (mcap::McapError::UnexpectedEof | mcap::McapError::UnexpectedEoc)) => {
+                r.ends_early = Some(format!(
+                    "the file ends before its summary ({e}): read up to the last complete chunk; was the recorder killed, or its disk full?"
+                ));
+                break;
+            }
+            Err(e) => return Err(mcap_err(e)),
+        };
         let ch = &m.channel;
         let layout = ch.metadata.get("layout_version").map(String::as_str);
         if ch.message_encoding != MESSAGE_ENCODING || layout != Some(&LAYOUT_VERSION.to_string()) {
@@ -252,10 +350,31 @@ pub fn read(path: &Path) -> Result<Recording, RecordingError> {
 mod tests {
     use super::*;
 
+    fn dir(tag: &str) -> PathBuf {
+        let d = std::env::temp_dir().join(format!("rtik-rec-{tag}-{}", std::process::id()));
+        std::fs::create_dir_all(&d).unwrap();
+        d
+    }
+
+    /// A recording of `n` commands (and one target); its bytes.
+    fn recording(path: &Path, n: u64) -> Vec<u8> {
+        let mut rec = Recorder::create(path, "x").unwrap();
+        rec.target(&Target::position(3, 11, [1.0, 2.0, 3.0]), 100)
+            .unwrap();
+        for k in 0..n {
+            let c = JointCommand {
+                tick: k,
+                ..JointCommand::default()
+            };
+            rec.command(&c, 200 + k).unwrap();
+        }
+        rec.finish().unwrap();
+        std::fs::read(path).unwrap()
+    }
+
     #[test]
     fn a_recording_reads_back_what_was_written_and_bad_files_are_refused() {
-        let dir = std::env::temp_dir().join(format!("rtik-rec-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
+        let dir = dir("basic");
         let path = dir.join("a.mcap");
         let mut rec = Recorder::create(&path, "x").unwrap();
         let mut t = Target::position(3, 11, [1.0, 2.0, 3.0]);
@@ -272,17 +391,80 @@ mod tests {
         let r = read(&path).unwrap();
         assert_eq!(r.targets, vec![(100, t)]);
         assert_eq!(r.commands, vec![(200, c), (201, c)]);
-        // A truncated file, and a file that is not MCAP, say so.
-        let bytes = std::fs::read(&path).unwrap();
-        let cut = dir.join("cut.mcap");
-        std::fs::write(&cut, &bytes[..bytes.len() / 2]).unwrap();
-        let e = read(&cut).unwrap_err().to_string();
-        assert!(e.contains("not a readable MCAP file"), "{e}");
+        assert_eq!(r.ends_early, None);
         let junk = dir.join("junk.mcap");
         std::fs::write(&junk, b"hello").unwrap();
         assert!(read(&junk).is_err());
         let e = read(&dir.join("missing.mcap")).unwrap_err().to_string();
         assert!(e.contains("missing.mcap"), "{e}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn a_recording_cut_anywhere_reads_up_to_its_last_complete_chunk() {
+        let dir = dir("cut");
+        let path = dir.join("a.mcap");
+        // 1000 commands of 536 bytes: about 9 chunks.
+        let bytes = recording(&path, 1000);
+        let cut = dir.join("cut.mcap");
+        let mut seen = Vec::new();
+        for k in 1..200 {
+            let len = bytes.len() * k / 200;
+            std::fs::write(&cut, &bytes[..len]).unwrap();
+            match read(&cut) {
+                Ok(r) => {
+                    // Whole chunks only, in order, from the start.
+                    let ticks: Vec<u64> = r.commands.iter().map(|(_, c)| c.tick).collect();
+                    assert!(
+                        ticks.iter().copied().eq(0..ticks.len() as u64),
+                        "cut at {len}"
+                    );
+                    assert!(r.ends_early.is_some() || len == bytes.len());
+                    seen.push(ticks.len());
+                }
+                // Cut inside the header: nothing to read, said so.
+                Err(e) => assert!(len < 200, "cut at {len}: {e}"),
+            }
+        }
+        assert!(seen.windows(2).all(|w| w[0] <= w[1]), "{seen:?}");
+        assert!(*seen.last().unwrap() > 800, "{seen:?}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn garbage_mid_file_is_refused_and_never_panics() {
+        let dir = dir("garbage");
+        let path = dir.join("a.mcap");
+        let bytes = recording(&path, 1000);
+        let bad = dir.join("bad.mcap");
+        // 4 KB of 0xFF at many places: the mcap crate panics inside on
+        // each of them (an index out of range), which the reader contains.
+        for k in 1..40 {
+            let mut b = bytes.clone();
+            let at = b.len() * k / 40;
+            let end = (at + 4096).min(b.len());
+            b[at..end].fill(0xFF);
+            std::fs::write(&bad, &b).unwrap();
+            if let Err(e) = read(&bad) {
+                let e = e.to_string();
+                assert!(e.contains("bad.mcap") && e.contains("record again"), "{e}");
+            }
+        }
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn a_tampered_byte_inside_a_chunk_is_refused_by_its_crc() {
+        let dir = dir("tamper");
+        let path = dir.join("a.mcap");
+        let mut bytes = recording(&path, 1000);
+        // A command's q[0] inside the first chunk, changed.
+        let at = bytes.len() / 20;
+        bytes[at] ^= 0x40;
+        let bad = dir.join("bad.mcap");
+        std::fs::write(&bad, &bytes).unwrap();
+        let e = read(&bad).unwrap_err().to_string();
+        assert!(e.contains("CRC") && e.contains("altered"), "{e}");
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -62,6 +62,28 @@ class PortError(RtikError):
     """A service or port could not be opened (slots taken, another type or version)."""
 
 
+#: Where iceoryx2 keeps shared memory, and about how much a client maps there
+#: (measured with the Rust client: 0.3 MB; a margin on top).
+SHM_PATH = "/dev/shm"
+CLIENT_SHM_BYTES = 1024 * 1024
+
+
+def check_shm_room(needed: int, who: str, path: str = SHM_PATH) -> None:
+    """Raises PortError when `path` has less than `needed` bytes free: mapping the
+    services there would succeed and the first write kill the process (SIGBUS)."""
+    try:
+        st = os.statvfs(path)
+    except OSError:
+        return
+    free = st.f_bavail * st.f_frsize
+    if free < needed:
+        raise PortError(
+            f"{path} has {free / 2**20:.1f} MiB free, and {who} maps about "
+            f"{needed / 2**20:.1f} MiB there (its services' shared memory): stop programs "
+            f"that use it (other rtik instances included), or give it more room (in a "
+            f"container: `docker run --shm-size=256m`); never delete its iox2_* files by hand")
+
+
 class ControllerGone(RtikError):
     """The controller went silent: no command or status for the heartbeat time."""
 
@@ -190,6 +212,7 @@ class Client:
         self._rejected = {}   # sequence -> Status that named it
         self._next_sequence = 1
         self._last_heard = time.monotonic()
+        check_shm_room(CLIENT_SHM_BYTES, "a client")
         try:
             self._node = (iox2.NodeBuilder.new()
                           .signal_handling_mode(iox2.SignalHandlingMode.Disabled)

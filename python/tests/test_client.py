@@ -399,3 +399,14 @@ def test_payload_structures_are_plain_bytes():
     assert len(raw) == ctypes.sizeof(rtik.Target) == 304
     assert int.from_bytes(raw[88:92], "little") == rtik.Kind.TWIST
     assert rtik.Target.from_buffer_copy(raw).sequence == 3
+
+
+def test_a_nearly_full_dev_shm_is_refused_with_what_a_client_needs(monkeypatch):
+    from rtik import client as rc
+
+    class Full:
+        f_bavail, f_frsize = 128, 4096          # 0.5 MiB free
+    monkeypatch.setattr(rc.os, "statvfs", lambda path: Full)
+    with pytest.raises(rtik.PortError, match=r"/dev/shm has 0.5 MiB free, and a client maps "
+                                             r"about 1.0 MiB.*--shm-size"):
+        rtik.connect("nowhere", timeout=0.1)

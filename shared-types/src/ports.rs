@@ -54,6 +54,19 @@ pub enum PortsError {
         /// iceoryx2's error.
         error: SubscriberCreateError,
     },
+    /// Too little room in the shared-memory file system: mapping the
+    /// services would succeed and the first write kill the process
+    /// (SIGBUS).
+    ShmFull {
+        /// The file system checked (`/dev/shm`).
+        path: &'static str,
+        /// Bytes free there.
+        free: u64,
+        /// About how many this process maps.
+        needed: u64,
+        /// What needs them (`a controller`, `a client`).
+        who: &'static str,
+    },
     /// Another controller already publishes on the instance.
     AnotherController {
         /// The instance asked for.
@@ -71,6 +84,17 @@ impl std::fmt::Display for PortsError {
                 "cannot create an iceoryx2 node ({error}): check that /dev/shm and /tmp/iceoryx2 are writable by this user"
             ),
             PortsError::Service(e) => write!(f, "{e}"),
+            PortsError::ShmFull {
+                path,
+                free,
+                needed,
+                who,
+            } => write!(
+                f,
+                "{path} has {:.1} MiB free, and {who} maps about {:.1} MiB there (its services' shared memory): stop programs that use it (other rtik instances included), or give it more room (in a container: `docker run --shm-size=256m`; on a host: `mount -o remount,size=256m {path}`); never delete its iox2_* files by hand",
+                *free as f64 / MIB,
+                *needed as f64 / MIB
+            ),
             PortsError::Publisher { service, error } => match error {
                 PublisherCreateError::ExceedsMaxSupportedPublishers => write!(
                     f,
@@ -173,6 +197,55 @@ pub fn remove_dead_nodes() -> u64 {
     removed
 }
 
+const MIB: f64 = 1024.0 * 1024.0;
+
+/// Where iceoryx2 (with its default configuration) keeps shared memory.
+pub const SHM_PATH: &str = "/dev/shm";
+
+/// About how much shared memory a controller maps: its publishers' data
+/// segments hold every subscriber's buffer (measured: 25,054,784 bytes with
+/// iceoryx2 0.10's defaults and rtik's QoS), with a margin.
+pub const CONTROLLER_SHM_BYTES: u64 = 26 * 1024 * 1024;
+
+/// About how much a client or observer maps (measured: 0.30 MB a client,
+/// 0.06 MB an observer), with a margin.
+pub const CLIENT_SHM_BYTES: u64 = 1024 * 1024;
+
+/// Refuses, before any service is opened, when [`SHM_PATH`] has less than
+/// `needed` bytes free: a mapping there succeeds whatever the room, and the
+/// first write beyond it kills the process with SIGBUS. Where it cannot be
+/// checked (no such file system) it says nothing.
+pub fn check_shm_room(needed: u64, who: &'static str) -> Result<(), PortsError> {
+    let Some(free) = free_bytes(SHM_PATH) else {
+        return Ok(());
+    };
+    if free < needed {
+        return Err(PortsError::ShmFull {
+            path: SHM_PATH,
+            free,
+            needed,
+            who,
+        });
+    }
+    Ok(())
+}
+
+/// Bytes an unprivileged process may still write in the file system at
+/// `path` (`statvfs`), if it can be asked.
+pub fn free_bytes(path: &str) -> Option<u64> {
+    let c = std::ffi::CString::new(path).ok()?;
+    let mut st = std::mem::MaybeUninit::<libc::statvfs>::zeroed();
+    // SAFETY: `c` is a NUL-terminated path and `st` a buffer statvfs fills;
+    // it is read only when the call succeeded.
+    let ok = unsafe { libc::statvfs(c.as_ptr(), st.as_mut_ptr()) } == 0;
+    if !ok {
+        return None;
+    }
+    // SAFETY: statvfs returned 0, so it wrote the whole struct.
+    let st = unsafe { st.assume_init() };
+    Some(st.f_bavail.saturating_mul(st.f_frsize))
+}
+
 /// The controller's side of an instance: it subscribes to targets and is
 /// the sole publisher of commands and status.
 pub struct ControllerPorts {
@@ -195,6 +268,7 @@ impl ControllerPorts {
     /// [`PortsError::AnotherController`] when another controller holds the
     /// instance (the command and status services take one publisher).
     pub fn open(node: &Node<ipc::Service>, instance: &str) -> Result<Self, PortsError> {
+        check_shm_room(CONTROLLER_SHM_BYTES, "a controller")?;
         let target_svc = open_target_service(node, instance)?;
         let halt_svc = open_halt_service(node, instance)?;
         let command_svc = open_command_service(node, instance)?;
@@ -355,6 +429,7 @@ impl ClientPorts {
     /// Opens the instance's services (creating them if no controller has
     /// yet) and makes a client's ports.
     pub fn open(node: &Node<ipc::Service>, instance: &str) -> Result<Self, PortsError> {
+        check_shm_room(CLIENT_SHM_BYTES, "a client")?;
         let targets = open_target_service(node, instance)?
             .publisher_builder()
             .create()
@@ -410,6 +485,7 @@ impl ClientPorts {
 impl ObserverPorts {
     /// Opens the instance's services and makes an observer's subscribers.
     pub fn open(node: &Node<ipc::Service>, instance: &str) -> Result<Self, PortsError> {
+        check_shm_room(CLIENT_SHM_BYTES, "a client")?;
         let commands = open_command_service(node, instance)?
             .subscriber_builder()
             .buffer_size(COMMAND_QOS.subscriber_buffer)

@@ -170,6 +170,228 @@ fn a_bad_recording_is_refused_with_what_to_do() {
     );
     assert_eq!(o.code, Some(1), "{}\n{}", o.stdout, o.stderr);
     let all = format!("{}{}", o.stdout, o.stderr);
-    assert!(all.contains("not a readable MCAP file"), "{all}");
+    assert!(all.contains("not a readable MCAP recording"), "{all}");
     let _ = std::fs::remove_file(&file);
+}
+
+/// Starts `rtik-client record` into `file` and waits until it records.
+fn recorder(name: &str, file: &std::path::Path) -> Proc {
+    let mut rec = Proc::start(
+        "rtik-client",
+        &[
+            "record",
+            "--instance",
+            name,
+            "--file",
+            file.to_str().unwrap(),
+        ],
+    );
+    let t0 = Instant::now();
+    while !rec.stdout().contains("recording instance") {
+        assert!(rec.is_running(), "the recorder exited: {}", rec.stderr());
+        assert!(t0.elapsed() < PATIENCE, "the recorder did not start");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    rec
+}
+
+/// `rtik-client replay` of `file` to `name`: exit code and all it printed.
+fn replay(name: &str, file: &std::path::Path, tag: &str) -> (Option<i32>, String) {
+    let out = std::env::temp_dir().join(format!("rtik-rp-{tag}-{}", std::process::id()));
+    let o = rtik_tests::run(
+        "rtik-client",
+        &[
+            "replay",
+            "--instance",
+            name,
+            "--file",
+            file.to_str().unwrap(),
+            "--speed",
+            "4",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+    );
+    (o.code, format!("{}{}", o.stdout, o.stderr))
+}
+
+#[test]
+fn a_recorder_killed_mid_write_leaves_a_file_read_and_replayed_up_to_its_last_chunk() {
+    let _turn = rtik_tests::serial();
+    let name = instance("rp-kill");
+    let file = recording_path("kill");
+    let _c = Controller::start(
+        &name,
+        &["--cpu", "1", "--start", "ready", "--duration", "300"],
+    );
+    let rec = recorder(&name, &file);
+    let track = rtik_tests::run(
+        "rtik-client",
+        &[
+            "track",
+            "--instance",
+            &name,
+            "--duration",
+            "1.5",
+            "--out",
+            std::env::temp_dir()
+                .join(format!("rtik-rp-kt-{}", std::process::id()))
+                .to_str()
+                .unwrap(),
+        ],
+    );
+    assert_ne!(track.code, Some(2), "{}", track.stderr);
+    rec.signal(libc::SIGKILL);
+    drop(rec);
+    let r = rtik_client::recording::read(&file).expect("a killed recording reads");
+    let why = r.ends_early.as_deref().expect("it says it ends early");
+    assert!(why.contains("was the recorder killed"), "{why}");
+    assert!(
+        r.commands.len() > 1000,
+        "{} commands kept",
+        r.commands.len()
+    );
+    assert!(!r.targets.is_empty());
+    // And replays, saying so.
+    let (code, out) = replay(&name, &file, "kill");
+    assert_eq!(code, Some(0), "{out}");
+    assert!(out.contains("ends before its summary"), "{out}");
+    let _ = std::fs::remove_file(&file);
+}
+
+#[test]
+fn a_recorder_stopped_by_a_full_disk_says_so_and_its_file_reads_up_to_its_last_chunk() {
+    let _turn = rtik_tests::serial();
+    let probe = std::process::Command::new("unshare")
+        .args(["-m", "sh", "-c", "mount -t tmpfs tmpfs /mnt"])
+        .output();
+    if !probe.is_ok_and(|o| o.status.success()) {
+        println!(
+            "skipped: a private mount namespace is not permitted here (unshare -m needs root)"
+        );
+        return;
+    }
+    let name = instance("rp-full");
+    let kept = recording_path("full");
+    let _c = Controller::start(
+        &name,
+        &["--cpu", "1", "--start", "ready", "--duration", "300"],
+    );
+    // A 1 MiB file system for the recording: full after about 2 s of commands.
+    let dir = std::env::temp_dir().join(format!("rtik-full-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let script = format!(
+        "mount -t tmpfs -o size=1m tmpfs {d} && \"$CLIENT\" record --instance {name} --file {d}/r.mcap --duration 20; echo \"recorder exit $?\"; cp {d}/r.mcap {kept}",
+        d = dir.display(),
+        kept = kept.display()
+    );
+    let o = std::process::Command::new("unshare")
+        .args(["-m", "sh", "-c", &script])
+        .env("CLIENT", rtik_tests::binary("rtik-client"))
+        .output()
+        .expect("unshare");
+    let out = format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(out.contains("recorder exit 2"), "{out}");
+    assert!(
+        out.contains("disk full: the recording ends at its last complete chunk"),
+        "{out}"
+    );
+    let r = rtik_client::recording::read(&kept).expect("a recording cut by a full disk reads");
+    assert!(r.ends_early.is_some());
+    assert!(r.commands.len() > 500, "{} commands kept", r.commands.len());
+    let _ = std::fs::remove_file(&kept);
+    let _ = std::fs::remove_dir(&dir);
+}
+
+#[test]
+fn replay_refuses_a_tampered_file_another_model_and_impossible_gaps() {
+    let _turn = rtik_tests::serial();
+    let name = instance("rp-refuse");
+    let file = recording_path("refuse");
+    {
+        let _c = Controller::start(
+            &name,
+            &["--cpu", "1", "--start", "ready", "--duration", "300"],
+        );
+        let rec = recorder(&name, &file);
+        let track = rtik_tests::run(
+            "rtik-client",
+            &[
+                "track",
+                "--instance",
+                &name,
+                "--duration",
+                "1",
+                "--out",
+                std::env::temp_dir()
+                    .join(format!("rtik-rp-rt-{}", std::process::id()))
+                    .to_str()
+                    .unwrap(),
+            ],
+        );
+        assert_ne!(track.code, Some(2), "{}", track.stderr);
+        rec.signal(libc::SIGINT);
+        assert_eq!(rec.finish().code, Some(0));
+    }
+    let bytes = std::fs::read(&file).unwrap();
+    // A byte of a recorded message changed: its chunk's CRC refuses the file.
+    let tampered = recording_path("tampered");
+    let mut t = bytes.clone();
+    let at = t.len() / 3;
+    t[at] ^= 0x01;
+    std::fs::write(&tampered, &t).unwrap();
+    let _c = Controller::start(
+        &name,
+        &["--cpu", "1", "--start", "ready", "--duration", "300"],
+    );
+    let (code, out) = replay(&name, &tampered, "tampered");
+    assert_eq!(code, Some(1), "{out}");
+    assert!(out.contains("CRC") && out.contains("altered"), "{out}");
+    // Another model: the Panda's controller.
+    let panda_name = instance("rp-panda");
+    let panda = concat!(env!("CARGO_MANIFEST_DIR"), "/../models/panda.urdf");
+    let _p = Controller::start(
+        &panda_name,
+        &[
+            "--cpu",
+            "1",
+            "--model",
+            panda,
+            "--tip-link",
+            "panda_link8",
+            "--duration",
+            "300",
+        ],
+    );
+    let (code, out) = replay(&panda_name, &file, "panda");
+    assert_eq!(code, Some(1), "{out}");
+    assert!(
+        out.contains("was recorded with model `seed-arm`") && out.contains("same model"),
+        "{out}"
+    );
+    // A target 10^18 ns after the one before (the hang).
+    let r = rtik_client::recording::read(&file).unwrap();
+    assert!(r.targets.len() >= 2);
+    let gap = recording_path("gap");
+    {
+        let mut w = rtik_client::recording::Recorder::create(&gap, &name).unwrap();
+        for (log, m) in &r.models {
+            w.model(m, *log).unwrap();
+        }
+        let (log, t) = r.targets[0];
+        w.target(&t, log).unwrap();
+        w.target(&r.targets[1].1, log + 1_000_000_000_000_000_000)
+            .unwrap();
+        w.finish().unwrap();
+    }
+    let (code, out) = replay(&name, &gap, "gap");
+    assert_eq!(code, Some(1), "{out}");
+    assert!(out.contains("received 1000000000.000 s apart"), "{out}");
+    for f in [&file, &tampered, &gap] {
+        let _ = std::fs::remove_file(f);
+    }
 }

@@ -19,6 +19,9 @@ use super::Common;
 use crate::connection::{ClientError, Connection};
 use crate::report::Report;
 
+/// The longest time between two recorded targets that replay waits out.
+pub const MAX_GAP_NS: u64 = 3_600_000_000_000;
+
 /// The scenario's name: its subcommand and report folder.
 pub const NAME: &str = "replay";
 
@@ -53,6 +56,41 @@ pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, Cli
         r.fail(format!("{}: no targets recorded", args.file.display()));
         return Ok(r);
     };
+    if let Some(why) = &rec.ends_early {
+        r.line(format!("  {}: {why}", args.file.display()));
+    }
+    // The model the targets were sent to: another one would take them to
+    // other postures (or refuse them all).
+    if let Some((_, m)) = rec.models.first() {
+        if m.hash != conn.model_hash() {
+            r.fail(format!(
+                "{} was recorded with model `{}` (hash {:#018x}); the controller on `{}` runs model `{}` (hash {:#018x}): replay it to a controller of the same model",
+                args.file.display(),
+                m.name(),
+                m.hash,
+                conn.instance,
+                conn.model().name,
+                conn.model_hash()
+            ));
+            return Ok(r);
+        }
+    }
+    // The times between targets as recorded (the recorder's receive
+    // times): a jump back or of over an hour is not a recording's.
+    for (k, w) in rec.targets.windows(2).enumerate() {
+        let (a, b) = (w[0].0, w[1].0);
+        if b < a || b - a > MAX_GAP_NS {
+            r.fail(format!(
+                "{}: targets {} and {} were received {:.3} s apart: not times a recorder wrote (the file was altered, or its clock jumped); replay needs gaps of 0 to {} s",
+                args.file.display(),
+                k + 1,
+                k + 2,
+                (b as f64 - a as f64) * 1e-9,
+                MAX_GAP_NS / 1_000_000_000
+            ));
+            return Ok(r);
+        }
+    }
     let recorded_rejections = match (rec.status.first(), rec.status.last()) {
         (Some((_, a)), Some((_, b))) => Some(b.targets_rejected - a.targets_rejected),
         _ => None,

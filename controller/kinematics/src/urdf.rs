@@ -91,6 +91,14 @@ impl Model {
         path: &Path,
         chain: &UrdfChain,
     ) -> Result<Model, ModelFileError> {
+        if let Err((depth, line)) = xml_depth_within(text, MAX_XML_DEPTH) {
+            return Err(ModelFileError::Syntax {
+                path: path.to_path_buf(),
+                message: format!(
+                    "elements nested {depth} deep at line {line}: a URDF robot description nests at most a few levels (robot, link, visual, geometry, mesh); at most {MAX_XML_DEPTH} are read. Is this the robot's URDF?"
+                ),
+            });
+        }
         let robot = urdf_rs::read_from_string(text).map_err(|e| ModelFileError::Syntax {
             path: path.to_path_buf(),
             message: format!("not a valid URDF document: {e}"),
@@ -100,6 +108,56 @@ impl Model {
             error,
         })
     }
+}
+
+/// The deepest element nesting a URDF may have. Real ones nest 5 or 6 (a
+/// mesh's scale inside a geometry inside a visual inside a link inside the
+/// robot); the XML parser under `urdf_rs` recurses per level, so 20,000
+/// levels overflowed its stack, and 200,000 spun for 45 s first.
+pub const MAX_XML_DEPTH: usize = 64;
+
+/// Scans `text` for element nesting deeper than `max` without parsing it
+/// (comments, CDATA, processing instructions and declarations skipped):
+/// the depth reached and its line when it is.
+fn xml_depth_within(text: &str, max: usize) -> Result<(), (usize, usize)> {
+    let b = text.as_bytes();
+    let (mut i, mut depth, mut line) = (0, 0usize, 1usize);
+    let skip_to = |from: usize, end: &[u8]| -> usize {
+        b[from..]
+            .windows(end.len())
+            .position(|w| w == end)
+            .map_or(b.len(), |p| from + p + end.len())
+    };
+    while i < b.len() {
+        match b[i] {
+            b'\n' => {
+                line += 1;
+                i += 1;
+            }
+            b'<' if b[i..].starts_with(b"<!--") => i = skip_to(i, b"-->"),
+            b'<' if b[i..].starts_with(b"<![CDATA[") => i = skip_to(i, b"]]>"),
+            b'<' if b[i..].starts_with(b"<?") => i = skip_to(i, b"?>"),
+            b'<' if b[i..].starts_with(b"<!") => i = skip_to(i, b">"),
+            b'<' if b[i..].starts_with(b"</") => {
+                depth = depth.saturating_sub(1);
+                i = skip_to(i, b">");
+            }
+            b'<' => {
+                let end = skip_to(i, b">");
+                let self_closing = end >= 2 && b[end - 2] == b'/';
+                if !self_closing {
+                    depth += 1;
+                    if depth > max {
+                        return Err((depth, line));
+                    }
+                }
+                line += b[i..end].iter().filter(|&&c| c == b'\n').count();
+                i = end;
+            }
+            _ => i += 1,
+        }
+    }
+    Ok(())
 }
 
 fn invalid(field: String, value: impl Into<String>, allowed: impl Into<String>) -> ModelError {
@@ -330,6 +388,21 @@ fn build(robot: &urdf_rs::Robot, chain: &UrdfChain) -> Result<Model, ModelError>
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn deep_nesting_is_measured_without_parsing() {
+        let deep = |n: usize| format!("{}{}", "<a>".repeat(n), "</a>".repeat(n));
+        assert_eq!(xml_depth_within(&deep(64), 64), Ok(()));
+        assert_eq!(xml_depth_within(&deep(65), 64), Err((65, 1)));
+        // Self-closing elements, comments, CDATA and declarations add nothing.
+        let flat = format!(
+            "<?xml version=\"1.0\"?>\n<!DOCTYPE r>\n<r>{}<!-- <a><a><a> -->{}</r>",
+            "<b/>".repeat(1000),
+            "<![CDATA[<a><a>]]>"
+        );
+        assert_eq!(xml_depth_within(&flat, 2), Ok(()));
+        assert_eq!(xml_depth_within("<r>\n<a>\n<b>", 2), Err((3, 3)));
+    }
 
     #[test]
     fn rpy_is_roll_then_pitch_then_yaw_about_fixed_axes() {

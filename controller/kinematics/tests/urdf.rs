@@ -275,3 +275,26 @@ fn model_files_are_told_apart_by_extension() {
         "{e}"
     );
 }
+
+#[test]
+fn deeply_nested_xml_is_refused_before_the_parser_recurses_into_it() {
+    // 20,000 levels overflowed the parser's stack (exit 134); 200,000 spun
+    // for 45 s first.
+    for n in [65, 20_000, 200_000] {
+        let text = format!(
+            "<robot name=\"deep\">\n{}{}</robot>",
+            "<link name=\"a\">".repeat(n),
+            "</link>".repeat(n)
+        );
+        refused(
+            &text,
+            &chain(None, None),
+            &[
+                "nested",
+                "deep at line 2",
+                "at most 64",
+                "Is this the robot's URDF?",
+            ],
+        );
+    }
+}

@@ -179,6 +179,9 @@ fn set_up(
     }
     // Dead nodes (a crashed controller or client): removed before our node
     // exists, so the operator sees how many were cleaned.
+    // Room for the services first: a mapping in a full /dev/shm succeeds,
+    // and the first write kills the process (SIGBUS).
+    rtik_shared_types::check_shm_room(rtik_shared_types::CONTROLLER_SHM_BYTES, "a controller")?;
     let cleaned = remove_dead_nodes();
     let node = node(Some(&controller_node_name(&cfg.instance)))?;
     let ports = ControllerPorts::open(&node, &cfg.instance)?;
