@@ -195,6 +195,24 @@ fn recorder(name: &str, file: &std::path::Path) -> Proc {
     rec
 }
 
+/// `rtik-client track` on `name` for `seconds` (traffic to record).
+fn track(name: &str, seconds: &str) {
+    let out = std::env::temp_dir().join(format!("rtik-rp-track-{name}"));
+    let o = rtik_tests::run(
+        "rtik-client",
+        &[
+            "track",
+            "--instance",
+            name,
+            "--duration",
+            seconds,
+            "--out",
+            out.to_str().unwrap(),
+        ],
+    );
+    assert_ne!(o.code, Some(2), "{}", o.stderr);
+}
+
 /// `rtik-client replay` of `file` to `name`: exit code and all it printed.
 fn replay(name: &str, file: &std::path::Path, tag: &str) -> (Option<i32>, String) {
     let out = std::env::temp_dir().join(format!("rtik-rp-{tag}-{}", std::process::id()));
@@ -225,22 +243,7 @@ fn a_recorder_killed_mid_write_leaves_a_file_read_and_replayed_up_to_its_last_ch
         &["--cpu", "1", "--start", "ready", "--duration", "300"],
     );
     let rec = recorder(&name, &file);
-    let track = rtik_tests::run(
-        "rtik-client",
-        &[
-            "track",
-            "--instance",
-            &name,
-            "--duration",
-            "1.5",
-            "--out",
-            std::env::temp_dir()
-                .join(format!("rtik-rp-kt-{}", std::process::id()))
-                .to_str()
-                .unwrap(),
-        ],
-    );
-    assert_ne!(track.code, Some(2), "{}", track.stderr);
+    track(&name, "1.5");
     rec.signal(libc::SIGKILL);
     drop(rec);
     let r = rtik_client::recording::read(&file).expect("a killed recording reads");
@@ -318,22 +321,7 @@ fn replay_refuses_a_tampered_file_another_model_and_impossible_gaps() {
             &["--cpu", "1", "--start", "ready", "--duration", "300"],
         );
         let rec = recorder(&name, &file);
-        let track = rtik_tests::run(
-            "rtik-client",
-            &[
-                "track",
-                "--instance",
-                &name,
-                "--duration",
-                "1",
-                "--out",
-                std::env::temp_dir()
-                    .join(format!("rtik-rp-rt-{}", std::process::id()))
-                    .to_str()
-                    .unwrap(),
-            ],
-        );
-        assert_ne!(track.code, Some(2), "{}", track.stderr);
+        track(&name, "1");
         rec.signal(libc::SIGINT);
         assert_eq!(rec.finish().code, Some(0));
     }
