@@ -39,6 +39,8 @@ pub enum ClientError {
     Unsupported(String),
     /// iceoryx2 failed otherwise.
     Transport(String),
+    /// The scenario's input (a file, a flag) cannot be used: said why.
+    Input(String),
     /// The controller's watchdog tripped while a command of another state
     /// was awaited (`--feedback state` only): it brakes and holds, and
     /// refuses motions until a reset, so the wait would never end.
@@ -55,11 +57,13 @@ impl std::fmt::Display for ClientError {
             ClientError::Wait(e) => write!(f, "{e}"),
             ClientError::ControllerGone { instance, silent_for } => write!(
                 f,
-                "the controller on instance `{instance}` went silent: no command for {silent_for:?} (heartbeat timeout); it crashed or was stopped"
+                "the controller on instance `{instance}` went silent: no command for {:.1} s (heartbeat timeout); it crashed or was stopped: check its log, and restart it with `rtik-controller run --instance {instance}`",
+                silent_for.as_secs_f64()
             ),
             ClientError::NoStatus { instance, waited } => write!(
                 f,
-                "commands come on instance `{instance}` but no Status within {waited:?}: the publisher is not an rtik controller of this version"
+                "commands come on instance `{instance}` but no Status within {:.1} s: the publisher is not an rtik controller of this version: stop the process publishing on `{instance}/command`, or use another --instance",
+                waited.as_secs_f64()
             ),
             ClientError::Ports(e) => write!(f, "{e}"),
             ClientError::Model { instance, error } => write!(
@@ -69,6 +73,7 @@ impl std::fmt::Display for ClientError {
             ClientError::Unknown(e) => write!(f, "{e}"),
             ClientError::Unsupported(e) => write!(f, "{e}"),
             ClientError::Transport(e) => write!(f, "iceoryx2: {e}"),
+            ClientError::Input(e) => write!(f, "{e}"),
             ClientError::Faulted { instance, reason } => write!(
                 f,
                 "the controller on instance `{instance}` faulted (`{reason}`): it brakes to rest, holds, and refuses motions until a reset; its log says why and what to do (a robot driver late or stopped: give it a core of its own), then send a reset or restart it"

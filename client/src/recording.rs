@@ -256,11 +256,16 @@ pub fn read(path: &Path) -> Result<Recording, RecordingError> {
         path: path.to_path_buf(),
         error,
     })?;
+    read_from_bytes(path, &bytes)
+}
+
+/// [`read`] of a recording's bytes; `path` names it in errors.
+pub fn read_from_bytes(path: &Path, bytes: &[u8]) -> Result<Recording, RecordingError> {
     // The mcap crate panics on some corrupt inputs (4 KB of 0xFF mid-file
     // did): such a file is refused, never the process killed.
     let quiet = std::panic::take_hook();
     std::panic::set_hook(Box::new(|_| {}));
-    let read = std::panic::catch_unwind(|| read_bytes(path, &bytes));
+    let read = std::panic::catch_unwind(|| read_bytes(path, bytes));
     std::panic::set_hook(quiet);
     read.unwrap_or_else(|p| {
         let why = p

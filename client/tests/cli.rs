@@ -31,3 +31,27 @@ fn every_scenario_has_help() {
         assert!(String::from_utf8_lossy(&o.stdout).contains("--instance"));
     }
 }
+
+#[test]
+fn durations_that_are_not_a_number_of_seconds_are_refused_not_a_panic() {
+    // `Duration::from_secs_f64` panicked (exit 101) on these.
+    for (scenario, flag, value) in [
+        ("soak", "--duration", "-1"),
+        ("latency", "--duration", "nan"),
+        ("track", "--duration", "1e12"),
+        ("soak", "--tolerate-restarts", "nan"),
+        ("monitor", "--duration", "inf"),
+        ("robot", "--duration", "0"),
+    ] {
+        let o = Command::new(env!("CARGO_BIN_EXE_rtik-client"))
+            .args([scenario, &format!("{flag}={value}")])
+            .output()
+            .unwrap();
+        let e = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{scenario} {flag} {value}: {e}");
+        assert!(
+            e.contains("give a number of seconds above 0, at most 1e9"),
+            "{scenario} {flag} {value}: {e}"
+        );
+    }
+}

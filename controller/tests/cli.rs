@@ -437,3 +437,38 @@ fn solve_bounds_position_and_orientation_errors_separately() {
         assert!(e.contains(flag) && e.contains("above 0"), "{e}");
     }
 }
+
+#[test]
+fn cpu_is_checked_against_the_cores_this_process_may_run_on() {
+    // Under `taskset -c 0` core 1 exists but is not ours: refused as such.
+    let exe = env!("CARGO_BIN_EXE_rtik-controller");
+    let o = Command::new("taskset")
+        .args(["-c", "0", exe, "run", "--cpu", "1", "--duration", "1"])
+        .output()
+        .expect("taskset");
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{e}");
+    assert!(
+        e.contains("cpu = 1 (from --cpu): must be one of the cores this process may run on: 0 (its affinity mask"),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_start_posture_outside_the_limits_names_the_joint_its_value_and_its_limits() {
+    let o = rtik(&[
+        "run",
+        "--instance",
+        &format!("cli-start-{}", std::process::id()),
+        "--start",
+        "0,170,0,30,0,30,0,30",
+        "--duration",
+        "1",
+    ]);
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{e}");
+    assert!(
+        e.contains("joint 2 (`sphere1`) = 170 deg is outside [-120.00, 120.00] deg"),
+        "{e}"
+    );
+}

@@ -79,10 +79,16 @@ pub enum PortsError {
 impl std::fmt::Display for PortsError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            PortsError::Node { error } => write!(
-                f,
-                "cannot create an iceoryx2 node ({error}): check that /dev/shm and /tmp/iceoryx2 are writable by this user"
-            ),
+            PortsError::Node { error } => match foreign_owner() {
+                Some((path, uid)) => write!(
+                    f,
+                    "cannot create an iceoryx2 node ({error}): {path} belongs to another user (uid {uid}) and iceoryx2's resources are owner-only: run as that user (the one who started the controller); do not chmod them"
+                ),
+                None => write!(
+                    f,
+                    "cannot create an iceoryx2 node ({error}): check that /dev/shm and /tmp/iceoryx2 are writable by this user, and that /dev/shm has room (df /dev/shm)"
+                ),
+            },
             PortsError::Service(e) => write!(f, "{e}"),
             PortsError::ShmFull {
                 path,
@@ -156,6 +162,25 @@ pub fn node(name: Option<&str>) -> Result<Node<ipc::Service>, PortsError> {
         .map_err(|e| PortsError::Node {
             error: format!("{e:?}"),
         })
+}
+
+/// iceoryx2's folder or shared memory when another user owns it: the path
+/// and that user's uid.
+fn foreign_owner() -> Option<(String, u32)> {
+    use std::os::unix::fs::MetadataExt;
+    // SAFETY: geteuid has no preconditions and cannot fail.
+    let me = unsafe { libc::geteuid() };
+    let mut paths = vec![std::path::PathBuf::from("/tmp/iceoryx2")];
+    if let Ok(dir) = std::fs::read_dir(SHM_PATH) {
+        paths.extend(dir.flatten().map(|e| e.path()).filter(|p| {
+            p.file_name()
+                .is_some_and(|n| n.to_string_lossy().starts_with("iox2_"))
+        }));
+    }
+    paths.into_iter().find_map(|p| {
+        let m = std::fs::metadata(&p).ok()?;
+        (m.uid() != me).then(|| (p.display().to_string(), m.uid()))
+    })
 }
 
 /// The node name of the controller serving `instance`.

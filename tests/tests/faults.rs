@@ -502,3 +502,44 @@ fn the_driver_stopped_mid_motion_faults_no_state_and_a_reset_recovers() {
     });
     check(&w.commands, &w.limits(), &[]).assert_none("commands around a silent driver");
 }
+
+#[test]
+fn joint_states_of_another_arm_are_named_as_such_not_as_a_silent_driver() {
+    let _turn = serial();
+    let name = instance("otherarm");
+    let controller = feedback_controller(&name, &[]);
+    let mut w = Watch::new(&name);
+    let driver = Driver::start(&name, &w.ready());
+    w.until("holding at the first state", |s| {
+        state_is(s, ControllerState::Holding)
+    });
+    // The driver replaced by one of a 7-joint arm, at 1 kHz.
+    driver.pause(true);
+    let intruder = Intruder::new(&name);
+    let seven = vec![0.0; 7];
+    let t0 = Instant::now();
+    let mut k = 0;
+    while !w
+        .status
+        .is_some_and(|s| state_is(&s, ControllerState::Fault))
+    {
+        k += 1;
+        intruder.send(&seven, k, monotonic_ns());
+        w.poll();
+        std::thread::sleep(Duration::from_millis(1));
+        assert!(t0.elapsed() < PATIENCE, "no fault");
+    }
+    let s = w.status.unwrap();
+    assert_eq!(s.fault_reason, FaultReason::NoState as u32);
+    assert!(s.states_rejected > 10);
+    w.for_a_while(Duration::from_millis(300));
+    let out = controller.stdout();
+    assert!(
+        out.contains("a joint state refused (counted in states_rejected; said once per kind): joint_count 7, the model has 8 joints"),
+        "{out}"
+    );
+    assert!(
+        out.contains("joint states came, but none was valid for state_timeout_periods: the last was refused for its joint_count 7"),
+        "{out}"
+    );
+}

@@ -320,6 +320,11 @@ fn another_unix_user_cannot_command_the_arm() {
     let err = &out.stderr;
     assert_eq!(out.code, Some(2), "the other user got through: {err}");
     println!("as uid {uid}: {}", err.trim());
+    // Told whose the resources are, not invited to chmod them.
+    assert!(
+        err.contains("belongs to another user (uid 0)") && err.contains("do not chmod"),
+        "{err}"
+    );
     // A Status written after the other user's attempt ended.
     let attempted_ns = monotonic_ns();
     let s = client.status_until("a fresh status", |s| s.time_ns > attempted_ns);

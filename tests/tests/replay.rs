@@ -168,7 +168,8 @@ fn a_bad_recording_is_refused_with_what_to_do() {
                 .unwrap(),
         ],
     );
-    assert_eq!(o.code, Some(1), "{}\n{}", o.stdout, o.stderr);
+    // Could not run: exit 2, never a verdict on the software.
+    assert_eq!(o.code, Some(2), "{}\n{}", o.stdout, o.stderr);
     let all = format!("{}{}", o.stdout, o.stderr);
     assert!(all.contains("not a readable MCAP recording"), "{all}");
     let _ = std::fs::remove_file(&file);
@@ -337,7 +338,7 @@ fn replay_refuses_a_tampered_file_another_model_and_impossible_gaps() {
         &["--cpu", "1", "--start", "ready", "--duration", "300"],
     );
     let (code, out) = replay(&name, &tampered, "tampered");
-    assert_eq!(code, Some(1), "{out}");
+    assert_eq!(code, Some(2), "{out}");
     assert!(out.contains("CRC") && out.contains("altered"), "{out}");
     // Another model: the Panda's controller.
     let panda_name = instance("rp-panda");
@@ -356,7 +357,7 @@ fn replay_refuses_a_tampered_file_another_model_and_impossible_gaps() {
         ],
     );
     let (code, out) = replay(&panda_name, &file, "panda");
-    assert_eq!(code, Some(1), "{out}");
+    assert_eq!(code, Some(2), "{out}");
     assert!(
         out.contains("was recorded with model `seed-arm`") && out.contains("same model"),
         "{out}"
@@ -377,7 +378,7 @@ fn replay_refuses_a_tampered_file_another_model_and_impossible_gaps() {
         w.finish().unwrap();
     }
     let (code, out) = replay(&name, &gap, "gap");
-    assert_eq!(code, Some(1), "{out}");
+    assert_eq!(code, Some(2), "{out}");
     assert!(out.contains("received 1000000000.000 s apart"), "{out}");
     for f in [&file, &tampered, &gap] {
         let _ = std::fs::remove_file(f);

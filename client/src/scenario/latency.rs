@@ -26,7 +26,7 @@ pub struct Args {
     #[command(flatten)]
     pub common: Common,
     /// Seconds to measure (each path).
-    #[arg(long, default_value_t = 10.0)]
+    #[arg(long, default_value_t = 10.0, value_parser = super::seconds)]
     pub duration: f64,
     /// Measure the same again through this instance, a bridge's mirror of
     /// `--instance` (`rtik-bridge mirror`), and report it beside the

@@ -139,3 +139,17 @@ fn period_ns(conn: &mut Connection) -> u64 {
         .map(|st| (1e9 / st.rate_hz.max(1.0)) as u64)
         .unwrap_or(1_000_000)
 }
+
+/// A number of seconds for a flag: finite, above 0, at most 1e9 (about
+/// 31 years; a `Duration` from anything else panics).
+pub fn seconds(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(v) if v.is_finite() && v > 0.0 && v <= 1e9 => Ok(v),
+        Ok(v) => Err(format!(
+            "{v} s: give a number of seconds above 0, at most 1e9"
+        )),
+        Err(e) => Err(format!(
+            "`{s}`: {e}; give a number of seconds above 0, at most 1e9"
+        )),
+    }
+}

@@ -18,7 +18,7 @@ pub struct Args {
     #[command(flatten)]
     pub common: Common,
     /// Stop after this many seconds (default: until interrupted).
-    #[arg(long)]
+    #[arg(long, value_parser = super::seconds)]
     pub duration: Option<f64>,
 }
 

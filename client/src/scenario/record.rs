@@ -28,7 +28,7 @@ pub struct Args {
     #[arg(long, default_value = "rtik-recording.mcap")]
     pub file: PathBuf,
     /// Stop after this many seconds (default: at SIGINT or SIGTERM).
-    #[arg(long)]
+    #[arg(long, value_parser = super::seconds)]
     pub duration: Option<f64>,
     /// Core for the recorder's loop.
     #[arg(long)]

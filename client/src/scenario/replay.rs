@@ -41,20 +41,20 @@ pub struct Args {
 /// Sends the recording's targets; the report.
 pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, ClientError> {
     let mut r = Report::new(out, NAME, &conn.instance);
+    // What cannot run is exit 2 (could not run), never a verdict on the
+    // software.
     if !(args.speed.is_finite() && args.speed > 0.0) {
-        r.fail(format!("--speed {}: must be above 0", args.speed));
-        return Ok(r);
+        return Err(ClientError::Input(format!(
+            "--speed {}: must be a number above 0 (2 replays twice as fast)",
+            args.speed
+        )));
     }
-    let rec = match crate::recording::read(&args.file) {
-        Ok(rec) => rec,
-        Err(e) => {
-            r.fail(e.to_string());
-            return Ok(r);
-        }
-    };
+    let rec = crate::recording::read(&args.file).map_err(|e| ClientError::Input(e.to_string()))?;
     let Some(&(first_log, _)) = rec.targets.first() else {
-        r.fail(format!("{}: no targets recorded", args.file.display()));
-        return Ok(r);
+        return Err(ClientError::Input(format!(
+            "{}: no targets recorded: record while a client sends targets",
+            args.file.display()
+        )));
     };
     if let Some(why) = &rec.ends_early {
         r.line(format!("  {}: {why}", args.file.display()));
@@ -63,7 +63,7 @@ pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, Cli
     // other postures (or refuse them all).
     if let Some((_, m)) = rec.models.first() {
         if m.hash != conn.model_hash() {
-            r.fail(format!(
+            return Err(ClientError::Unsupported(format!(
                 "{} was recorded with model `{}` (hash {:#018x}); the controller on `{}` runs model `{}` (hash {:#018x}): replay it to a controller of the same model",
                 args.file.display(),
                 m.name(),
@@ -71,8 +71,7 @@ pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, Cli
                 conn.instance,
                 conn.model().name,
                 conn.model_hash()
-            ));
-            return Ok(r);
+            )));
         }
     }
     // The times between targets as recorded (the recorder's receive
@@ -80,19 +79,19 @@ pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, Cli
     for (k, w) in rec.targets.windows(2).enumerate() {
         let (a, b) = (w[0].0, w[1].0);
         if b < a || b - a > MAX_GAP_NS {
-            r.fail(format!(
+            return Err(ClientError::Input(format!(
                 "{}: targets {} and {} were received {:.3} s apart: not times a recorder wrote (the file was altered, or its clock jumped); replay needs gaps of 0 to {} s",
                 args.file.display(),
                 k + 1,
                 k + 2,
                 (b as f64 - a as f64) * 1e-9,
                 MAX_GAP_NS / 1_000_000_000
-            ));
-            return Ok(r);
+            )));
         }
     }
     let recorded_rejections = match (rec.status.first(), rec.status.last()) {
-        (Some((_, a)), Some((_, b))) => Some(b.targets_rejected - a.targets_rejected),
+        // A controller restarted mid-recording starts its counts again.
+        (Some((_, a)), Some((_, b))) => b.targets_rejected.checked_sub(a.targets_rejected),
         _ => None,
     };
     let before = conn.poll_status().map(|s| s.targets_rejected);
@@ -118,7 +117,7 @@ pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, Cli
         std::thread::sleep(Duration::from_millis(1));
     }
     let rejected = match (before, last) {
-        (Some(a), Some(s)) => Some(s.targets_rejected - a),
+        (Some(a), Some(s)) => s.targets_rejected.checked_sub(a),
         _ => None,
     };
     r.value("targets_sent", json!(rec.targets.len()));

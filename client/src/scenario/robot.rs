@@ -106,7 +106,7 @@ pub struct Args {
     #[arg(long)]
     pub sim_cpu: Option<usize>,
     /// Seconds of the circle.
-    #[arg(long, default_value_t = 5.0)]
+    #[arg(long, default_value_t = 5.0, value_parser = super::seconds)]
     pub duration: f64,
     /// The circle's speed, length units/s [default: track's, 20 on the
     /// seed arm, scaled by reach on others].

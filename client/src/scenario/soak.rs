@@ -26,7 +26,7 @@ pub struct Args {
     #[command(flatten)]
     pub common: Common,
     /// Seconds.
-    #[arg(long, default_value_t = 60.0)]
+    #[arg(long, default_value_t = 60.0, value_parser = super::seconds)]
     pub duration: f64,
     /// Largest allowed RSS growth of the controller, KiB.
     #[arg(long, default_value_t = 1024)]
@@ -35,7 +35,7 @@ pub struct Args {
     #[arg(long, default_value_t = 0.01)]
     pub max_overrun_fraction: f64,
     /// Survive controller restarts: wait up to this many seconds for it to come back.
-    #[arg(long)]
+    #[arg(long, value_parser = super::seconds)]
     pub tolerate_restarts: Option<f64>,
 }
 

@@ -193,7 +193,7 @@ fn build(file: FileModel) -> Result<Model, ModelError> {
             ))
         }
     };
-    let mut b = ModelBuilder::new(&file.name);
+    let mut b = ModelBuilder::new(&file.name).errors_in_degrees(to_rad != 1.0);
     if let Some(base) = &file.base {
         b = b.base(transforms("base", base, to_rad)?);
     }

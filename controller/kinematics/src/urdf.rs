@@ -61,8 +61,15 @@ impl Model {
                 path: path.to_path_buf(),
                 error: invalid(
                     "base link, tip link".into(),
-                    format!("{:?}, {:?}", chain.base_link, chain.tip_link),
-                    "none for a TOML model (it lists its joints); they choose a URDF model's chain",
+                    [
+                        chain.base_link.as_ref().map(|b| format!("--base-link {b}")),
+                        chain.tip_link.as_ref().map(|t| format!("--tip-link {t}")),
+                    ]
+                    .into_iter()
+                    .flatten()
+                    .collect::<Vec<_>>()
+                    .join(", "),
+                    "none for a TOML model, which lists its own joints: leave them out (they choose the chain of a .urdf model)",
                 ),
             }),
             _ => Err(ModelFileError::Invalid {
@@ -180,6 +187,29 @@ fn pose(p: &urdf_rs::Pose) -> Frame {
     }
 }
 
+/// The links of a loop of joints, from one of them round to itself (each
+/// link's parent in turn), when every link has a parent.
+fn loop_of<'a>(parent_of: &BTreeMap<&'a str, &'a urdf_rs::Joint>) -> Vec<String> {
+    let Some(&start) = parent_of.keys().next() else {
+        return Vec::new();
+    };
+    // Walk up until a link repeats; the loop is from its first visit on.
+    let mut seen: Vec<&str> = Vec::new();
+    let mut at = start;
+    while !seen.contains(&at) {
+        seen.push(at);
+        match parent_of.get(at) {
+            Some(j) => at = j.parent.link.as_str(),
+            None => break,
+        }
+    }
+    let from = seen.iter().position(|l| *l == at).unwrap_or(0);
+    let mut names: Vec<String> = seen[from..].iter().map(|l| format!("`{l}`")).collect();
+    names.push(format!("`{at}`"));
+    names.reverse();
+    names
+}
+
 fn list(names: &BTreeSet<&str>) -> String {
     names
         .iter()
@@ -245,6 +275,15 @@ fn build(robot: &urdf_rs::Robot, chain: &UrdfChain) -> Result<Model, ModelError>
             ))
         }
         None if roots.len() == 1 => roots.first().copied().unwrap_or_default(),
+        None if roots.is_empty() => {
+            // Every link is some joint's child: the joints close a loop.
+            let looped = loop_of(&parent_of);
+            return Err(invalid(
+                "the link tree".into(),
+                format!("a cycle: {}", looped.join(" -> ")),
+                "a tree (each link the child of at most one joint, and one link, the base, the child of none): fix the joints' <parent> and <child>",
+            ));
+        }
         None => {
             return Err(invalid(
                 "base link".into(),
@@ -272,13 +311,28 @@ fn build(robot: &urdf_rs::Robot, chain: &UrdfChain) -> Result<Model, ModelError>
         .filter(|l| !children.contains_key(l))
         .collect();
     let tip = match &chain.tip_link {
-        Some(t) if below.contains(t.as_str()) => t.as_str(),
-        Some(t) if links.contains(t.as_str()) => {
+        Some(t) if t == base => {
             return Err(invalid(
                 "tip link".into(),
-                format!("`{t}`"),
-                format!("a link below the base `{base}`: {}", list(&below)),
+                format!("`{t}`, the base itself"),
+                format!(
+                    "a link below the base `{base}`, so that the chain between them has joints: {}",
+                    list(&(&below - &BTreeSet::from([base])))
+                ),
             ))
+        }
+        Some(t) if below.contains(t.as_str()) => t.as_str(),
+        Some(t) if links.contains(t.as_str()) => {
+            let under: BTreeSet<&str> = &below - &BTreeSet::from([base]);
+            return Err(invalid(
+                "tip link".into(),
+                format!("`{t}`, which is not below the base `{base}`"),
+                if under.is_empty() {
+                    format!("a link below the base; `{base}` has none (is the base link the right one? --base-link names it)")
+                } else {
+                    format!("a link below the base `{base}`: {}", list(&under))
+                },
+            ));
         }
         Some(t) => {
             return Err(invalid(

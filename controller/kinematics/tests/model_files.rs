@@ -286,15 +286,23 @@ fn a_velocity_limit_outside_its_range_is_refused_with_the_range() {
             &format!("limits = [-170, 170]\nmax_velocity = {bad}"),
             1,
         ));
-        assert_mentions(&msg, &["joints[0].max_velocity", "rad/s", "1e-3 to 1e3"]);
+        // The file is in degrees: so is the message.
+        assert_mentions(
+            &msg,
+            &["joints[0].max_velocity", "deg/s", "0.0573 to 57300"],
+        );
     }
 }
 
 #[test]
 fn absurd_acceleration_and_jerk_limits_are_refused_with_the_range() {
     for (key, what, range) in [
-        ("max_acceleration", "acceleration", "1e-2 to 1e5"),
-        ("max_jerk", "jerk", "1e0 to 3e4"),
+        (
+            "max_acceleration",
+            "acceleration",
+            "0.573 to 5730000 deg/s^2",
+        ),
+        ("max_jerk", "jerk", "57.3 to 1719000 deg/s^3"),
     ] {
         // A jerk of 1e-12 degrees/s^3 was once accepted and exceeded
         // 2e13 times.
@@ -364,4 +372,19 @@ fn a_chain_too_long_for_f64_arithmetic_is_refused() {
     assert_mentions(&msg, &["joints", "at most 1e6 length units"]);
     let msg = err(&CHAIN.replace("tool = [{ tz = 2 }]", "tool = [{ tz = 2e6 }]"));
     assert_mentions(&msg, &["at most 1e6 length units"]);
+}
+
+#[test]
+fn errors_of_a_file_in_degrees_show_degrees() {
+    let msg = err(&CHAIN.replacen("limits = [-170, 170]", "limits = [-1000, 1000]", 1));
+    assert_mentions(
+        &msg,
+        &[
+            "joints[0].limits",
+            "[-1000, 1000] deg",
+            "[-720, 720] degrees",
+        ],
+    );
+    let msg = err(&CHAIN.replacen("limits = [-170, 170]", "limits = [170, -170]", 1));
+    assert_mentions(&msg, &["[170, -170] deg", "lower < upper"]);
 }

@@ -36,7 +36,15 @@ pub fn run(args: RunArgs) -> Result<ExitCode, String> {
         }
         Err(e) => {
             eprintln!("rtik-controller: {e}");
-            Ok(ExitCode::from(1))
+            // A configuration the model cannot run is the operator's to fix
+            // (exit 2, as every configuration error); the rest (another
+            // controller, shared memory, the loop thread) exit 1.
+            let code = if matches!(e, runtime::StartError::Config(_)) {
+                2
+            } else {
+                1
+            };
+            Ok(ExitCode::from(code))
         }
     }
 }
@@ -117,14 +125,23 @@ impl Output for Printer {
                     "the command restarts at rest where it was, as the arm held it"
                 }
             ),
+            Report::StateRefused { at_s, refusal } => println!(
+                "[{at_s:9.3} s] a joint state refused (counted in states_rejected; said once per kind): {refusal}"
+            ),
             Report::Fault {
                 at_s,
                 reason,
                 resynced,
+                refused,
             } => println!(
                 "[{at_s:9.3} s] fault: {} ({}); {}",
                 reason.name(),
-                fault_meaning(reason),
+                match (reason, refused) {
+                    (rtik_shared_types::FaultReason::NoState, Some(r)) => format!(
+                        "joint states came, but none was valid for state_timeout_periods: the last was refused for its {r}"
+                    ),
+                    _ => fault_meaning(reason).to_string(),
+                },
                 if resynced {
                     "going on from the measured posture (auto_resync)"
                 } else {

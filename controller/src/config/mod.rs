@@ -419,11 +419,31 @@ impl RunConfig {
                     })
                     .collect();
                 let q = model.joint_vector(&rad).expect("length checked");
-                if !model.within_limits(&q) {
-                    return Err(wrong(format!(
-                        "a posture within the joint limits of model `{}`",
-                        model.name
-                    )));
+                let (lo, hi) = (model.lower_limits(), model.upper_limits());
+                if let Some((i, j)) = model
+                    .joints()
+                    .iter()
+                    .enumerate()
+                    .find(|(i, _)| !(q[*i] >= lo[*i] && q[*i] <= hi[*i]))
+                {
+                    let (shown, lo, hi, unit) = match j.kind {
+                        rtik_kinematics::JointKind::Revolute => {
+                            (v[i], lo[i].to_degrees(), hi[i].to_degrees(), "deg")
+                        }
+                        rtik_kinematics::JointKind::Prismatic => {
+                            (v[i], lo[i], hi[i], "length units")
+                        }
+                    };
+                    return Err(self.out_of_range(
+                        "start",
+                        format!("{v:?}"),
+                        format!(
+                            "a posture within the joint limits of model `{}`: joint {} (`{}`) = {shown} {unit} is outside [{lo:.2}, {hi:.2}] {unit}",
+                            model.name,
+                            i + 1,
+                            j.name
+                        ),
+                    ));
                 }
                 Ok(q)
             }

@@ -241,14 +241,40 @@ impl RunConfig {
             }
         }
         if let Some(cpu) = self.cpu {
-            let n = std::thread::available_parallelism().map_or(1, |n| n.get());
-            if cpu >= n {
-                let allowed = format!("a core index below {n} on this machine");
+            // The cores this process may run on (its affinity mask: taskset,
+            // a container's cpuset), not how many there are.
+            let cores = allowed_cores();
+            if !cores.contains(&cpu) {
+                let list: Vec<String> = cores.iter().map(|c| c.to_string()).collect();
+                let allowed = format!(
+                    "one of the cores this process may run on: {} (its affinity mask: taskset or a container's cpuset)",
+                    list.join(", ")
+                );
                 return Err(self.out_of_range("cpu", cpu, allowed));
             }
         }
         Ok(())
     }
+}
+
+/// The cores this process may run on (`sched_getaffinity`); all the
+/// machine's when it cannot be asked.
+pub fn allowed_cores() -> Vec<usize> {
+    let mut set = std::mem::MaybeUninit::<libc::cpu_set_t>::zeroed();
+    // SAFETY: `set` is a cpu_set_t of the size passed; read only on success.
+    let ok = unsafe {
+        libc::sched_getaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), set.as_mut_ptr())
+    } == 0;
+    if !ok {
+        let n = std::thread::available_parallelism().map_or(1, |n| n.get());
+        return (0..n).collect();
+    }
+    // SAFETY: sched_getaffinity returned 0, so it filled the set.
+    let set = unsafe { set.assume_init() };
+    (0..libc::CPU_SETSIZE as usize)
+        // SAFETY: CPU_ISSET reads bit `c` of a set of CPU_SETSIZE bits.
+        .filter(|&c| unsafe { libc::CPU_ISSET(c, &set) })
+        .collect()
 }
 
 #[cfg(test)]
@@ -338,7 +364,8 @@ mod tests {
         let (_, e) = file("cpu = 4096\n");
         let e = e.unwrap_err().to_string();
         assert!(
-            e.contains("cpu = 4096 (from ") && e.contains("a core index below"),
+            e.contains("cpu = 4096 (from ")
+                && e.contains("one of the cores this process may run on"),
             "{e}"
         );
     }

@@ -9,6 +9,10 @@ pub enum StartError {
     /// outside the joint limits).
     #[error("{0}")]
     Config(String),
+    /// A service of the transport could not be used at start (the model's
+    /// announcement, the robot clock's event).
+    #[error("{0}")]
+    Transport(String),
     /// The node or a port could not be made (another controller holds the
     /// instance, permissions, shared memory).
     #[error("{0}")]

@@ -51,10 +51,19 @@ pub fn while_running(
                     deadline_ns,
                     reason,
                     resynced,
+                    refused,
                 } => out.report(Report::Fault {
                     at_s: at(deadline_ns),
                     reason,
                     resynced,
+                    refused,
+                }),
+                Event::StateRefused {
+                    deadline_ns,
+                    refusal,
+                } => out.report(Report::StateRefused {
+                    at_s: at(deadline_ns),
+                    refusal,
                 }),
                 Event::Stall {
                     deadline_ns,

@@ -197,7 +197,12 @@ fn set_up(
     ports
         .model
         .send_copy(announcement)
-        .map_err(|e| StartError::Config(format!("cannot announce the model: {e:?}")))?;
+        .map_err(|e| {
+            StartError::Transport(format!(
+                "cannot publish the model on `{}` ({e:?}): check the room in /dev/shm (df /dev/shm), then retry",
+                rtik_shared_types::model_service_name(&cfg.instance)
+            ))
+        })?;
     if cfg.lock_memory {
         if let Err(w) = rt::lock_memory() {
             warnings.push(w);
@@ -227,9 +232,9 @@ fn set_up(
     // The robot's clock: the driver's event after each joint state.
     let ready = if cfg.clock == crate::config::ClockMode::Robot {
         let service = rtik_shared_types::open_joint_state_ready_service(&node, &cfg.instance)
-            .map_err(|e| StartError::Config(e.to_string()))?;
+            .map_err(|e| StartError::Transport(e.to_string()))?;
         Some(service.listener_builder().create().map_err(|e| {
-            StartError::Config(format!(
+            StartError::Transport(format!(
                 "cannot listen on `{}` ({e:?}): another controller with clock = robot may use this instance; stop it or use another --instance",
                 rtik_shared_types::joint_state_ready_service_name(&cfg.instance)
             ))

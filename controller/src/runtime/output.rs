@@ -42,6 +42,12 @@ pub enum Report<'a> {
         at_s: f64,
         reason: FaultReason,
         resynced: bool,
+        refused: Option<rtik_control::StateRefusal>,
+    },
+    /// The first malformed joint state of its kind.
+    StateRefused {
+        at_s: f64,
+        refusal: rtik_control::StateRefusal,
     },
     /// Overruns in the last second (summarised, so a struggling loop
     /// cannot flood the log).

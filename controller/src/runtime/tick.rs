@@ -68,11 +68,20 @@ pub enum Event {
         feedback: bool,
     },
     /// The watchdog tripped: in `fault`, or (`resynced`) gone on from the
-    /// measured posture at once (`auto_resync`).
+    /// measured posture at once (`auto_resync`). `refused`: the last
+    /// malformed joint state's refusal, when one came since the last valid
+    /// state (a `no_state` of a driver that sends states of another arm).
     Fault {
         deadline_ns: u64,
         reason: rtik_shared_types::FaultReason,
         resynced: bool,
+        refused: Option<rtik_control::StateRefusal>,
+    },
+    /// The first joint state refused of its kind (malformed: another
+    /// layout or joint count, no position, a NaN).
+    StateRefused {
+        deadline_ns: u64,
+        refusal: rtik_control::StateRefusal,
     },
 }
 
@@ -113,6 +122,10 @@ pub struct LoopThread {
     /// Faults and stalls already told to the main thread.
     faults_told: u64,
     stalls_told: u64,
+    /// Kinds of malformed joint state told (bits of `StateRefusal::kind`),
+    /// and the refusal count at the last valid state.
+    refusals_told: u32,
+    rejected_at_valid: u64,
     /// Each tick's targets in their senders' order, halts never lost.
     intake: Intake,
     /// `clock = robot`: which wake-ups are ticks, and the joint states
@@ -153,6 +166,8 @@ impl LoopThread {
             robot_overruns: 0,
             faults_told: 0,
             stalls_told: 0,
+            refusals_told: 0,
+            rejected_at_valid: 0,
             intake: Intake::default(),
             robot_clock: RobotClock::new(settings.period_ns),
             states: [JointState::default(); JOINT_STATE_QOS.subscriber_buffer],
@@ -428,16 +443,35 @@ impl LoopThread {
                 feedback: self.core.config().feedback.mode == rtik_shared_types::Feedback::State,
             });
         }
-        let faults = self.core.counters().faults;
+        let counters = self.core.counters();
+        if let Some(refusal) = self.core.last_state_refusal() {
+            let bit = 1 << refusal.kind();
+            if self.refusals_told & bit == 0 {
+                self.refusals_told |= bit;
+                let _ = events.push(Event::StateRefused {
+                    deadline_ns: done.wake_up.deadline_ns,
+                    refusal,
+                });
+            }
+        }
+        let faults = counters.faults;
         if faults > self.faults_told {
             self.faults_told = faults;
             if let Some(reason) = self.core.fault_reason() {
+                let refused = self
+                    .core
+                    .last_state_refusal()
+                    .filter(|_| counters.states_rejected > self.rejected_at_valid);
                 let _ = events.push(Event::Fault {
                     deadline_ns: done.wake_up.deadline_ns,
                     reason,
                     resynced: self.core.state() != ControllerState::Fault,
+                    refused,
                 });
             }
+        }
+        if self.core.state() != ControllerState::Fault {
+            self.rejected_at_valid = counters.states_rejected;
         }
         let now = monotonic_ns();
         if done.changed || done.rejected || done.stopping || now >= self.next_status_ns {

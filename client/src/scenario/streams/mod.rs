@@ -64,7 +64,7 @@ pub struct StreamArgs {
     #[arg(long, default_value_t = 100.0, value_parser = positive)]
     pub rate: f64,
     /// Seconds of streaming.
-    #[arg(long, default_value_t = 2.0, value_parser = positive)]
+    #[arg(long, default_value_t = 2.0, value_parser = super::seconds)]
     pub duration: f64,
     /// Each sample's timeout (the dead-man time), ms; 0: the controller's
     /// default (100 ms).

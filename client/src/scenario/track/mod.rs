@@ -52,7 +52,7 @@ pub struct Args {
     #[arg(long, default_value_t = 100.0, value_parser = positive)]
     pub rate: f64,
     /// Seconds.
-    #[arg(long, default_value_t = 5.0, value_parser = positive)]
+    #[arg(long, default_value_t = 5.0, value_parser = super::seconds)]
     pub duration: f64,
     /// Fail when the tracking error's p99 (tip to the continuous
     /// reference) exceeds this, length units [default: 1 on the seed arm,

@@ -35,6 +35,55 @@ use super::ControlCore;
 /// hour to miss so many).
 const RENUMBERED: u64 = 1 << 32;
 
+/// Why a joint state was refused before any check of the watchdog: it is
+/// not a state of this controller's arm, or not a measurement.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StateRefusal {
+    /// Another `layout_version` (this one's is [`LAYOUT_VERSION`]).
+    LayoutVersion(u32),
+    /// Another `joint_count` than the model's.
+    JointCount { got: u32, model: u32 },
+    /// `valid` lacks the position bit.
+    NoPosition,
+    /// A NaN or infinite position (or velocity, where valid).
+    NonFinite,
+}
+
+impl StateRefusal {
+    /// A small number per kind (for telling each kind once).
+    pub fn kind(self) -> u32 {
+        match self {
+            StateRefusal::LayoutVersion(_) => 0,
+            StateRefusal::JointCount { .. } => 1,
+            StateRefusal::NoPosition => 2,
+            StateRefusal::NonFinite => 3,
+        }
+    }
+}
+
+impl std::fmt::Display for StateRefusal {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            StateRefusal::LayoutVersion(v) => write!(
+                f,
+                "layout_version {v}, this controller's is {LAYOUT_VERSION}: build the driver against the same rtik"
+            ),
+            StateRefusal::JointCount { got, model } => write!(
+                f,
+                "joint_count {got}, the model has {model} joints: does the driver run the model the controller runs?"
+            ),
+            StateRefusal::NoPosition => write!(
+                f,
+                "no position (bit 1 of `valid` not set): a driver must send measured positions"
+            ),
+            StateRefusal::NonFinite => write!(
+                f,
+                "a NaN or infinite position or velocity: the driver's measurement is broken"
+            ),
+        }
+    }
+}
+
 /// The last joint state taken, and what the watchdog remembers of it.
 #[derive(Clone, Copy, Debug)]
 pub(super) struct Measured {
@@ -79,14 +128,26 @@ impl ControlCore {
         self.counters.states_received += 1;
         let n = self.model.dof();
         let with_velocity = s.valid & STATE_VELOCITY != 0;
-        let well_formed = s.layout_version == LAYOUT_VERSION
-            && s.joint_count as usize == n
-            && s.valid & STATE_POSITION != 0;
-        let finite = s.position[..n].iter().all(|p| p.is_finite())
-            && (!with_velocity || s.velocity[..n].iter().all(|v| v.is_finite()));
-        if !well_formed || !finite {
+        let refusal = if s.layout_version != LAYOUT_VERSION {
+            Some(StateRefusal::LayoutVersion(s.layout_version))
+        } else if s.joint_count as usize != n {
+            Some(StateRefusal::JointCount {
+                got: s.joint_count,
+                model: n as u32,
+            })
+        } else if s.valid & STATE_POSITION == 0 {
+            Some(StateRefusal::NoPosition)
+        } else if !(s.position[..n].iter().all(|p| p.is_finite())
+            && (!with_velocity || s.velocity[..n].iter().all(|v| v.is_finite())))
+        {
+            Some(StateRefusal::NonFinite)
+        } else {
+            None
+        };
+        if let Some(r) = refusal {
             self.counters.states_rejected += 1;
-            if well_formed && self.cfg.feedback.mode == Feedback::State {
+            self.last_state_refusal = Some(r);
+            if r == StateRefusal::NonFinite && self.cfg.feedback.mode == Feedback::State {
                 self.trip(FaultReason::NonFinite);
             }
             return false;
@@ -319,6 +380,11 @@ impl ControlCore {
     /// The last fault's reason, if any.
     pub fn fault_reason(&self) -> Option<FaultReason> {
         self.watchdog.last_reason
+    }
+
+    /// Why the last joint state refused as malformed was, if one was.
+    pub fn last_state_refusal(&self) -> Option<StateRefusal> {
+        self.last_state_refusal
     }
 
     /// Whether commands go out (with feedback `state`, from the first

@@ -35,6 +35,7 @@ mod report;
 mod stream;
 
 pub use config::{CoreConfig, FeedbackConfig};
+pub use feedback::StateRefusal;
 
 const _: () = assert!(
     MAX_JOINTS == WIRE_MAX_JOINTS,
@@ -293,6 +294,8 @@ pub struct ControlCore {
     /// timeout is the loop's own stall), and the last stall's length.
     last_wake_ns: Option<u64>,
     last_stall_ns: u64,
+    /// Why the last malformed joint state was refused.
+    last_state_refusal: Option<feedback::StateRefusal>,
     status: Status,
     status_sequence: u64,
 }
@@ -343,6 +346,7 @@ impl ControlCore {
             first_deadline_ns: None,
             last_wake_ns: None,
             last_stall_ns: 0,
+            last_state_refusal: None,
             status: Status::default(),
             status_sequence: 0,
         };

@@ -40,6 +40,8 @@ pub struct ModelBuilder {
     pub(super) tool: Option<Frame>,
     ready: Option<Vec<f64>>,
     pub(super) joints: Vec<JointSpec>,
+    /// Show revolute angles in degrees in errors (the file gave them so).
+    degrees: bool,
 }
 
 impl ModelBuilder {
@@ -67,6 +69,13 @@ impl ModelBuilder {
         self
     }
 
+    /// Errors show revolute angles (limits, ready, rates) in degrees, the
+    /// unit the file was written in; the values given are radians still.
+    pub fn errors_in_degrees(mut self, yes: bool) -> Self {
+        self.degrees = yes;
+        self
+    }
+
     /// A joint of an elementary-transform chain: fixed `origin`, then motion
     /// about/along `axis`.
     pub fn joint(mut self, spec: JointSpec) -> Self {
@@ -90,8 +99,19 @@ impl ModelBuilder {
         let mut max_acceleration = JointVector::zeros();
         let mut max_jerk = JointVector::zeros();
         let mut reach = 0.0;
+        let degrees = self.degrees;
         for (i, s) in self.joints.into_iter().enumerate() {
-            let field = |f: &str| format!("joints[{i}].{f}");
+            let field = |f: &str| format!("joints[{i}].{f} (joint `{}`)", s.name);
+            // An angle as the file wrote it (a length as it is).
+            let shown = |v: f64| match (s.kind, degrees) {
+                (JointKind::Revolute, true) => format!("{}", round(v.to_degrees())),
+                _ => format!("{v}"),
+            };
+            let unit = match (s.kind, degrees) {
+                (JointKind::Revolute, true) => "deg",
+                (JointKind::Revolute, false) => "rad",
+                (JointKind::Prismatic, _) => "length units",
+            };
             let axis = Axis::from_vector(s.axis).ok_or_else(|| ModelError {
                 field: field("axis"),
                 value: format!("{:?}", s.axis.as_slice()),
@@ -100,7 +120,7 @@ impl ModelBuilder {
             if !(s.lower.is_finite() && s.upper.is_finite()) || s.lower >= s.upper {
                 return Err(ModelError {
                     field: field("limits"),
-                    value: format!("[{}, {}]", s.lower, s.upper),
+                    value: format!("[{}, {}] {unit}", shown(s.lower), shown(s.upper)),
                     allowed: "finite [lower, upper] with lower < upper".into(),
                 });
             }
@@ -109,8 +129,8 @@ impl ModelBuilder {
             {
                 return Err(ModelError {
                     field: field("limits"),
-                    value: format!("[{}, {}] rad", s.lower, s.upper),
-                    allowed: "revolute limits within [-720, 720] degrees".into(),
+                    value: format!("[{}, {}] {unit}", shown(s.lower), shown(s.upper)),
+                    allowed: "revolute limits within [-720, 720] degrees (±4 pi rad)".into(),
                 });
             }
             // A limit not given is none (infinite): the controller's default
@@ -124,17 +144,16 @@ impl ModelBuilder {
                 } else {
                     Err(ModelError {
                         field: field(key),
-                        value: format!("{v} {unit}"),
+                        value: format!("{} {unit}", shown(v)),
                         allowed: format!(
-                            "{what} limit from {lo:e} to {hi:e} {unit}, or leave it out for the controller's default"
+                            "{what} limit from {} to {} {unit}, or leave it out for the controller's default",
+                            short(&shown(lo)),
+                            short(&shown(hi))
                         ),
                     })
                 }
             };
-            let per = |p: &str| match s.kind {
-                JointKind::Prismatic => format!("length units/s{p}"),
-                JointKind::Revolute => format!("rad/s{p}"),
-            };
+            let per = |p: &str| format!("{unit}/s{p}");
             let vel = rate(
                 s.max_velocity,
                 "max_velocity",
@@ -234,11 +253,42 @@ impl ModelBuilder {
                     && r.iter()
                         .enumerate()
                         .all(|(i, x)| *x >= lower[i] && *x <= upper[i]);
-                if !ok {
+                if r.len() != n {
                     return Err(ModelError {
                         field: "ready".into(),
-                        value: format!("{r:?}"),
-                        allowed: format!("{n} joint values, each within its joint's limits"),
+                        value: format!("{} values", r.len()),
+                        allowed: format!("{n} joint values, one per joint"),
+                    });
+                }
+                if !ok {
+                    let i = (0..n)
+                        .find(|&i| !(r[i] >= lower[i] && r[i] <= upper[i]))
+                        .unwrap_or(0);
+                    let revolute = joints
+                        .get(i)
+                        .is_some_and(|j: &Joint| j.kind == JointKind::Revolute);
+                    let in_degrees = revolute && degrees;
+                    let show = |v: f64| {
+                        if in_degrees {
+                            format!("{}", round(v.to_degrees()))
+                        } else {
+                            format!("{v}")
+                        }
+                    };
+                    let unit = match (revolute, degrees) {
+                        (true, true) => "deg",
+                        (true, false) => "rad",
+                        (false, _) => "length units",
+                    };
+                    return Err(ModelError {
+                        field: format!("ready[{i}]"),
+                        value: format!("{} {unit}", show(r[i])),
+                        allowed: format!(
+                            "within joint {}'s limits [{}, {}] {unit}",
+                            i + 1,
+                            show(lower[i]),
+                            show(upper[i])
+                        ),
                     });
                 }
                 let mut q = JointVector::zeros();
@@ -275,6 +325,25 @@ fn frame_is_rigid(f: &Frame) -> bool {
 
 fn frame_is_finite(f: &Frame) -> bool {
     f.r.iter().chain(f.p.iter()).all(|x| x.is_finite())
+}
+
+/// A range's end to four significant digits (0.0573 for 0.057295779...).
+fn short(v: &str) -> String {
+    v.parse::<f64>()
+        .ok()
+        .and_then(|x| format!("{x:.3e}").parse::<f64>().ok())
+        .map_or_else(|| v.to_string(), |x| x.to_string())
+}
+
+/// A degree value as a file would write it: the rounding of the radian
+/// round trip taken off (170.00000000000003 -> 170).
+fn round(deg: f64) -> f64 {
+    let r = (deg * 1e9).round() / 1e9;
+    if r == 0.0 {
+        0.0
+    } else {
+        r
+    }
 }
 
 #[cfg(test)]

@@ -1,0 +1,1 @@
+//! The fuzz targets are the tests in `tests/` (see `docs/reliability.md`).
