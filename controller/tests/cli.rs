@@ -472,3 +472,27 @@ fn a_start_posture_outside_the_limits_names_the_joint_its_value_and_its_limits()
         "{e}"
     );
 }
+
+#[test]
+fn loop_timing_checks_its_flags_before_measuring() {
+    for (args, says) in [
+        (
+            &["--cpu", "4095"][..],
+            "--cpu 4095: not a core this process may run on",
+        ),
+        (
+            &["--rates", "0"][..],
+            "--rates 0: each rate must be 1 to 100000 Hz",
+        ),
+        (
+            &["--duration=-1"][..],
+            "--duration -1: must be above 0 and at most 3600 s",
+        ),
+    ] {
+        let mut all = vec!["loop-timing"];
+        all.extend_from_slice(args);
+        let o = rtik(&all);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains(says), "{args:?}: {}", stderr(&o));
+    }
+}

@@ -43,6 +43,7 @@ REJECT_ADVICE = {
     RejectReason.FAULTED: "the controller is in fault: send reset() once the driver publishes valid joint states",
     RejectReason.NO_STATE: "no fresh valid joint state: start the robot driver",
     RejectReason.NO_SEQUENCE: "sequence 0 means none: number targets from 1",
+    RejectReason.CANNOT_STOP: "the measured state cannot be brought to rest within the limits: bring the arm inside them, then reset()",
 }
 
 

@@ -281,6 +281,34 @@ wire_enum! {
     }
 }
 
+impl RejectReason {
+    /// What the sender should do about it, for an operator's log.
+    pub fn advice(self) -> &'static str {
+        use RejectReason as R;
+        match self {
+            R::None => "nothing rejected",
+            R::LayoutVersion => "the target's layout_version is not the controller's: use matching rtik versions",
+            R::UnknownTask => "task must be 0 (position) or 1 (pose)",
+            R::NonFinite => "a NaN or infinite number in a field the kind uses: send finite values",
+            R::NonUnitQuaternion => "the orientation (w, x, y, z) must be a unit quaternion (norm within 1e-6 of 1)",
+            R::OutOfRange => "a coordinate, joint value or velocity above 1e9 in magnitude",
+            R::BadSpeed => "max_speed must be 0 (the controller's) or at least 1e-6",
+            R::UnsupportedTask => "a pose goal needs the `lm` method: the controller runs a position-only one",
+            R::UnknownKind => "kind is not a command kind of this protocol version",
+            R::UnknownFrame => "frame must be 0 (base) or 1 (tool)",
+            R::JointCount => "give one value per joint of the model",
+            R::JointLimit => "a joint outside the model's position limits",
+            R::BadTimeout => "a twist or jog timeout must be at most 1 s",
+            R::BadOverride => "the speed override must be from 0 to 1",
+            R::Halted => "the controller is halted: send resume first",
+            R::Faulted => "the controller is in fault: send reset once the driver publishes valid joint states",
+            R::NoState => "no fresh valid joint state: start the robot driver (or wait for its states)",
+            R::NoSequence => "sequence 0 means none: number targets from 1",
+            R::CannotStop => "the measured state cannot be brought to rest within the limits: bring the arm inside them, then reset",
+        }
+    }
+}
+
 // `wire_enum!` derives no `Default` (most wire enums have none that makes
 // sense); a controller's own clock is the default one.
 #[allow(clippy::derivable_impls)]

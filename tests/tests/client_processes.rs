@@ -264,3 +264,26 @@ fn a_controller_the_machine_stops_is_not_blamed_for_the_tracking_error() {
     // Stopped or not, every command keeps the limits.
     assert_limits_kept(&s);
 }
+
+#[test]
+fn a_demo_whose_controller_cannot_start_says_why() {
+    let name = instance("demo-nostart");
+    let dir = out_dir("demo-nostart");
+    let o = client(&[
+        "demo",
+        "--instance",
+        &name,
+        "--controller-cpu",
+        "4095",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert_eq!(o.code, Some(2), "{}\n{}", o.stdout, o.stderr);
+    assert!(
+        o.stderr
+            .contains("the controller this demo started exited (code 2) before it served")
+            && o.stderr.contains("cpu = 4095"),
+        "{}",
+        o.stderr
+    );
+}

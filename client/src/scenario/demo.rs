@@ -38,6 +38,13 @@ pub enum DemoError {
         controller: PathBuf,
         error: std::io::Error,
     },
+    /// The controller the demo started exited before it served.
+    Exited {
+        code: Option<i32>,
+        log: PathBuf,
+        /// The log's last line (its reason).
+        last: String,
+    },
 }
 
 impl std::fmt::Display for DemoError {
@@ -49,6 +56,12 @@ impl std::fmt::Display for DemoError {
                 f,
                 "cannot start {}: {error} (build it with `cargo build --release`)",
                 controller.display()
+            ),
+            DemoError::Exited { code, log, last } => write!(
+                f,
+                "the controller this demo started exited ({}) before it served: {last} (its log: {})",
+                code.map_or("killed by a signal".into(), |c| format!("code {c}")),
+                log.display()
             ),
         }
     }
@@ -64,6 +77,28 @@ impl From<ClientError> for DemoError {
 
 /// A controller this client started (stopped with SIGTERM when dropped).
 pub(super) struct Started(pub(super) Child);
+
+impl Started {
+    /// Why it is gone, if it exited: its code and its log's last line.
+    fn exited(&mut self, base: &Path) -> Option<DemoError> {
+        let status = self.0.try_wait().ok()??;
+        let log = base.join("controller.log");
+        let last = std::fs::read_to_string(&log)
+            .ok()
+            .and_then(|t| {
+                t.lines()
+                    .rev()
+                    .find(|l| !l.trim().is_empty())
+                    .map(str::to_string)
+            })
+            .unwrap_or_else(|| "(its log is empty)".into());
+        Some(DemoError::Exited {
+            code: status.code(),
+            log,
+            last,
+        })
+    }
+}
 
 impl Drop for Started {
     fn drop(&mut self) {
@@ -170,8 +205,12 @@ pub fn run(args: &Args) -> Result<Report, DemoError> {
             (conn, None)
         }
         Err(ClientError::Wait(rtik_shared_types::WaitError::NoController { .. })) => {
-            let started = start_controller(c, &base)?;
-            (Connection::open(&c.instance, STARTUP)?, Some(started))
+            let mut started = start_controller(c, &base)?;
+            match Connection::open(&c.instance, STARTUP) {
+                Ok(conn) => (conn, Some(started)),
+                // Its reason, not "no controller is running".
+                Err(e) => return Err(started.exited(&base).unwrap_or(e.into())),
+            }
         }
         Err(e) => return Err(e.into()),
     };

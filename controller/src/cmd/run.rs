@@ -107,10 +107,12 @@ impl Output for Printer {
             Report::Rejected {
                 at_s,
                 sequence,
+                client_id,
                 reason,
             } => println!(
-                "[{at_s:9.3} s] target {sequence} rejected: {}",
-                reason.name()
+                "[{at_s:9.3} s] target {sequence} of client {client_id:#x} rejected: {} ({})",
+                reason.name(),
+                reason.advice()
             ),
             Report::Stall {
                 at_s,

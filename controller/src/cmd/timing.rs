@@ -138,6 +138,33 @@ fn ratio(a: u64, b: u64) -> String {
 }
 
 pub fn run(args: Args) -> Result<ExitCode, String> {
+    // Every flag checked before the first measurement, naming the flag.
+    let cores = rtik::config::allowed_cores();
+    for (flag, cpu) in [("--cpu", args.cpu), ("--feeder-cpu", args.feeder_cpu)] {
+        if !cores.contains(&cpu) {
+            return Err(format!(
+                "{flag} {cpu}: not a core this process may run on ({}): choose one of them",
+                cores
+                    .iter()
+                    .map(|c| c.to_string())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ));
+        }
+    }
+    if let Some(r) = args
+        .rates
+        .iter()
+        .find(|r| !(r.is_finite() && (1.0..=100_000.0).contains(*r)))
+    {
+        return Err(format!("--rates {r}: each rate must be 1 to 100000 Hz"));
+    }
+    if !(args.duration.is_finite() && args.duration > 0.0 && args.duration <= 3600.0) {
+        return Err(format!(
+            "--duration {}: must be above 0 and at most 3600 s",
+            args.duration
+        ));
+    }
     for &rate in &args.rates {
         let (floor, samples) = cyclictest(rate, &args)?;
         let instance = format!("timing-{}-{}", std::process::id(), rate as u64);

@@ -55,7 +55,7 @@ mod overrides;
 mod validate;
 
 pub use overrides::{Overrides, RunArgs};
-pub use validate::{ConfigError, Source, Sources};
+pub use validate::{allowed_cores, ConfigError, Source, Sources};
 
 /// The longest `duration_s` accepted (about 31 years): keeps deadline
 /// arithmetic in range.

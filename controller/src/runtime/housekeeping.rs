@@ -41,10 +41,12 @@ pub fn while_running(
                 Event::Rejected {
                     deadline_ns,
                     sequence,
+                    client_id,
                     reason,
                 } => out.report(Report::Rejected {
                     at_s: at(deadline_ns),
                     sequence,
+                    client_id,
                     reason,
                 }),
                 Event::Fault {

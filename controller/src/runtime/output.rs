@@ -29,6 +29,7 @@ pub enum Report<'a> {
     Rejected {
         at_s: f64,
         sequence: u64,
+        client_id: u64,
         reason: RejectReason,
     },
     /// The loop's own stall (see [`super::Event::Stall`]).

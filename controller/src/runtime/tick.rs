@@ -56,6 +56,7 @@ pub enum Event {
     Rejected {
         deadline_ns: u64,
         sequence: u64,
+        client_id: u64,
         reason: RejectReason,
     },
     Overrun,
@@ -375,6 +376,7 @@ impl LoopThread {
                 let _ = events.push(Event::Rejected {
                     deadline_ns: wake_up.deadline_ns,
                     sequence: t.sequence,
+                    client_id: t.client_id,
                     reason,
                 });
             }
