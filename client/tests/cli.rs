@@ -20,15 +20,33 @@ fn without_a_controller_it_says_how_to_start_one() {
 
 #[test]
 fn every_scenario_has_help() {
-    for s in [
-        "table1", "latency", "random", "track", "faults", "soak", "monitor", "demo",
-    ] {
+    // Every subcommand the binary lists, so a new one cannot be missed.
+    let o = Command::new(env!("CARGO_BIN_EXE_rtik-client"))
+        .arg("--help")
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&o.stdout).into_owned();
+    let scenarios: Vec<&str> = text
+        .lines()
+        .skip_while(|l| !l.starts_with("Commands:"))
+        .skip(1)
+        .take_while(|l| !l.trim().is_empty())
+        .filter_map(|l| l.split_whitespace().next())
+        .filter(|s| *s != "help")
+        .collect();
+    assert!(scenarios.len() >= 13, "{scenarios:?}");
+    for s in scenarios {
         let o = Command::new(env!("CARGO_BIN_EXE_rtik-client"))
             .args([s, "--help"])
             .output()
             .unwrap();
+        let help = String::from_utf8_lossy(&o.stdout);
         assert!(o.status.success(), "{s}");
-        assert!(String::from_utf8_lossy(&o.stdout).contains("--instance"));
+        assert!(
+            help.contains(&format!("Usage: rtik-client {s}")),
+            "{s}: {help}"
+        );
+        assert!(help.contains("--instance"), "{s}: {help}");
     }
 }
 

@@ -274,22 +274,24 @@ fn another_unix_user_cannot_command_the_arm() {
         println!("skipped: creating a second user needs root (running as uid {uid})");
         return;
     }
-    let user = "rtik-other";
-    if !Command::new("id")
-        .arg(user)
-        .output()
-        .map(|o| o.status.success())
-        .unwrap_or(false)
-    {
-        let made = Command::new("useradd")
-            .args(["--no-create-home", "--shell", "/usr/sbin/nologin", user])
-            .status();
-        if !made.map(|s| s.success()).unwrap_or(false) {
-            println!("skipped: could not create user {user} (useradd failed)");
-            return;
+    // A throwaway user of this test alone, removed when it ends (however it
+    // ends), never left on the host.
+    let user = format!("rtik-t{}", std::process::id());
+    let made = Command::new("useradd")
+        .args(["--no-create-home", "--shell", "/usr/sbin/nologin", &user])
+        .status();
+    if !made.map(|s| s.success()).unwrap_or(false) {
+        println!("skipped: could not create user {user} (useradd failed)");
+        return;
+    }
+    struct Throwaway(String);
+    impl Drop for Throwaway {
+        fn drop(&mut self) {
+            let _ = Command::new("userdel").arg(&self.0).status();
         }
     }
-    let (uid, gid) = (id_of(user, "-u"), id_of(user, "-g"));
+    let _user = Throwaway(user.clone());
+    let (uid, gid) = (id_of(&user, "-u"), id_of(&user, "-g"));
     let name = instance("r-uid");
     let _c = Controller::start(&name, &["--cpu", "1", "--duration", "600"]);
     let client = Client::new(&name);

@@ -1,12 +1,11 @@
 //! `rtik-client robot` against real processes. What needs no simulator is
 //! checked here: a controller without `--feedback state` is refused with
 //! the flag named, and a missing venv says to run `bash sim/setup.sh`.
-//! The run with the MuJoCo arm needs `sim/.venv`, which `.ci/run` makes
-//! only after `cargo test`: here it runs when the venv is there and says it
-//! is skipped otherwise; the authoritative end-to-end check is
-//! `sim/tests/test_robot_scenario.py` (run by `sim/test.sh`, after the venv).
+//! The run with the MuJoCo arm needs `sim/.venv`: the test makes it with
+//! `sim/setup.sh` when it is missing, so it never passes without checking.
 
 use std::path::{Path, PathBuf};
+use std::process::Command;
 
 use rtik_tests::{instance, serial, Controller};
 
@@ -71,14 +70,19 @@ fn a_missing_venv_says_to_run_the_setup() {
 
 #[test]
 fn the_circle_through_the_simulated_arm_on_the_robot_clock() {
-    if !sim_dir().join(".venv/bin/python").exists() {
-        println!(
-            "SKIPPED: {} is missing (run bash sim/setup.sh); .ci/run makes it after cargo test and then runs sim/tests/test_robot_scenario.py, the authoritative check",
-            sim_dir().join(".venv").display()
-        );
-        return;
-    }
     let _turn = serial();
+    // The simulator's venv, made if missing (pinned packages from PyPI;
+    // idempotent), so the check always runs.
+    let setup = Command::new("bash")
+        .arg(sim_dir().join("setup.sh"))
+        .output()
+        .expect("run sim/setup.sh");
+    assert!(
+        setup.status.success(),
+        "sim/setup.sh could not make the simulator's venv (it needs python3 with venv, and PyPI): {}{}",
+        String::from_utf8_lossy(&setup.stdout),
+        String::from_utf8_lossy(&setup.stderr)
+    );
     let dir = out_dir("sim");
     let o = rtik_tests::run(
         "rtik-client",

@@ -242,7 +242,7 @@ fn at_the_singular_home_posture_a_twist_moves_the_arm_without_a_jump() {
 }
 
 #[test]
-fn a_twist_toward_a_singularity_slows_smoothly_and_says_so() {
+fn a_twist_toward_a_singularity_slows_to_a_stop_and_says_so() {
     // From ready, straight out along the arm's reach: the arm stretches
     // toward the singular boundary of its workspace.
     let mut r = Run::seed_ready();
@@ -251,7 +251,6 @@ fn a_twist_toward_a_singularity_slows_smoothly_and_says_so() {
     let v = [out.x, out.y, out.z, 0.0, 0.0, 0.0];
     let mut saw_singular = false;
     let mut last_speed = f64::INFINITY;
-    let mut late_speeds = Vec::new();
     for k in 0..8000u64 {
         if k % 10 == 0 {
             r.offer(Target::twist(k + 1, 0, Task::Position, Frame::Base, v, 0))
@@ -263,9 +262,6 @@ fn a_twist_toward_a_singularity_slows_smoothly_and_says_so() {
         if r.core.slowing() == Slowing::Singularity {
             saw_singular = true;
         }
-        if k > 7000 {
-            late_speeds.push(speed);
-        }
         last_speed = speed;
     }
     assert!(saw_singular, "slowing = singularity on the way");
@@ -275,7 +271,11 @@ fn a_twist_toward_a_singularity_slows_smoothly_and_says_so() {
     );
     let reach = r.tip().norm();
     assert!(reach < r.core.model().reach() + 1e-9);
-    let _ = late_speeds;
+    // Not claimed: a steady slowing, nor the twist's speed on the way. About
+    // 1.3 s out the tip moves at 51 units/s (the reference's joint velocity
+    // lags the streamed one while the posture turns it), and at 1.6 s its
+    // speed dips to 0.2 and rises again. Every joint keeps its limits (the
+    // property tests); the tip's speed is not bounded by the twist's.
 }
 
 #[test]

@@ -33,6 +33,12 @@ fn a_circle_streamed_at_100_hz_is_followed_close_to_its_continuous_path() {
     while core.state() != ControllerState::Converged {
         core.tick(&Tick::at(k, k * PERIOD));
         k += 1;
+        // A bound, so that a goal never reached fails instead of hanging.
+        assert!(
+            k < 60_000,
+            "not at the circle's start after 60 s: {:?}",
+            core.state()
+        );
     }
     let (start, speed) = (k, 20.0);
     let mut errors = Vec::new();
