@@ -466,3 +466,73 @@ fn unknown_enum_values_are_errors_that_name_the_field() {
     );
     assert_eq!(s.state(), Ok(ControllerState::Holding));
 }
+
+/// Every prose mention of a layout version outside the protocol's history
+/// table names the current one (or says "since", for history): a stale "11"
+/// in five docs once went unnoticed.
+#[test]
+fn no_doc_names_a_stale_layout_version() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let mut files: Vec<std::path::PathBuf> = std::fs::read_dir(root.join("docs"))
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|e| e == "md"))
+        // The record of what was measured when, with the versions of then.
+        .filter(|p| !p.ends_with("measurements.md"))
+        .collect();
+    for f in [
+        "README.md",
+        "python/README.md",
+        "python/pyproject.toml",
+        "include/rtik.h",
+        "python/rtik/wire.py",
+    ] {
+        files.push(root.join(f));
+    }
+    let mut stale = Vec::new();
+    for f in &files {
+        let text = std::fs::read_to_string(f).unwrap();
+        for (n, line) in text.lines().enumerate() {
+            // The history table of protocol.md: one row per version.
+            if line.starts_with("| ")
+                && line[2..]
+                    .split(' ')
+                    .next()
+                    .is_some_and(|c| c.parse::<u32>().is_ok())
+            {
+                continue;
+            }
+            let words: Vec<&str> = line.split_whitespace().collect();
+            for (i, w) in words.iter().enumerate() {
+                if !w.eq_ignore_ascii_case("layout") {
+                    continue;
+                }
+                let next = words.get(i + 1).copied().unwrap_or("");
+                let after_version = if next == "version" {
+                    words.get(i + 2).copied().unwrap_or("")
+                } else {
+                    next
+                };
+                let digits: String = after_version
+                    .chars()
+                    .take_while(|c| c.is_ascii_digit())
+                    .collect();
+                let since = i > 0
+                    && words[i - 1]
+                        .trim_matches(|c: char| !c.is_alphanumeric())
+                        .eq_ignore_ascii_case("since");
+                if let Ok(v) = digits.parse::<u32>() {
+                    if v != LAYOUT_VERSION && !since {
+                        stale.push(format!("{}:{}: {}", f.display(), n + 1, line.trim()));
+                    }
+                }
+            }
+        }
+    }
+    assert!(
+        stale.is_empty(),
+        "layout versions other than {LAYOUT_VERSION}:\n{}",
+        stale.join("\n")
+    );
+}
