@@ -73,7 +73,7 @@ fn solve_accepts_negative_coordinates_methods_and_starts() {
         "solve",
         "--json",
         "--from",
-        "0,0.5,0,0.5,0,0.5,0,-0.5",
+        "0,28.6,0,28.6,0,28.6,0,-28.6",
         "-10",
         "-10",
         "30",

@@ -9,7 +9,7 @@ pub mod timing;
 
 use std::path::Path;
 
-use rtik_kinematics::{JointVector, Method, Model, Solution, UrdfChain};
+use rtik_kinematics::{Method, Model, Solution, UrdfChain};
 
 /// `--model FILE`, or the built-in seed arm.
 pub fn load_model(path: Option<&Path>, chain: &UrdfChain) -> Result<Model, String> {
@@ -42,28 +42,13 @@ impl ChainArgs {
     }
 }
 
-/// `--from home|ready|Q1,...,Qn` (radians).
+/// `--from home|ready|Q1,...,Qn`: the start posture, read as `run --start`
+/// reads it (degrees for revolute joints).
 pub fn parse_start(model: &Model, from: &str) -> Result<Vec<f64>, String> {
-    let q: JointVector = match from {
-        "home" => model.home(),
-        "ready" => model.ready(),
-        list => {
-            let values: Result<Vec<f64>, _> =
-                list.split(',').map(|s| s.trim().parse::<f64>()).collect();
-            let values = values.map_err(|e| {
-                format!("--from {list}: {e}; expected home, ready, or {} comma-separated joint values in radians", model.dof())
-            })?;
-            if values.len() != model.dof() {
-                return Err(format!(
-                    "--from {list}: {} values given, the model `{}` has {} joints",
-                    values.len(),
-                    model.name,
-                    model.dof()
-                ));
-            }
-            return Ok(values);
-        }
-    };
+    let start: rtik::config::StartPosture = from.parse().map_err(|e| format!("--from {e}"))?;
+    let q = start
+        .joints(model)
+        .map_err(|allowed| format!("--from {from}: must be {allowed}"))?;
     Ok(q.as_slice()[..model.dof()].to_vec())
 }
 

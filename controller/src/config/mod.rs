@@ -167,6 +167,56 @@ impl std::str::FromStr for StartPosture {
     }
 }
 
+impl StartPosture {
+    /// The posture for `model`: home, ready, or the values given (degrees
+    /// for revolute joints, length units for prismatic ones) within its
+    /// limits; else what is allowed, naming the joint. The one reading of
+    /// a start posture: `run --start`, a file's `start`, `solve --from`.
+    pub fn joints(&self, model: &Model) -> Result<JointVector, String> {
+        let v = match self {
+            StartPosture::Home => return Ok(model.home()),
+            StartPosture::Ready => return Ok(model.ready()),
+            StartPosture::Given(v) => v,
+        };
+        if v.len() != model.dof() {
+            return Err(format!(
+                "one value per joint: {} values given, the model `{}` has {} joints ({START_ALLOWED})",
+                v.len(),
+                model.name,
+                model.dof()
+            ));
+        }
+        let revolute = |j: &rtik_kinematics::Joint| j.kind == rtik_kinematics::JointKind::Revolute;
+        let rad: Vec<f64> = v
+            .iter()
+            .zip(model.joints())
+            .map(|(x, j)| if revolute(j) { x.to_radians() } else { *x })
+            .collect();
+        let q = model.joint_vector(&rad).expect("length checked");
+        let (lo, hi) = (model.lower_limits(), model.upper_limits());
+        if let Some((i, j)) = model
+            .joints()
+            .iter()
+            .enumerate()
+            .find(|(i, _)| !(q[*i] >= lo[*i] && q[*i] <= hi[*i]))
+        {
+            let (lo, hi, unit) = if revolute(j) {
+                (lo[i].to_degrees(), hi[i].to_degrees(), "deg")
+            } else {
+                (lo[i], hi[i], "length units")
+            };
+            return Err(format!(
+                "a posture within the joint limits of model `{}`: joint {} (`{}`) = {} {unit} is outside [{lo:.2}, {hi:.2}] {unit}",
+                model.name,
+                i + 1,
+                j.name,
+                v[i]
+            ));
+        }
+        Ok(q)
+    }
+}
+
 impl std::fmt::Display for StartPosture {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
@@ -398,56 +448,9 @@ impl RunConfig {
 
     /// The start posture for `model`, within its limits.
     pub fn start_posture(&self, model: &Model) -> Result<JointVector, ConfigError> {
-        match &self.start {
-            StartPosture::Home => Ok(model.home()),
-            StartPosture::Ready => Ok(model.ready()),
-            StartPosture::Given(v) => {
-                let wrong = |allowed: String| self.out_of_range("start", format!("{v:?}"), allowed);
-                if v.len() != model.dof() {
-                    return Err(wrong(format!(
-                        "{} values for model `{}`",
-                        model.dof(),
-                        model.name
-                    )));
-                }
-                let rad: Vec<f64> = v
-                    .iter()
-                    .zip(model.joints())
-                    .map(|(x, j)| match j.kind {
-                        rtik_kinematics::JointKind::Revolute => x.to_radians(),
-                        rtik_kinematics::JointKind::Prismatic => *x,
-                    })
-                    .collect();
-                let q = model.joint_vector(&rad).expect("length checked");
-                let (lo, hi) = (model.lower_limits(), model.upper_limits());
-                if let Some((i, j)) = model
-                    .joints()
-                    .iter()
-                    .enumerate()
-                    .find(|(i, _)| !(q[*i] >= lo[*i] && q[*i] <= hi[*i]))
-                {
-                    let (shown, lo, hi, unit) = match j.kind {
-                        rtik_kinematics::JointKind::Revolute => {
-                            (v[i], lo[i].to_degrees(), hi[i].to_degrees(), "deg")
-                        }
-                        rtik_kinematics::JointKind::Prismatic => {
-                            (v[i], lo[i], hi[i], "length units")
-                        }
-                    };
-                    return Err(self.out_of_range(
-                        "start",
-                        format!("{v:?}"),
-                        format!(
-                            "a posture within the joint limits of model `{}`: joint {} (`{}`) = {shown} {unit} is outside [{lo:.2}, {hi:.2}] {unit}",
-                            model.name,
-                            i + 1,
-                            j.name
-                        ),
-                    ));
-                }
-                Ok(q)
-            }
-        }
+        self.start
+            .joints(model)
+            .map_err(|allowed| self.out_of_range("start", &self.start, allowed))
     }
 }
 
@@ -462,7 +465,11 @@ mod tests {
             ..RunConfig::default()
         };
         let e = cfg.start_posture(&Model::seed_arm()).unwrap_err();
-        assert!(e.to_string().contains("must be 8 values"), "{e}");
+        assert!(
+            e.to_string()
+                .contains("3 values given, the model `seed-arm` has 8 joints"),
+            "{e}"
+        );
         cfg.start = StartPosture::Given(vec![0.0, 170.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]);
         let e = cfg.start_posture(&Model::seed_arm()).unwrap_err();
         assert!(e.to_string().contains("within the joint limits"), "{e}");

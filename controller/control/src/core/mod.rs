@@ -18,11 +18,11 @@
 
 use rtik_shared_types::{
     ControllerState, Feedback, Frame, JointCommand, Kind, Mode, RejectReason, Slowing, Status,
-    Target, Task, MAX_JOINTS as WIRE_MAX_JOINTS,
+    Target, Task,
 };
 
 use nalgebra::{Quaternion, Vector3};
-use rtik_kinematics::{Evaluation, Goal, JointVector, Model, Search, MAX_JOINTS};
+use rtik_kinematics::{Evaluation, Goal, JointVector, Model, Search};
 
 use crate::motion::Phase;
 use crate::path::{Path, PathBounds, Progress};
@@ -36,11 +36,6 @@ mod stream;
 
 pub use config::{CoreConfig, FeedbackConfig};
 pub use feedback::StateRefusal;
-
-const _: () = assert!(
-    MAX_JOINTS == WIRE_MAX_JOINTS,
-    "wire and model joint capacity agree"
-);
 
 /// How fast the override in force follows the one asked for, per second.
 pub const OVERRIDE_RATE: f64 = 2.0;

@@ -38,9 +38,9 @@ pub use error::ModelError;
 pub(crate) use joint::Origin;
 pub use joint::{Axis, Joint, JointKind, JointSpec};
 
-/// The largest number of joints a model may have. Every per-joint array is
-/// this long, so kinematics never touches the heap.
-pub const MAX_JOINTS: usize = 16;
+/// The largest number of joints a model may have (the wire contract's):
+/// every per-joint array is this long, so kinematics never touches the heap.
+pub use rtik_shared_types::MAX_JOINTS;
 
 /// The joint limits a model may give, and the controller keeps, per second
 /// (velocity), second squared and cubed, in radians or length units:

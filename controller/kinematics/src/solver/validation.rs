@@ -7,8 +7,8 @@ use nalgebra::Vector3;
 use super::{Goal, Method, SolveOptions};
 use crate::model::{JointVector, Model};
 
-/// How far a unit quaternion's norm may be from 1 and still be accepted.
-pub const UNIT_QUATERNION_TOLERANCE: f64 = 1e-6;
+/// How far from 1 a goal quaternion's norm may be (the wire contract's).
+pub use rtik_shared_types::UNIT_QUATERNION_TOLERANCE;
 
 /// Why an input was rejected before any work was done.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
