@@ -54,6 +54,26 @@ class Controller:
                 if time.monotonic() > end:
                     raise
 
+    def pause(self):
+        """SIGSTOP, returning once every thread of the controller is stopped (the
+        signal is delivered asynchronously: a tick may run after kill(2) returns)."""
+        self.proc.send_signal(signal.SIGSTOP)
+        tasks = f"/proc/{self.proc.pid}/task"
+        end = time.monotonic() + HANG_GUARD_S
+        while True:
+            states = []
+            for t in os.listdir(tasks):
+                try:
+                    with open(f"{tasks}/{t}/stat") as f:
+                        states.append(f.read().rsplit(")", 1)[1].split()[0])
+                except FileNotFoundError:
+                    continue
+            if states and all(s in ("T", "t") for s in states):
+                return
+            if time.monotonic() > end:
+                pytest.fail(f"the controller's threads did not stop after SIGSTOP: {states}")
+            time.sleep(0.001)
+
     def stop(self):
         if self.proc.poll() is None:
             self.proc.send_signal(signal.SIGINT)

@@ -147,7 +147,7 @@ def test_a_halt_survives_a_flood_of_targets_after_it(controller):
         n = c.model.joint_count
         far = [-0.8 * (i % 2 * 2 - 1) for i in range(n)]
         c.wait_for(rtik.State.TRACKING, c.joints(far), HANG_GUARD_S)
-        ctl.proc.send_signal(signal.SIGSTOP)
+        ctl.pause()
         try:
             c.halt()
             for k in range(300):

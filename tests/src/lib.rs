@@ -169,6 +169,34 @@ impl Proc {
         unsafe { libc::kill(self.pid(), sig) };
     }
 
+    /// SIGSTOP, returning once every thread is stopped: the signal is
+    /// delivered asynchronously, so a thread may run on after kill(2).
+    pub fn pause(&self) {
+        self.signal(libc::SIGSTOP);
+        let tasks = format!("/proc/{}/task", self.pid());
+        let guard = std::time::Instant::now();
+        loop {
+            let states: Vec<String> = std::fs::read_dir(&tasks)
+                .map(|d| {
+                    d.flatten()
+                        .filter_map(|t| std::fs::read_to_string(t.path().join("stat")).ok())
+                        .filter_map(|s| s.rsplit_once(')').map(|(_, r)| r.trim().to_string()))
+                        .filter_map(|r| r.split_whitespace().next().map(str::to_string))
+                        .collect()
+                })
+                .unwrap_or_default();
+            if !states.is_empty() && states.iter().all(|s| s == "T" || s == "t") {
+                return;
+            }
+            assert!(
+                guard.elapsed() < Duration::from_secs(60),
+                "`{}` did not stop after SIGSTOP: thread states {states:?}",
+                self.what
+            );
+            std::thread::sleep(Duration::from_millis(1));
+        }
+    }
+
     /// Whether the process has not exited.
     pub fn is_running(&mut self) -> bool {
         matches!(self.child.try_wait(), Ok(None))
@@ -294,6 +322,11 @@ impl Controller {
 
     pub fn signal(&self, sig: i32) {
         self.proc.signal(sig);
+    }
+
+    /// SIGSTOP, returning once every thread of the controller is stopped.
+    pub fn pause(&self) {
+        self.proc.pause();
     }
 
     /// Whether the process has not exited.

@@ -335,7 +335,7 @@ fn a_halt_followed_by_a_flood_from_the_same_sender_is_never_lost() {
         // The controller stopped while the halt and 300 goals are sent: its
         // buffer keeps the newest 64 of this sender, the halt among the
         // overwritten. Its copy on I/halt is taken in its place.
-        controller.signal(libc::SIGSTOP);
+        controller.pause();
         halt_then_flood(&mut w, 300);
         controller.signal(libc::SIGCONT);
         let s = w.until("halted", |s| state_is(s, ControllerState::Halted));
@@ -429,7 +429,7 @@ fn the_controller_stopped_mid_motion_brakes_from_the_arm_not_its_stale_command()
     let name = instance("stop");
     let (controller, mut w, _driver) = moving_fast_with_a_driver(&name);
     let before = *w.commands.last().unwrap();
-    controller.signal(libc::SIGSTOP);
+    controller.pause();
     // The arm (the driver) holds the last command it got, at rest.
     std::thread::sleep(Duration::from_secs(2));
     controller.signal(libc::SIGCONT);
