@@ -138,19 +138,26 @@ pub fn install() -> bool {
     iceoryx2::prelude::set_logger(logger)
 }
 
-/// Reports what iceoryx2 logged since the last call, and how many lines
+/// What iceoryx2 logged, as [`take_pending`] hands it on.
+pub enum Pending<'a> {
+    /// A line, `[level] origin: message`.
+    Line(&'a str),
+    /// Lines dropped in all (the queue was full), when more than last time.
+    Dropped(u64),
+}
+
+/// Hands on what iceoryx2 logged since the last call, and how many lines
 /// were dropped in all, if more than last time. For the main thread.
-pub fn report_pending(out: &mut dyn crate::runtime::Output) {
-    use crate::runtime::Report;
+pub fn take_pending(mut each: impl FnMut(Pending<'_>)) {
     let Some(logger) = LOGGER.get() else { return };
     static REPORTED_DROPS: AtomicU64 = AtomicU64::new(0);
     while let Some(line) = logger.pop() {
         let text = format!("[{:?}] {}", line.level, line.text());
-        out.report(Report::Transport(&text));
+        each(Pending::Line(&text));
     }
     let dropped = logger.dropped();
     if dropped > REPORTED_DROPS.swap(dropped, Ordering::Relaxed) {
-        out.report(Report::TransportDropped(dropped));
+        each(Pending::Dropped(dropped));
     }
 }
 

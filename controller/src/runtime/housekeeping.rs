@@ -88,7 +88,7 @@ pub fn while_running(
             overruns = 0;
             last_overrun_report = now;
         }
-        crate::iox_log::report_pending(out);
+        super::output::report_transport_log(out);
         if now - last_cleanup > SECOND_NS {
             last_cleanup = now;
             let count = remove_dead_nodes();

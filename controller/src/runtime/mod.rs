@@ -77,7 +77,7 @@ pub fn run(cfg: RunConfig, model: Model, out: &mut dyn Output) -> Result<Summary
     crate::iox_log::install();
     set_log_level_from_env_or(LogLevel::Error);
     let result = serve(cfg, model, start, out);
-    crate::iox_log::report_pending(out);
+    output::report_transport_log(out);
     result
 }
 

@@ -66,6 +66,15 @@ pub trait Output {
     fn report(&mut self, report: Report<'_>);
 }
 
+/// Reports what iceoryx2 logged since the last call (its lines and the
+/// count of dropped ones).
+pub fn report_transport_log(out: &mut dyn Output) {
+    crate::iox_log::take_pending(|p| match p {
+        crate::iox_log::Pending::Line(text) => out.report(Report::Transport(text)),
+        crate::iox_log::Pending::Dropped(n) => out.report(Report::TransportDropped(n)),
+    });
+}
+
 /// Reports nothing.
 pub struct Silent;
 

@@ -35,6 +35,7 @@ mod lm;
 mod method;
 mod null_space;
 mod options;
+mod pinv;
 mod restart;
 mod search;
 mod seed;

@@ -17,7 +17,7 @@ use nalgebra::{SMatrix, SVector, Vector3};
 
 use super::limits::{apply, drop_columns, limit_mask, mask_pushed};
 use super::null_space::add_null_space;
-use super::seed::seed_step;
+use super::pinv::pinv_step;
 use super::{dls, lm, Evaluation, Goal, Method, NullSpace, StepOptions};
 use crate::fk::PoseJacobian;
 use crate::linalg::{cholesky_solve, gram};
@@ -63,7 +63,7 @@ pub fn step_with_caution(
     match (goal, opts.method) {
         (_, Method::Seed) => {
             let jac = ev.chain.position_jacobian();
-            let dq = seed_step(opts, model.dof(), &jac, &ev.position_error) / caution;
+            let dq = pinv_step(opts, model.dof(), &jac, &ev.position_error) / caution;
             let gradient_norm = (jac.transpose() * ev.position_error).norm();
             let dq = apply(model, q, dq, opts);
             StepReport { dq, gradient_norm }
