@@ -4,91 +4,18 @@ use std::time::Duration;
 
 use std::sync::atomic::{AtomicU64, Ordering};
 
+use crate::error::ClientError;
+use crate::limits::CommandLimits;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::prelude::*;
 use rtik_shared_types::{
     monotonic_ns, node, open_joint_state_service, wait_for_controller, wait_for_model,
     ControllerState, Frame, JointCommand, JointState, Kind, ObserverPorts, PortsError, Status,
-    Target, Task, WaitError, JOINT_STATE_QOS,
+    Target, Task, JOINT_STATE_QOS,
 };
 
 /// Connections made by this process (the low half of each client id).
 static CONNECTIONS: AtomicU64 = AtomicU64::new(0);
-
-/// What can go wrong talking to a controller; each says what to do.
-#[derive(Debug, Clone, PartialEq)]
-pub enum ClientError {
-    /// No controller (no command within the heartbeat timeout after
-    /// connecting), or one that speaks another layout version.
-    Wait(WaitError),
-    /// Commands stopped coming mid-run.
-    ControllerGone {
-        instance: String,
-        silent_for: Duration,
-    },
-    /// Commands come but no Status within the heartbeat timeout.
-    NoStatus { instance: String, waited: Duration },
-    /// The node or a port could not be made (type or version mismatch,
-    /// permissions, slots taken).
-    Ports(PortsError),
-    /// The controller's model announcement could not be rebuilt.
-    Model { instance: String, error: String },
-    /// A payload field holds no value of its enum (another protocol version).
-    Unknown(rtik_shared_types::UnknownValue),
-    /// The scenario cannot run against this controller (its model).
-    Unsupported(String),
-    /// iceoryx2 failed otherwise.
-    Transport(String),
-    /// The scenario's input (a file, a flag) cannot be used: said why.
-    Input(String),
-    /// The controller's watchdog tripped while a command of another state
-    /// was awaited (`--feedback state` only): it brakes and holds, and
-    /// refuses motions until a reset, so the wait would never end.
-    Faulted {
-        instance: String,
-        /// The fault reason's name from its Status (`?` if none came).
-        reason: String,
-    },
-}
-
-impl std::fmt::Display for ClientError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            ClientError::Wait(e) => write!(f, "{e}"),
-            ClientError::ControllerGone { instance, silent_for } => write!(
-                f,
-                "the controller on instance `{instance}` went silent: no command for {:.1} s (heartbeat timeout); it crashed or was stopped: check its log, and restart it with `rtik-controller run --instance {instance}`",
-                silent_for.as_secs_f64()
-            ),
-            ClientError::NoStatus { instance, waited } => write!(
-                f,
-                "commands come on instance `{instance}` but no Status within {:.1} s: the publisher is not an rtik controller of this version: stop the process publishing on `{instance}/command`, or use another --instance",
-                waited.as_secs_f64()
-            ),
-            ClientError::Ports(e) => write!(f, "{e}"),
-            ClientError::Model { instance, error } => write!(
-                f,
-                "the model the controller on `{instance}` announces cannot be rebuilt ({error}): use matching rtik versions"
-            ),
-            ClientError::Unknown(e) => write!(f, "{e}"),
-            ClientError::Unsupported(e) => write!(f, "{e}"),
-            ClientError::Transport(e) => write!(f, "iceoryx2: {e}"),
-            ClientError::Input(e) => write!(f, "{e}"),
-            ClientError::Faulted { instance, reason } => write!(
-                f,
-                "the controller on instance `{instance}` faulted (`{reason}`): it brakes to rest, holds, and refuses motions until a reset; its log says why and what to do (a robot driver late or stopped: give it a core of its own), then send a reset or restart it"
-            ),
-        }
-    }
-}
-
-impl std::error::Error for ClientError {}
-
-impl From<rtik_shared_types::UnknownValue> for ClientError {
-    fn from(e: rtik_shared_types::UnknownValue) -> Self {
-        ClientError::Unknown(e)
-    }
-}
 
 /// A received command with the client's receive time.
 #[derive(Clone, Copy, Debug)]
@@ -111,7 +38,7 @@ pub struct Connection {
     /// The announcement's hash (equal models, equal hashes).
     model_hash: u64,
     /// The limits every command keeps, from the same announcement.
-    limits: crate::limits::CommandLimits,
+    limits: CommandLimits,
     ports: ObserverPorts,
     /// `<instance>/target`: none for an observer ([`Connection::observe`]).
     /// `I/target` and `I/halt` (none for an observer).
@@ -197,7 +124,7 @@ impl Connection {
             instance: instance.to_string(),
             error: e.to_string(),
         })?;
-        let limits = crate::limits::CommandLimits::of(&info);
+        let limits = CommandLimits::of(&info);
         let mut c = Connection {
             instance: instance.to_string(),
             heartbeat,
@@ -244,7 +171,7 @@ impl Connection {
     }
 
     /// The limits every command of the controller keeps.
-    pub fn limits(&self) -> &crate::limits::CommandLimits {
+    pub fn limits(&self) -> &CommandLimits {
         &self.limits
     }
 
@@ -263,13 +190,32 @@ impl Connection {
     /// Sends `t` with this connection's client id.
     pub fn send(&self, mut t: Target) -> Result<(), ClientError> {
         let Some((targets, halts)) = &self.targets else {
-            return Err(ClientError::Transport(
-                "an observer connection cannot send targets (open it with Connection::open)".into(),
-            ));
+            return Err(ClientError::Observer);
         };
         t.client_id = self.client_id;
         rtik_shared_types::send_target(targets, halts, &t)
             .map_err(|e| ClientError::Transport(format!("send target: {e:?}")))
+    }
+
+    /// Sends a tip-position goal (in the base frame, the model's units);
+    /// its sequence number.
+    pub fn send_position(&mut self, p: [f64; 3]) -> Result<u64, ClientError> {
+        let seq = self.next_sequence();
+        self.send(Target::position(seq, monotonic_ns(), p))?;
+        Ok(seq)
+    }
+
+    /// Waits for the first command that has finished target `seq`:
+    /// converged, or unreachable (holding at the nearest point it found).
+    /// [`ClientError::Faulted`] if the controller faults meanwhile.
+    pub fn wait_finished(&mut self, seq: u64) -> Result<Received, ClientError> {
+        self.wait_command(|c| {
+            c.command.target_sequence == seq
+                && matches!(
+                    c.state,
+                    ControllerState::Converged | ControllerState::Unreachable
+                )
+        })
     }
 
     /// Sends a joint-posture goal (one value per joint of the model); its

@@ -1,21 +1,30 @@
-//! rtik-client: drives scenarios against a running controller over iceoryx2
-//! and writes latency reports (HdrHistogram `.hgrm`, `summary.json`).
+//! rtik-client: the Rust client library of an rtik controller, the twin of
+//! the Python package `rtik`. Connect to an instance, send goals, twists,
+//! jogs, halts and overrides, and wait for the commands and Status that say
+//! what became of them; every error says what to do.
 //!
-//! - [`connection`]: open the instance's services, notice a missing or
-//!   vanished controller (heartbeat timeout) and say so.
-//! - [`scenario`]: one module per scenario, each an `Args` and a `run`.
-//! - [`measure`]: histograms, percentile rows, tick gaps, shared verdicts.
-//! - [`procfs`]: CPU steal time and resident memory from /proc.
-//! - [`report`]: the report folder, `.hgrm` percentile distributions in
-//!   HdrHistogram's standard text format, and `summary.json`.
-//! - [`plot`]: the SVG plots.
+//! ```no_run
+//! use std::time::Duration;
+//! use rtik_client::{ClientError, Connection};
+//!
+//! fn main() -> Result<(), ClientError> {
+//!     let mut c = Connection::open("rtik", Duration::from_secs(2))?;
+//!     let home = vec![0.0; c.model().dof()];
+//!     let done = c.go_to_joints(&home, 10_000_000_000, |_| {})?;
+//!     println!("converged: {}", done.is_some());
+//!     Ok(())
+//! }
+//! ```
+//!
+//! - [`connection`]: the services of one instance, a heartbeat on the
+//!   command stream, a missing or vanished controller said so.
+//! - [`limits`]: the limits every command keeps, from the announcement,
+//!   and a check of commands against them.
 
 pub mod connection;
+mod error;
 pub mod limits;
-pub mod measure;
-pub mod plot;
-pub mod procfs;
-pub mod recording;
-pub mod report;
-pub mod scenario;
-pub mod stall;
+
+pub use connection::{Connection, Received, Recording};
+pub use error::ClientError;
+pub use limits::{CommandLimits, LimitCheck};

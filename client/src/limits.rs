@@ -62,31 +62,9 @@ impl LimitCheck {
         }
     }
 
-    /// The counts as the summary's `limit_checks` object.
-    pub fn summary(&self) -> serde_json::Value {
-        serde_json::json!({
-            "commands": self.commands, "position": self.position, "velocity": self.velocity,
-            "acceleration": self.acceleration, "jerk": self.jerk,
-            "acceleration_and_jerk_checked": self.limits.jerk_limited,
-        })
-    }
-
-    /// Writes the checks into a report: a line of the counts, the values
-    /// `limit_violations` and `limit_checks`; a violation fails the verdict.
-    pub fn report(&self, r: &mut crate::report::Report) {
-        r.line(format!(
-            "  {} commands checked: {} outside the position limits, {} above the velocity limits, {} above the acceleration limits, {} above the jerk limits{}",
-            self.commands, self.position, self.velocity, self.acceleration, self.jerk,
-            if self.limits.jerk_limited { "" } else { " (the controller limits velocity only: acceleration and jerk not checked)" }
-        ));
-        let violations = self.violations();
-        if violations > 0 {
-            r.fail(format!(
-                "{violations} command(s) beyond the announced joint limits"
-            ));
-        }
-        r.value("limit_violations", serde_json::json!(violations));
-        r.value("limit_checks", self.summary());
+    /// The limits it checks against.
+    pub fn limits(&self) -> &CommandLimits {
+        &self.limits
     }
 
     /// Violations found: commands outside the position limits, plus those

@@ -211,7 +211,7 @@ proptest! {
 /// A small recording of every channel, as `rtik-client record` writes it.
 fn recording() -> Vec<u8> {
     let path = std::env::temp_dir().join(format!("rtik-fuzz-{}.mcap", std::process::id()));
-    let mut r = rtik_client::recording::Recorder::create(&path, "fuzz").unwrap();
+    let mut r = rtik_lab::recording::Recorder::create(&path, "fuzz").unwrap();
     let model = Model::seed_arm().to_wire();
     r.model(&model, 1).unwrap();
     for k in 0..300u64 {
@@ -239,7 +239,7 @@ proptest! {
     #[test]
     fn mutated_recordings_are_read_or_refused_never_a_panic(e in edits()) {
         let b = apply(recording(), &e);
-        let _ = rtik_client::recording::read_from_bytes(Path::new("fuzz.mcap"), &b);
+        let _ = rtik_lab::recording::read_from_bytes(Path::new("fuzz.mcap"), &b);
     }
 
     #[test]
@@ -247,7 +247,7 @@ proptest! {
         // Past the magic, so the reader goes in.
         let mut b = b"\x89MCAP0\r\n".to_vec();
         b.extend_from_slice(&tail);
-        let _ = rtik_client::recording::read_from_bytes(Path::new("fuzz.mcap"), &b);
+        let _ = rtik_lab::recording::read_from_bytes(Path::new("fuzz.mcap"), &b);
     }
 }
 

@@ -26,7 +26,7 @@ def free_port():
 class Bridge:
     def __init__(self, *args):
         if not os.access(BRIDGE, os.X_OK):
-            pytest.fail(f"{BRIDGE} is missing: build it first with `cargo build --release`")
+            pytest.fail(f"{BRIDGE} is missing: build it first with `cargo build --release -p rtik-bridge`")
         self.proc = subprocess.Popen([BRIDGE, *args, "--no-multicast-scouting"],
                                      stderr=subprocess.PIPE, text=True)
 

@@ -7,7 +7,7 @@
 //! layout put on Zenoh are refused, named and counted; a silent peer is
 //! said, and the mirror serves again when it comes back; a held port or an
 //! instance a controller serves exits 2 with what to do (flag errors:
-//! `client/bridge/tests/cli.rs`).
+//! `bridge/tests/cli.rs`).
 
 use std::collections::HashMap;
 use std::time::{Duration, Instant};

@@ -79,7 +79,7 @@ fn a_recording_replayed_through_the_core_gives_every_command_again_bit_for_bit()
         done.stdout
     );
 
-    let r = rtik_client::recording::read(&file).expect("the recording reads back");
+    let r = rtik_lab::recording::read(&file).expect("the recording reads back");
     // The controller's model, as announced, is the built-in seed arm.
     let model = Model::seed_arm();
     let (_, announced) = r.models.first().expect("the model recorded");
@@ -247,7 +247,7 @@ fn a_recorder_killed_mid_write_leaves_a_file_read_and_replayed_up_to_its_last_ch
     track(&name, "1.5");
     rec.signal(libc::SIGKILL);
     drop(rec);
-    let r = rtik_client::recording::read(&file).expect("a killed recording reads");
+    let r = rtik_lab::recording::read(&file).expect("a killed recording reads");
     let why = r.ends_early.as_deref().expect("it says it ends early");
     assert!(why.contains("was the recorder killed"), "{why}");
     assert!(
@@ -304,7 +304,7 @@ fn a_recorder_stopped_by_a_full_disk_says_so_and_its_file_reads_up_to_its_last_c
         out.contains("disk full: the recording ends at its last complete chunk"),
         "{out}"
     );
-    let r = rtik_client::recording::read(&kept).expect("a recording cut by a full disk reads");
+    let r = rtik_lab::recording::read(&kept).expect("a recording cut by a full disk reads");
     assert!(r.ends_early.is_some());
     assert!(r.commands.len() > 500, "{} commands kept", r.commands.len());
     let _ = std::fs::remove_file(&kept);
@@ -363,11 +363,11 @@ fn replay_refuses_a_tampered_file_another_model_and_impossible_gaps() {
         "{out}"
     );
     // A target 10^18 ns after the one before (the hang).
-    let r = rtik_client::recording::read(&file).unwrap();
+    let r = rtik_lab::recording::read(&file).unwrap();
     assert!(r.targets.len() >= 2);
     let gap = recording_path("gap");
     {
-        let mut w = rtik_client::recording::Recorder::create(&gap, &name).unwrap();
+        let mut w = rtik_lab::recording::Recorder::create(&gap, &name).unwrap();
         for (log, m) in &r.models {
             w.model(m, *log).unwrap();
         }

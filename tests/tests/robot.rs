@@ -146,7 +146,7 @@ fn a_fault_during_a_wait_ends_it_with_the_reason_instead_of_hanging() {
     use std::sync::{mpsc, Arc};
     use std::time::Duration;
 
-    use rtik_client::connection::{ClientError, Connection};
+    use rtik_client::{ClientError, Connection};
     use rtik_shared_types::{monotonic_ns, JointState, STATE_POSITION, STATE_VELOCITY};
 
     let _turn = serial();

@@ -9,7 +9,7 @@ use serde_json::json;
 
 use super::recording::streaming;
 use super::{stopping_time, Recording, StreamArgs, BOUND_PERIODS};
-use crate::limits::CommandLimits;
+use rtik_client::limits::CommandLimits;
 
 /// The velocity the arm moved at against the one asked, command by
 /// command (relative errors), over the stream once the ramp-up is over.

@@ -11,9 +11,10 @@ use serde_json::json;
 
 use super::streams::{self, StreamArgs, Watch};
 use super::Common;
-use crate::connection::{ClientError, Connection};
 use crate::report::Report;
-use crate::stall::{report_machine, Steal};
+use crate::scenario::ScenarioError;
+use crate::stall::Steal;
+use rtik_client::Connection;
 
 /// The scenario's name: its subcommand and report folder.
 pub const NAME: &str = "twist";
@@ -95,7 +96,7 @@ pub fn twist_error(
 /// the tip's velocity (once the ramp-up is over, on the commands not
 /// slowed) against the one asked, the stop after the stream, and every
 /// command within the announced limits.
-pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, ClientError> {
+pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, ScenarioError> {
     let model = conn.model().clone();
     let limits = conn.limits().clone();
     let task = if args.task == "pose" {
@@ -126,7 +127,7 @@ pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, Cli
         .sqrt(),
     };
     if asked == 0.0 {
-        return Err(ClientError::Unsupported(
+        return Err(ScenarioError::Unsupported(
             "a twist of zero: nothing to measure (give --linear, or --angular with --task pose)"
                 .into(),
         ));
@@ -173,7 +174,7 @@ pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, Cli
         timeouts,
     );
     w.report(&mut r, &limits);
-    report_machine(&mut r, &w.stalls, &steal);
+    r.machine(&w.stalls, &steal);
     r.value("task", json!(args.task));
     r.value("frame", json!(args.frame));
     r.value("twist", json!(twist));

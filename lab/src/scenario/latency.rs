@@ -7,10 +7,11 @@ use rtik_shared_types::{monotonic_ns, ControllerState, Percentiles, Target};
 use serde_json::json;
 
 use super::{pingpong, Common};
-use crate::connection::{ClientError, Connection};
 use crate::measure::{check_stream, latency_histogram, percentile_row, record, us, TickGaps};
 use crate::report::Report;
-use crate::stall::{report_figure, report_machine, split, CatchUp, StallLog, Steal};
+use crate::scenario::ScenarioError;
+use crate::stall::{split, CatchUp, StallLog, Steal};
+use rtik_client::Connection;
 
 /// The scenario's name: its subcommand and report folder.
 pub const NAME: &str = "latency";
@@ -48,12 +49,12 @@ struct PathFigures {
     ticks: TickGaps,
     commands: u64,
     stalls: StallLog,
-    limits: crate::limits::LimitCheck,
+    limits: rtik_client::limits::LimitCheck,
 }
 
 /// Targets on the fixed schedule for `duration` through `conn`, and
 /// every command that comes back.
-fn measure(conn: &mut Connection, duration: Duration) -> Result<PathFigures, ClientError> {
+fn measure(conn: &mut Connection, duration: Duration) -> Result<PathFigures, ScenarioError> {
     let mut f = PathFigures {
         ipc: latency_histogram(),
         reaction: latency_histogram(),
@@ -126,7 +127,7 @@ fn measure(conn: &mut Connection, duration: Duration) -> Result<PathFigures, Cli
 /// side on the controller's core. With `--via`, the same again through a
 /// bridge's mirror of the instance (`rtik-bridge mirror`), reported beside
 /// the shared-memory path.
-pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, ClientError> {
+pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, ScenarioError> {
     let duration = Duration::from_secs_f64(args.duration);
     let mut r = Report::new(out, NAME, &conn.instance);
     let baseline = pingpong::measure(
@@ -134,14 +135,14 @@ pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, Cli
         args.common.controller_cpu,
         20_000,
     )
-    .map_err(ClientError::Transport)?;
+    .map_err(ScenarioError::Output)?;
     let steal = Steal::start(args.common.controller_cpu, args.common.cpu);
     let local = measure(conn, duration)?;
     let bridged = match &args.via {
         Some(via) => {
             let mut b = Connection::open(via, args.common.heartbeat())?;
             if b.model_hash() != conn.model_hash() {
-                return Err(ClientError::Transport(format!(
+                return Err(ScenarioError::Input(format!(
                     "instance `{via}` has another model than `{}`: --via names the bridge's mirror of this instance",
                     conn.instance
                 )));
@@ -180,9 +181,9 @@ pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, Cli
     let catch_up = CatchUp::default();
     for (name, samples) in [("reaction", &reaction_at), ("settle", &settle_at)] {
         let f = split(samples, stalls.stalls(), catch_up);
-        report_figure(&mut r, name, "ms", &f, None);
+        r.figure(name, "ms", &f, None);
     }
-    report_machine(&mut r, &stalls, &steal);
+    r.machine(&stalls, &steal);
     r.line(format!(
         "  controller lateness p50 {:.1} p99 {:.1} p99.9 {:.1} max {:.1} us; compute p50 {:.1} p99 {:.1} max {:.1} us; overruns {}",
         us(status.lateness.p50_ns), us(status.lateness.p99_ns), us(status.lateness.p999_ns), us(status.lateness.max_ns),
@@ -192,7 +193,7 @@ pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, Cli
         "  ipc p50 / baseline p50 = {ratio:.2} (goal: within 2x)"
     ));
     check_stream(&mut r, missed, 0);
-    limits.report(&mut r);
+    r.limits(&limits);
     if let Some((via, b)) = &bridged {
         report_bridged(&mut r, via, b, &ipc, &reaction, &steal);
     }
@@ -266,7 +267,7 @@ fn report_bridged(
         ("bridged settle", &b.settle_at),
     ] {
         let f = split(samples, b.stalls.stalls(), split_catch_up);
-        report_figure(r, name, "ms", &f, None);
+        r.figure(name, "ms", &f, None);
     }
     let p50 = |h: &hdrhistogram::Histogram<u64>| h.value_at_quantile(0.5) as f64;
     let ipc_ratio = p50(&b.ipc) / p50(ipc).max(1.0);
@@ -274,9 +275,9 @@ fn report_bridged(
     r.line(format!(
         "  bridged / shared memory, p50: ipc {ipc_ratio:.1}x, reaction {reaction_ratio:.2}x (reported, not judged: the bridge adds two hops and a network)"
     ));
-    report_machine(r, &b.stalls, steal);
+    r.machine(&b.stalls, steal);
     check_stream(r, b.ticks.missed, 0);
-    b.limits.report(r);
+    r.limits(&b.limits);
     if b.reaction.is_empty() {
         r.fail(format!("no target sent through `{via}` was served"));
     }

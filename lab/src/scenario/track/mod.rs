@@ -25,11 +25,12 @@ use rtik_shared_types::{monotonic_ns, ControllerState, JointCommand, Target};
 use serde_json::json;
 
 use super::Common;
-use crate::connection::{ClientError, Connection};
 use crate::measure::{check_stream, latency_histogram, non_finite, record, TickGaps};
 use crate::plot::{Curve, Level, Shaded};
 use crate::report::Report;
-use crate::stall::{disturbed, report_figure, report_machine, split, CatchUp, StallLog, Steal};
+use crate::scenario::ScenarioError;
+use crate::stall::{disturbed, split, CatchUp, StallLog, Steal};
+use rtik_client::Connection;
 
 use plots::joint_plots;
 
@@ -76,7 +77,7 @@ fn positive(s: &str) -> Result<f64, String> {
 /// fits best removed, the error to the sample each command serves, the
 /// largest joint step between consecutive ticks, every command against the
 /// announced limits, and plots of the errors and of each joint's motion.
-pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, ClientError> {
+pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, ScenarioError> {
     let &Args { shape, rate, .. } = args;
     // The seed arm's shapes, scaled to the controller's model.
     let scale = super::workspace_scale(conn.model());
@@ -224,17 +225,17 @@ pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, Cli
     // 100 of them (and half of all) are needed to judge.
     r.line("  tracking error: each command's tip to the continuous reference at the time its setpoint is for (judged)");
     let bound = (!seen.is_empty()).then_some((max_error, 100));
-    report_figure(&mut r, "tracking error", "units", &figure, bound);
+    r.figure("tracking error", "units", &figure, bound);
     r.line(format!(
         "  lag: the reference {:.1} ms earlier fits the tips best ({:.3} units at {speed} units/s); the error with that lag removed (reported, not judged):",
         lag * 1e3,
         lag * speed
     ));
     let fc = split(&compensated, stalls.stalls(), catch_up);
-    report_figure(&mut r, "lag compensated error", "units", &fc, None);
+    r.figure("lag compensated error", "units", &fc, None);
     r.line("  error to the newest sample (the one each command serves; the target steps make it a sawtooth; reported, not judged):");
     let fs = split(&to_sample, stalls.stalls(), catch_up);
-    report_figure(&mut r, "error to newest sample", "units", &fs, None);
+    r.figure("error to newest sample", "units", &fs, None);
     let behind_at_start = behind_at_start.unwrap_or(0);
     let added = behind_now.saturating_sub(behind_at_start);
     r.line(format!(
@@ -242,8 +243,8 @@ pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, Cli
         behind_at_start as f64 * 1e-6,
         added as f64 * 1e-6
     ));
-    report_machine(&mut r, &stalls, &steal);
-    limits.report(&mut r);
+    r.machine(&stalls, &steal);
+    r.limits(&limits);
     if seen.is_empty() {
         r.fail("no command came during the stream");
     }

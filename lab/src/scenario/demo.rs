@@ -2,19 +2,13 @@
 //! table1, a short latency run and a short tracking run, writes the report
 //! folder, stops the controller it started.
 
-use std::path::{Path, PathBuf};
-use std::process::{Child, Command};
-use std::time::Duration;
-
+use super::processes::{sim_dir, sim_python, start_controller, RunError, STARTUP};
 use super::{latency, pin, robot, table1, track, Common};
-use crate::connection::{ClientError, Connection};
 use crate::report::{Report, Verdict};
+use rtik_client::{ClientError, Connection};
 
 /// The scenario's name: its subcommand and report folder.
 pub const NAME: &str = "demo";
-
-/// How long a controller the demo started may take to serve.
-const STARTUP: Duration = Duration::from_secs(15);
 
 /// Flags of `demo`.
 #[derive(clap::Args, Clone, Debug)]
@@ -23,152 +17,12 @@ pub struct Args {
     pub common: Common,
 }
 
-/// Why the demo could not run.
-#[derive(Debug)]
-pub enum DemoError {
-    /// Talking to the controller failed.
-    Client(ClientError),
-    /// A file or folder of the report could not be made or written.
-    Io {
-        path: PathBuf,
-        error: std::io::Error,
-    },
-    /// The controller binary could not be started.
-    Start {
-        controller: PathBuf,
-        error: std::io::Error,
-    },
-    /// The controller the demo started exited before it served.
-    Exited {
-        code: Option<i32>,
-        log: PathBuf,
-        /// The log's last line (its reason).
-        last: String,
-    },
-}
-
-impl std::fmt::Display for DemoError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            DemoError::Client(e) => write!(f, "{e}"),
-            DemoError::Io { path, error } => write!(f, "cannot write {}: {error}", path.display()),
-            DemoError::Start { controller, error } => write!(
-                f,
-                "cannot start {}: {error} (build it with `cargo build --release`)",
-                controller.display()
-            ),
-            DemoError::Exited { code, log, last } => write!(
-                f,
-                "the controller this demo started exited ({}) before it served: {last} (its log: {})",
-                code.map_or("killed by a signal".into(), |c| format!("code {c}")),
-                log.display()
-            ),
-        }
-    }
-}
-
-impl std::error::Error for DemoError {}
-
-impl From<ClientError> for DemoError {
-    fn from(e: ClientError) -> Self {
-        DemoError::Client(e)
-    }
-}
-
-/// A controller this client started (stopped with SIGTERM when dropped).
-pub(super) struct Started(pub(super) Child);
-
-impl Started {
-    /// Why it is gone, if it exited: its code and its log's last line.
-    fn exited(&mut self, base: &Path) -> Option<DemoError> {
-        let status = self.0.try_wait().ok()??;
-        let log = base.join("controller.log");
-        let last = std::fs::read_to_string(&log)
-            .ok()
-            .and_then(|t| {
-                t.lines()
-                    .rev()
-                    .find(|l| !l.trim().is_empty())
-                    .map(str::to_string)
-            })
-            .unwrap_or_else(|| "(its log is empty)".into());
-        Some(DemoError::Exited {
-            code: status.code(),
-            log,
-            last,
-        })
-    }
-}
-
-impl Drop for Started {
-    fn drop(&mut self) {
-        // SAFETY: kill(2) on our own child.
-        unsafe { libc::kill(self.0.id() as i32, libc::SIGTERM) };
-        for _ in 0..500 {
-            if let Ok(Some(_)) = self.0.try_wait() {
-                return;
-            }
-            std::thread::sleep(Duration::from_millis(10));
-        }
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
-
-/// Starts `rtik-controller` (beside this binary) on `c.instance` and
-/// `c.controller_cpu`, at home, its output in `base/controller.log`.
-fn start_controller(c: &Common, base: &Path) -> Result<Started, DemoError> {
-    let io = |path: &Path| {
-        let path = path.to_path_buf();
-        move |error| DemoError::Io { path, error }
-    };
-    let exe = std::env::current_exe().map_err(io(Path::new("/proc/self/exe")))?;
-    let controller = exe.with_file_name("rtik-controller");
-    std::fs::create_dir_all(base).map_err(io(base))?;
-    let log_path = base.join("controller.log");
-    let log = std::fs::File::create(&log_path).map_err(io(&log_path))?;
-    println!(
-        "no controller on instance `{}`: starting {} (log: {})",
-        c.instance,
-        controller.display(),
-        log_path.display()
-    );
-    let mut command = Command::new(&controller);
-    command
-        .args([
-            "run",
-            "--instance",
-            &c.instance,
-            "--cpu",
-            &c.controller_cpu.to_string(),
-            "--start",
-            "home",
-        ])
-        .stdout(log.try_clone().map_err(io(&log_path))?)
-        .stderr(log);
-    // The controller the demo started stops with it, however the demo ends
-    // (killed too): SIGTERM when this process dies (a killed demo once left
-    // its controller running, cleaning other processes' dead nodes).
-    // SAFETY: prctl is async-signal-safe and touches only the child.
-    unsafe {
-        use std::os::unix::process::CommandExt;
-        command.pre_exec(|| {
-            libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM);
-            Ok(())
-        });
-    }
-    let child = command
-        .spawn()
-        .map_err(|error| DemoError::Start { controller, error })?;
-    Ok(Started(child))
-}
-
 /// A part's outcome: its verdict, why (unless it passed), and its limit
 /// checks (`limit_violations`, `limit_checks`).
 type Part = (Verdict, String, (u64, serde_json::Value));
 
 /// Writes a part's report; its outcome.
-fn finish(mut r: Report) -> Result<Part, DemoError> {
+fn finish(mut r: Report) -> Result<Part, RunError> {
     let why = r.why();
     let limits = (
         r.value_of("limit_violations")
@@ -182,8 +36,8 @@ fn finish(mut r: Report) -> Result<Part, DemoError> {
     Ok((v, why, limits))
 }
 
-fn write(r: &mut Report) -> Result<Verdict, DemoError> {
-    r.finish(false).map_err(|error| DemoError::Io {
+fn write(r: &mut Report) -> Result<Verdict, RunError> {
+    r.finish(false).map_err(|error| RunError::Io {
         path: r.dir.clone(),
         error,
     })
@@ -193,7 +47,7 @@ fn write(r: &mut Report) -> Result<Verdict, DemoError> {
 /// table1, a 5 s latency run and a 3 s circle, each into its own folder
 /// under the demo's; stops the controller it started. The report returned
 /// is the demo's summary, failing where a part failed.
-pub fn run(args: &Args) -> Result<Report, DemoError> {
+pub fn run(args: &Args) -> Result<Report, RunError> {
     let c = &args.common;
     let base = c.out_dir(NAME);
     let (mut conn, started) = match Connection::open(&c.instance, c.heartbeat()) {
@@ -205,7 +59,7 @@ pub fn run(args: &Args) -> Result<Report, DemoError> {
             (conn, None)
         }
         Err(ClientError::Wait(rtik_shared_types::WaitError::NoController { .. })) => {
-            let mut started = start_controller(c, &base)?;
+            let mut started = start_controller(&c.instance, c.controller_cpu, &base)?;
             match Connection::open(&c.instance, STARTUP) {
                 Ok(conn) => (conn, Some(started)),
                 // Its reason, not "no controller is running".
@@ -247,8 +101,8 @@ pub fn run(args: &Args) -> Result<Report, DemoError> {
     // circle through a --feedback state controller and the MuJoCo arm, on
     // each clock mode (the controllers and simulators it starts itself).
     println!();
-    let sim_dir = robot::sim_dir(None);
-    let robot_pass = match robot::sim_python(&sim_dir) {
+    let sim_dir = sim_dir(None);
+    let robot_pass = match sim_python(&sim_dir) {
         Ok(_) => {
             let a = robot::Args {
                 common: Common {

@@ -9,18 +9,14 @@ use rtik_shared_types::{
 };
 use serde_json::json;
 
+use super::faults_kinds::STATUS_WINDOW_NS;
 use super::Common;
-use crate::connection::{ClientError, Connection};
 use crate::report::Report;
+use crate::scenario::ScenarioError;
+use rtik_client::Connection;
 
 /// The scenario's name: its subcommand and report folder.
 pub const NAME: &str = "faults";
-
-/// How long `faults` waits for a Status that shows a reaction, while
-/// commands keep coming (the heartbeat catches a dead controller sooner):
-/// fifty status periods at the default 10 Hz, so only a controller that did
-/// not react fails it, not a slow machine.
-pub(super) const STATUS_WINDOW_NS: u64 = 5_000_000_000;
 
 /// Flags of `faults`.
 #[derive(clap::Args, Clone, Debug)]
@@ -106,7 +102,7 @@ fn cases(conn: &mut Connection) -> Vec<(&'static str, Target, R)> {
 fn wait_status(
     conn: &mut Connection,
     pred: impl Fn(&Status) -> bool,
-) -> Result<(Option<Status>, bool), ClientError> {
+) -> Result<(Option<Status>, bool), ScenarioError> {
     let t0 = monotonic_ns();
     loop {
         let st = conn.poll_status();
@@ -122,7 +118,7 @@ fn wait_status(
 
 /// Bad input: each case must get its rejection (or the unreachable state)
 /// while the command stream goes on.
-pub fn run(conn: &mut Connection, _args: &Args, out: &Path) -> Result<Report, ClientError> {
+pub fn run(conn: &mut Connection, _args: &Args, out: &Path) -> Result<Report, ScenarioError> {
     let mut r = Report::new(out, NAME, &conn.instance);
     r.line(format!("faults on instance `{}`", conn.instance));
     // A valid target first, so there is something to keep serving.

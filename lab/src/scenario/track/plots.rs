@@ -1,8 +1,8 @@
 //! The joint plots of a stream: each joint's position, velocity,
 //! acceleration and jerk against its limits.
 
-use crate::limits::CommandLimits;
 use crate::plot::JointPanel;
+use rtik_client::limits::CommandLimits;
 
 /// The four joint plots (file name, SVG): position, velocity, acceleration
 /// and jerk against the limits every command keeps.

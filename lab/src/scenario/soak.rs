@@ -8,11 +8,12 @@ use rtik_shared_types::{monotonic_ns, Frame, Kind, Target, Task};
 use serde_json::json;
 
 use super::Common;
-use crate::connection::{ClientError, Connection};
 use crate::measure::{check_stream, latency_histogram, non_finite, record, us, TickGaps};
 use crate::procfs::{cpu_times, rss_kib, steal_fraction};
 use crate::report::{Hlog, Report};
+use crate::scenario::ScenarioError;
 use crate::stall::OverrunLedger;
+use rtik_client::{ClientError, Connection};
 
 /// The scenario's name: its subcommand and report folder.
 pub const NAME: &str = "soak";
@@ -114,7 +115,7 @@ fn target(k: u64, seq: u64, at_ns: u64, model: &Model, rng: &mut SplitMix64) -> 
 /// thresholds: no missed command tick, no NaN, no joint-limit violation, RSS
 /// growth and overruns under their bounds, no loop-thread allocation of the
 /// controller's own.
-pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, ClientError> {
+pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, ScenarioError> {
     let duration = Duration::from_secs_f64(args.duration);
     let tolerate_restarts = args.tolerate_restarts.map(Duration::from_secs_f64);
     let controller_cpu = args.common.controller_cpu;
@@ -126,8 +127,10 @@ pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, Cli
     let check_limits = true;
     // Every command against the limits the controller announced (all four
     // when it is jerk limited).
-    let mut limits =
-        crate::limits::LimitCheck::new(conn.limits().clone(), super::period_ns(conn) as f64 * 1e-9);
+    let mut limits = rtik_client::limits::LimitCheck::new(
+        conn.limits().clone(),
+        super::period_ns(conn) as f64 * 1e-9,
+    );
     let mut pid = status0.pid;
     let mut rss0 = rss_kib(pid);
     let cpu_at_start = cpu_times(controller_cpu);
@@ -136,7 +139,7 @@ pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, Cli
         &out.join("ipc_latency.hlog"),
         "rtik-client soak: IPC latency (publish -> receive), ns; intervals of 1 s",
     )
-    .map_err(|e| ClientError::Transport(format!("cannot write the .hlog: {e}")))?;
+    .map_err(|e| ScenarioError::Output(format!("cannot write the .hlog: {e}")))?;
     let bar = indicatif::ProgressBar::new(duration.as_secs().max(1));
     bar.set_style(
         indicatif::ProgressStyle::with_template("soak [{bar:40}] {pos}/{len} s, ETA {eta} {msg}")
@@ -290,7 +293,7 @@ pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, Cli
         "  the mix: {k} samples in {cycles} cycle(s) of goals, a NaN, twists, jogs, a joints goal, a halt and resume, overrides; the controller counted {} halt(s), {} stream timeout(s), {} rejected",
         status.halts, status.stream_timeouts, status.targets_rejected
     ));
-    let lc = limits.summary();
+    let lc = crate::report::limit_checks(&limits);
     r.line(format!(
         "  {} commands checked against the announced limits: {} violation(s) of position, velocity, acceleration or jerk",
         lc["commands"], limits.violations()
@@ -360,7 +363,7 @@ pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, Cli
     r.value("non_finite", json!(bad));
     r.value("limit_violations", json!(violations));
     r.value("limits_checked", json!(check_limits));
-    r.value("limit_checks", limits.summary());
+    r.value("limit_checks", crate::report::limit_checks(&limits));
     r.value("rss_kib", json!(rss));
     r.value("rss_growth_kib", json!(growth));
     r.value("overruns", json!(status.overruns));

@@ -28,6 +28,9 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use hdrhistogram::Histogram;
+use rtik_client::LimitCheck;
+
+use crate::stall::{self, Figure, StallLog, Steal};
 use serde_json::{json, Map, Value};
 
 /// The schema name written into every `summary.json`.
@@ -122,6 +125,15 @@ pub fn hgrm(h: &Histogram<u64>, scale: f64) -> String {
 }
 
 /// The summary figures of a histogram, ns, as `summary.json` carries them.
+/// A [`LimitCheck`]'s counts as the summary's `limit_checks` object.
+pub fn limit_checks(c: &LimitCheck) -> Value {
+    json!({
+        "commands": c.commands, "position": c.position, "velocity": c.velocity,
+        "acceleration": c.acceleration, "jerk": c.jerk,
+        "acceleration_and_jerk_checked": c.limits().jerk_limited,
+    })
+}
+
 pub fn histogram_json(h: &Histogram<u64>) -> Value {
     let q = |x: f64| {
         if h.is_empty() {
@@ -201,6 +213,24 @@ pub struct Report {
 }
 
 impl Report {
+    /// Writes a [`LimitCheck`] in: a line of the counts, the values
+    /// `limit_violations` and `limit_checks`; a violation fails the verdict.
+    pub fn limits(&mut self, c: &LimitCheck) {
+        self.line(format!(
+            "  {} commands checked: {} outside the position limits, {} above the velocity limits, {} above the acceleration limits, {} above the jerk limits{}",
+            c.commands, c.position, c.velocity, c.acceleration, c.jerk,
+            if c.limits().jerk_limited { "" } else { " (the controller limits velocity only: acceleration and jerk not checked)" }
+        ));
+        let violations = c.violations();
+        if violations > 0 {
+            self.fail(format!(
+                "{violations} command(s) beyond the announced joint limits"
+            ));
+        }
+        self.value("limit_violations", json!(violations));
+        self.value("limit_checks", limit_checks(c));
+    }
+
     pub fn new(dir: &Path, scenario: &str, instance: &str) -> Report {
         Report {
             dir: dir.to_path_buf(),
@@ -265,15 +295,55 @@ impl Report {
         self.inconclusive.push(reason.into());
     }
 
-    /// Applies a stall-attributed [`Judgement`](crate::stall::Judgement) of
+    /// Applies a stall-attributed [`Judgement`](stall::Judgement) of
     /// the figure `what`.
-    pub fn judge(&mut self, what: &str, j: crate::stall::Judgement) {
+    pub fn judge(&mut self, what: &str, j: stall::Judgement) {
         match j {
-            crate::stall::Judgement::Pass => {}
-            crate::stall::Judgement::Fail(why) => self.fail(format!("{what}: {why}")),
-            crate::stall::Judgement::Inconclusive(why) => {
-                self.inconclusive(format!("{what}: {why}"))
-            }
+            stall::Judgement::Pass => {}
+            stall::Judgement::Fail(why) => self.fail(format!("{what}: {why}")),
+            stall::Judgement::Inconclusive(why) => self.inconclusive(format!("{what}: {why}")),
+        }
+    }
+
+    /// Writes the run's stalls and steal into a report (once per report).
+    pub fn machine(&mut self, log: &StallLog, steal: &Steal) {
+        self.line(format!(
+            "  machine: {} stall(s), the longest {:.1} ms; {}; {}",
+            log.stalls().len(),
+            log.longest_ns() as f64 * 1e-6,
+            steal.describe(),
+            stall::CatchUp::default().describe()
+        ));
+        self.value("stalls", serde_json::json!(log.stalls().len()));
+        self.value(
+            "longest_stall_ms",
+            serde_json::json!(log.longest_ns() as f64 * 1e-6),
+        );
+    }
+
+    /// Writes a stall-attributed figure into a report, over all samples and
+    /// over the undisturbed ones; then judges it against `bound` (if any).
+    pub fn figure(&mut self, name: &str, unit: &str, f: &Figure, bound: Option<(f64, usize)>) {
+        let s = |x: &stall::Summary| {
+            format!(
+                "p50 {:.4}  p99 {:.4}  max {:.4} {unit}",
+                x.p50, x.p99, x.max
+            )
+        };
+        self.line(format!("  {name}, all {} samples: {}", f.all.n, s(&f.all)));
+        self.line(format!(
+            "  {name}, the {} undisturbed by a stall: {}",
+            f.undisturbed.n,
+            s(&f.undisturbed)
+        ));
+        let key = name.replace(' ', "_");
+        let js = |x: &stall::Summary| serde_json::json!({"n": x.n, "p50": x.p50, "p99": x.p99, "max": x.max});
+        self.value(
+            &key,
+            serde_json::json!({"all": js(&f.all), "undisturbed": js(&f.undisturbed), "unit": unit}),
+        );
+        if let Some((bound, min_samples)) = bound {
+            self.judge(name, stall::judge(f, bound, min_samples));
         }
     }
 

@@ -16,8 +16,9 @@ use rtik_shared_types::monotonic_ns;
 use serde_json::json;
 
 use super::Common;
-use crate::connection::{ClientError, Connection};
 use crate::report::Report;
+use crate::scenario::ScenarioError;
+use rtik_client::Connection;
 
 /// The longest time between two recorded targets that replay waits out.
 pub const MAX_GAP_NS: u64 = 3_600_000_000_000;
@@ -39,19 +40,20 @@ pub struct Args {
 }
 
 /// Sends the recording's targets; the report.
-pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, ClientError> {
+pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, ScenarioError> {
     let mut r = Report::new(out, NAME, &conn.instance);
     // What cannot run is exit 2 (could not run), never a verdict on the
     // software.
     if !(args.speed.is_finite() && args.speed > 0.0) {
-        return Err(ClientError::Input(format!(
+        return Err(ScenarioError::Input(format!(
             "--speed {}: must be a number above 0 (2 replays twice as fast)",
             args.speed
         )));
     }
-    let rec = crate::recording::read(&args.file).map_err(|e| ClientError::Input(e.to_string()))?;
+    let rec =
+        crate::recording::read(&args.file).map_err(|e| ScenarioError::Input(e.to_string()))?;
     let Some(&(first_log, _)) = rec.targets.first() else {
-        return Err(ClientError::Input(format!(
+        return Err(ScenarioError::Input(format!(
             "{}: no targets recorded: record while a client sends targets",
             args.file.display()
         )));
@@ -63,7 +65,7 @@ pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, Cli
     // other postures (or refuse them all).
     if let Some((_, m)) = rec.models.first() {
         if m.hash != conn.model_hash() {
-            return Err(ClientError::Unsupported(format!(
+            return Err(ScenarioError::Unsupported(format!(
                 "{} was recorded with model `{}` (hash {:#018x}); the controller on `{}` runs model `{}` (hash {:#018x}): replay it to a controller of the same model",
                 args.file.display(),
                 m.name(),
@@ -79,7 +81,7 @@ pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, Cli
     for (k, w) in rec.targets.windows(2).enumerate() {
         let (a, b) = (w[0].0, w[1].0);
         if b < a || b - a > MAX_GAP_NS {
-            return Err(ClientError::Input(format!(
+            return Err(ScenarioError::Input(format!(
                 "{}: targets {} and {} were received {:.3} s apart: not times a recorder wrote (the file was altered, or its clock jumped); replay needs gaps of 0 to {} s",
                 args.file.display(),
                 k + 1,

@@ -4,9 +4,9 @@
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
-use rtik_client::connection::Connection;
-use rtik_client::report::{Report, Verdict};
-use rtik_client::scenario::{
+use rtik_client::Connection;
+use rtik_lab::report::{Report, Verdict};
+use rtik_lab::scenario::{
     demo, faults, jog, latency, monitor, pin, pingpong, random, record, replay, robot, soak,
     table1, track, twist, Common, Run,
 };
@@ -99,7 +99,7 @@ fn main() -> ExitCode {
             })
             .map(|()| Verdict::Pass),
         Cmd::Record(a) => record::run(&a).map_err(|e| e.to_string()).map(|rec| {
-            let counts: Vec<String> = rtik_client::recording::TOPICS
+            let counts: Vec<String> = rtik_lab::recording::TOPICS
                 .iter()
                 .zip(rec.counts)
                 .map(|(t, n)| format!("{t} {n}"))

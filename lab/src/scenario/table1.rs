@@ -8,11 +8,12 @@ use rtik_shared_types::{monotonic_ns, ControllerState, Target};
 use serde_json::json;
 
 use super::{wait_finished, Common};
-use crate::connection::{ClientError, Connection};
 use crate::measure::{latency_histogram, ms, record};
 use crate::plot::Pose;
 use crate::report::Report;
-use crate::stall::{report_figure, report_machine, split_spans, CatchUp, StallLog, Steal};
+use crate::scenario::ScenarioError;
+use crate::stall::{split_spans, CatchUp, StallLog, Steal};
+use rtik_client::Connection;
 
 /// The scenario's name: its subcommand and report folder.
 pub const NAME: &str = "table1";
@@ -27,9 +28,9 @@ pub struct Args {
 /// The 13 runs in order, each from where the previous one left the arm (a
 /// fresh controller starts at home); the `seed` method's offline result from
 /// home beside it.
-pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, ClientError> {
+pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, ScenarioError> {
     if !is_seed_arm(conn.model()) {
-        return Err(ClientError::Unsupported(format!(
+        return Err(ScenarioError::Unsupported(format!(
             "table1 is the seed paper's experiment on its 8-joint arm; the controller on `{}` runs `{}` ({} joints): start one on the seed arm (the default model), or use `random` or `track`",
             conn.instance,
             conn.model().name,
@@ -156,9 +157,9 @@ pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, Cli
     // Settle times over the runs no stall of the machine touched (reported,
     // not judged: the states and end points are what table1 checks).
     let f = split_spans(&settles, stalls.stalls(), CatchUp::default());
-    report_figure(&mut r, "settle", "ms", &f, None);
-    report_machine(&mut r, &stalls, &steal);
-    limits.report(&mut r);
+    r.figure("settle", "ms", &f, None);
+    r.machine(&stalls, &steal);
+    r.limits(&limits);
     Ok(r)
 }
 

@@ -8,11 +8,12 @@ use rtik_shared_types::{monotonic_ns, ControllerState, Target};
 use serde_json::json;
 
 use super::Common;
-use crate::connection::{ClientError, Connection};
-use crate::limits::LimitCheck;
 use crate::measure::{latency_histogram, ms, record};
 use crate::report::Report;
-use crate::stall::{report_figure, report_machine, split_spans, CatchUp, StallLog, Steal};
+use crate::scenario::ScenarioError;
+use crate::stall::{split_spans, CatchUp, StallLog, Steal};
+use rtik_client::limits::LimitCheck;
+use rtik_client::Connection;
 
 /// The scenario's name: its subcommand and report folder.
 pub const NAME: &str = "random";
@@ -38,7 +39,7 @@ pub struct Args {
 /// FK of configurations uniform within the controller's model's limits
 /// (its tip position, or its whole pose), sent one after another: success
 /// rate and settle time.
-pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, ClientError> {
+pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, ScenarioError> {
     let &Args {
         n,
         seed,
@@ -107,9 +108,9 @@ pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, Cli
     // Settle times over the targets no stall of the machine touched (no
     // bound: reported, not judged; convergence does not depend on time).
     let f = split_spans(&settles, stalls.stalls(), CatchUp::default());
-    report_figure(&mut r, "settle", "ms", &f, None);
-    report_machine(&mut r, &stalls, &steal);
-    check.report(&mut r);
+    r.figure("settle", "ms", &f, None);
+    r.machine(&stalls, &steal);
+    r.limits(&check);
     if rate < min_success {
         r.fail(format!(
             "success {:.2}% below {:.2}%",

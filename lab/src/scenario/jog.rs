@@ -9,9 +9,10 @@ use serde_json::json;
 
 use super::streams::{self, StreamArgs, Watch};
 use super::Common;
-use crate::connection::{ClientError, Connection};
 use crate::report::Report;
-use crate::stall::{report_machine, Steal};
+use crate::scenario::ScenarioError;
+use crate::stall::Steal;
+use rtik_client::Connection;
 
 /// The scenario's name: its subcommand and report folder.
 pub const NAME: &str = "jog";
@@ -51,21 +52,21 @@ pub fn jog_error(jog: &[f64], c: &JointCommand) -> f64 {
 /// the commanded joint velocities (once the ramp-up is over, on the
 /// commands not slowed) against the jog, the stop after the stream, and
 /// every command within the announced limits.
-pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, ClientError> {
+pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, ScenarioError> {
     let model = conn.model().clone();
     let limits = conn.limits().clone();
     let n = model.dof();
     let ready = model.ready();
     let jog = match &args.velocities {
         Some(v) if v.len() != n => {
-            return Err(ClientError::Unsupported(format!(
+            return Err(ScenarioError::Unsupported(format!(
                 "--velocities gives {} values; the model `{}` has {n} joints",
                 v.len(),
                 model.name
             )))
         }
         Some(v) if !v.iter().all(|x| x.is_finite()) => {
-            return Err(ClientError::Unsupported(format!(
+            return Err(ScenarioError::Unsupported(format!(
                 "--velocities {v:?}: every value must be finite"
             )))
         }
@@ -73,7 +74,7 @@ pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, Cli
         None => {
             let i = args.joint;
             if i >= n {
-                return Err(ClientError::Unsupported(format!(
+                return Err(ScenarioError::Unsupported(format!(
                     "--joint {i}: the model `{}` has joints 0 to {}",
                     model.name,
                     n - 1
@@ -86,7 +87,7 @@ pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, Cli
         }
     };
     if jog.iter().all(|v| *v == 0.0) {
-        return Err(ClientError::Unsupported(
+        return Err(ScenarioError::Unsupported(
             "a jog of zero: nothing to measure".into(),
         ));
     }
@@ -140,7 +141,7 @@ pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, Cli
         timeouts,
     );
     w.report(&mut r, &limits);
-    report_machine(&mut r, &w.stalls, &steal);
+    r.machine(&w.stalls, &steal);
     r.value("jog", json!(jog));
     r.value("rate_hz", json!(args.stream.rate));
     r.value("duration_s", json!(args.stream.duration));

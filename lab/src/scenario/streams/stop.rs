@@ -6,7 +6,7 @@ use rtik_shared_types::Slowing;
 use serde_json::json;
 
 use super::{at_rest, Recording, BOUND_PERIODS, REST_CONFIRM};
-use crate::limits::CommandLimits;
+use rtik_client::limits::CommandLimits;
 
 /// Seconds a joint needs to brake to rest from velocity `v` and
 /// acceleration `a0` within the acceleration limit `a` and jerk limit `j`,

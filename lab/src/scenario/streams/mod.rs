@@ -34,11 +34,12 @@ pub use verdict::report;
 use rtik_shared_types::{ControllerState, JointCommand, Mode};
 use serde_json::json;
 
-use crate::connection::{ClientError, Connection};
-use crate::limits::{CommandLimits, LimitCheck};
 use crate::measure::{non_finite, TickGaps};
 use crate::report::Report;
+use crate::scenario::ScenarioError;
 use crate::stall::StallLog;
+use rtik_client::limits::{CommandLimits, LimitCheck};
+use rtik_client::Connection;
 
 /// Periods added to a bound for what a tick's granularity adds: the
 /// timeout seen at a deadline (up to one period late), the stream's end
@@ -179,7 +180,7 @@ impl Watch {
         }
         crate::measure::check_stream(r, self.ticks.missed, self.non_finite);
         r.value("limit_violations", json!(c.violations()));
-        r.value("limit_checks", c.summary());
+        r.value("limit_checks", crate::report::limit_checks(c));
         r.value("missed_ticks", json!(self.ticks.missed));
         r.value("non_finite", json!(self.non_finite));
     }
@@ -187,7 +188,7 @@ impl Watch {
 
 /// Sends a joints goal to the model's ready posture and waits for
 /// `converged`; false when it did not (the scenario fails).
-pub fn go_ready(conn: &mut Connection, w: &mut Watch) -> Result<bool, ClientError> {
+pub fn go_ready(conn: &mut Connection, w: &mut Watch) -> Result<bool, ScenarioError> {
     let n = conn.model().dof();
     let ready = conn.model().ready();
     let done = conn.go_to_joints(&ready.as_slice()[..n], READY_PATIENCE_NS, |c| {

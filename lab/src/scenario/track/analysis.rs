@@ -60,7 +60,7 @@ pub struct Seen {
 
 /// Each joint's position, velocity, acceleration and jerk over time, for
 /// the plots: positions as commanded, the rest their backward differences
-/// at the period over consecutive ticks (as [`crate::limits::LimitCheck`]
+/// at the period over consecutive ticks (as [`rtik_client::limits::LimitCheck`]
 /// checks them); a NaN where a tick is missing breaks the line. `qs`
 /// holds `n` positions per command of `seen`. Indexed by quantity, then
 /// joint.

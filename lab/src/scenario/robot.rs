@@ -13,26 +13,21 @@
 //! controller itself, once per clock mode (`--clock own|robot|both`).
 
 use std::path::{Path, PathBuf};
-use std::time::Duration;
 
 use rtik_shared_types::{Clock, ControllerState, Feedback, Percentiles, Status};
 use serde_json::{json, Value};
 
-use super::demo::DemoError;
+use super::processes::{io_err, start_robot, usage, RobotProcesses, RunError, STARTUP};
 use super::robot_analysis::{joint_errors, sequence_gaps, state_stalls, tip_errors, Setpoints};
-use super::robot_start::{io_err, start, usage};
-pub use super::robot_start::{sim_dir, sim_python};
 use super::{pin, random, table1, track, Common};
-use crate::connection::{ClientError, Connection, Recording};
 use crate::measure::{latency_histogram, record};
 use crate::report::{Report, Verdict};
-use crate::stall::{judge, report_figure, split, CatchUp, Figure, Judgement, StallLog};
+use crate::scenario::ScenarioError;
+use crate::stall::{judge, split, CatchUp, Figure, Judgement, StallLog};
+use rtik_client::{ClientError, Connection, Recording};
 
 /// The scenario's name: its subcommand and report folder.
 pub const NAME: &str = "robot";
-
-/// How long a controller and simulator this scenario started may take to serve.
-pub(super) const STARTUP: Duration = Duration::from_secs(20);
 
 /// The default bound on the measured joints' error against the commanded
 /// ones (p99 over the undisturbed samples), rad; docs/client.md says why.
@@ -129,7 +124,7 @@ pub struct Args {
 /// Waits until the arm is at rest on the last motion's end (converged,
 /// unreachable or holding, every qdot 0), then `n` commands more (the
 /// measured arm settling on it).
-fn hold(conn: &mut Connection, n: u64) -> Result<(), ClientError> {
+fn hold(conn: &mut Connection, n: u64) -> Result<(), ScenarioError> {
     conn.wait_command(|c| {
         let k = c.command.joint_count as usize;
         matches!(
@@ -146,11 +141,11 @@ fn hold(conn: &mut Connection, n: u64) -> Result<(), ClientError> {
 }
 
 /// The controller must run with `--feedback state`; with `want`, on that clock.
-fn check_controller(conn: &mut Connection, want: Option<Clock>) -> Result<Status, ClientError> {
+fn check_controller(conn: &mut Connection, want: Option<Clock>) -> Result<Status, ScenarioError> {
     let st = conn.poll_status().unwrap_or_default();
     let feedback = Feedback::try_from(st.feedback)?;
     if feedback != Feedback::State {
-        return Err(ClientError::Unsupported(format!(
+        return Err(ScenarioError::Unsupported(format!(
             "the controller on `{i}` runs with feedback `{}` (open loop): robot needs one run with --feedback state (rtik-controller run --instance {i} --feedback state [--clock robot]) and a robot driver (sim/rtik_sim.py --instance {i}), or give robot --sim to start both",
             feedback.name(),
             i = conn.instance
@@ -158,7 +153,7 @@ fn check_controller(conn: &mut Connection, want: Option<Clock>) -> Result<Status
     }
     let clock = Clock::try_from(st.clock)?;
     if let Some(w) = want.filter(|w| *w != clock) {
-        return Err(ClientError::Unsupported(format!(
+        return Err(ScenarioError::Unsupported(format!(
             "--clock {} asked, but the controller on `{}` runs with --clock {}: drop --clock, or restart the controller with --clock {}",
             w.name(),
             conn.instance,
@@ -186,7 +181,7 @@ fn run_clock(
     clock: Clock,
     dir: &Path,
     sum: &mut Report,
-) -> Result<Vec<(String, Verdict, String)>, DemoError> {
+) -> Result<Vec<(String, Verdict, String)>, RunError> {
     let c = &args.common;
     let tag = clock.name();
     let period_ns = super::period_ns(conn);
@@ -305,7 +300,7 @@ fn run_clock(
     sum.line("  measured joints against the setpoint for the same instant (max over the joints, each joint state):");
     let jf = split(&joint_samples, stalls.stalls(), catch_up);
     let name = format!("joint error {tag}");
-    report_figure(sum, &name, "rad", &jf, None);
+    sum.figure(&name, "rad", &jf, None);
     sum.judge(&name, judge_all_first(&jf, args.max_joint_error));
     sum.line(format!(
         "  measured tip (FK of the measured joints) against the circle's reference at the state's stamp, bound {tip_bound}:"
@@ -313,7 +308,7 @@ fn run_clock(
     let tip_pts: Vec<(u64, f64)> = tips.iter().map(|t| (t.0, t.3)).collect();
     let tf = split(&tip_pts, stalls.stalls(), catch_up);
     let name = format!("measured tip error {tag}");
-    report_figure(sum, &name, "units", &tf, None);
+    sum.figure(&name, "units", &tf, None);
     sum.judge(&name, judge_all_first(&tf, tip_bound));
     if tips.is_empty() {
         sum.fail(format!("clock {tag}: no joint state during the circle"));
@@ -412,7 +407,7 @@ pub fn judge_all_first(f: &Figure, bound: f64) -> Judgement {
 }
 
 /// Writes a part's report; its verdict and why.
-fn write_part(mut r: Report) -> Result<(Verdict, String), DemoError> {
+fn write_part(mut r: Report) -> Result<(Verdict, String), RunError> {
     let why = r.why();
     let v = r.finish(false).map_err(io_err(&r.dir.clone()))?;
     Ok((v, why))
@@ -454,7 +449,7 @@ fn sim_report(sum: &mut Report, tag: &str, path: &Path) {
 /// Runs the scenario: with `--sim` once per clock mode asked, starting a
 /// controller and the simulator each time; without, against the
 /// controller and driver serving `--instance`.
-pub fn run(args: &Args) -> Result<Report, DemoError> {
+pub fn run(args: &Args) -> Result<Report, RunError> {
     let c = &args.common;
     let base = c.out_dir(NAME);
     let mut sum = Report::new(&base, NAME, &c.instance);
@@ -463,7 +458,14 @@ pub fn run(args: &Args) -> Result<Report, DemoError> {
         for clock in args.clock.unwrap_or(Clocks::Both).list() {
             let instance = format!("{}-{}", c.instance, clock.name());
             let dir = base.join(clock.name());
-            let (ctl, sim) = start(args, clock, &instance, &dir)?;
+            let procs = RobotProcesses {
+                sim_dir: args.sim_dir.clone(),
+                model: args.model.clone(),
+                tip_link: args.tip_link.clone(),
+                controller_cpu: c.controller_cpu,
+                sim_cpu: args.sim_cpu.unwrap_or(c.cpu),
+            };
+            let (ctl, sim) = start_robot(&procs, clock, &instance, &dir)?;
             let mut conn = Connection::open(&instance, STARTUP).map_err(|e| {
                 usage(format!(
                     "{e}; the controller or the simulator did not come up: see {}/controller.log and sim.log",
@@ -477,7 +479,7 @@ pub fn run(args: &Args) -> Result<Report, DemoError> {
                 // The watchdog tripped mid-run: this clock's run fails
                 // with the reason (the controller holds until a reset),
                 // and the next clock mode still runs.
-                Err(DemoError::Client(e @ ClientError::Faulted { .. })) => {
+                Err(RunError::Client(e @ ScenarioError::Client(ClientError::Faulted { .. }))) => {
                     let why = format!("clock {}: {e}", clock.name());
                     println!("{why}");
                     sum.fail(why.clone());
@@ -508,7 +510,7 @@ pub fn run(args: &Args) -> Result<Report, DemoError> {
         pin(c.cpu);
         let want = args.clock.map(|k| k.list()[0]);
         let st = check_controller(&mut conn, want)?;
-        let clock = Clock::try_from(st.clock).map_err(ClientError::from)?;
+        let clock = Clock::try_from(st.clock).map_err(ScenarioError::from)?;
         let dir = base.join(clock.name());
         parts.extend(run_clock(&mut conn, args, clock, &dir, &mut sum)?);
         sum.line("  simulator: n/a (not started by this scenario: its step timing and torque saturation are in the driver's own report)");
@@ -532,6 +534,7 @@ pub fn run(args: &Args) -> Result<Report, DemoError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::scenario::processes::sim_python;
     use crate::stall::Summary;
 
     fn fig(all: (usize, f64), undisturbed: (usize, f64)) -> Figure {

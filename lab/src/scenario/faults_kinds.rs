@@ -12,8 +12,15 @@ use rtik_shared_types::{
 use serde_json::{json, Value};
 
 use super::streams::{self, StreamArgs, Watch, BOUND_PERIODS};
-use crate::connection::{ClientError, Connection};
 use crate::report::Report;
+use crate::scenario::ScenarioError;
+use rtik_client::Connection;
+
+/// How long `faults` waits for a Status that shows a reaction, while
+/// commands keep coming (the heartbeat catches a dead controller sooner):
+/// fifty status periods at the default 10 Hz, so only a controller that did
+/// not react fails it, not a slow machine.
+pub(super) const STATUS_WINDOW_NS: u64 = 5_000_000_000;
 
 /// How fast the override in force may follow the one asked, per second
 /// (docs/protocol.md: "at most 2 per second").
@@ -54,7 +61,7 @@ fn until(
     w: &mut Watch,
     mut seen: Option<&mut Vec<JointCommand>>,
     mut pred: impl FnMut(&JointCommand, ControllerState) -> bool,
-) -> Result<Option<JointCommand>, ClientError> {
+) -> Result<Option<JointCommand>, ScenarioError> {
     let mut t0 = None::<u64>;
     loop {
         let r = conn.wait_command(|_| true)?;
@@ -74,7 +81,7 @@ fn until(
 }
 
 /// The next command, through `w`.
-fn next(conn: &mut Connection, w: &mut Watch) -> Result<JointCommand, ClientError> {
+fn next(conn: &mut Connection, w: &mut Watch) -> Result<JointCommand, ScenarioError> {
     let c = conn.wait_command(|_| true)?.command;
     w.see(&c);
     Ok(c)
@@ -87,7 +94,7 @@ fn status(
     conn: &mut Connection,
     w: &mut Watch,
     pred: impl Fn(&Status) -> bool,
-) -> Result<(Status, bool), ClientError> {
+) -> Result<(Status, bool), ScenarioError> {
     let t0 = monotonic_ns();
     loop {
         let st = conn.poll_status();
@@ -97,7 +104,7 @@ fn status(
         if let Some(c) = conn.poll_command()? {
             w.see(&c.command);
         }
-        if monotonic_ns() - t0 > super::faults::STATUS_WINDOW_NS {
+        if monotonic_ns() - t0 > STATUS_WINDOW_NS {
             return Ok((st.unwrap_or_default(), false));
         }
     }
@@ -120,7 +127,7 @@ fn roomiest(conn: &Connection, q: &JointVector) -> (usize, f64, f64) {
 }
 
 /// Runs the checks into `r`; their outcomes, in order.
-pub fn run(conn: &mut Connection, r: &mut Report) -> Result<Vec<Check>, ClientError> {
+pub fn run(conn: &mut Connection, r: &mut Report) -> Result<Vec<Check>, ScenarioError> {
     let mut w = Watch::new(conn);
     let limits = conn.limits().clone();
     let period_ns = super::period_ns(conn);
@@ -161,7 +168,7 @@ fn jog_above_the_limit(
     r: &mut Report,
     w: &mut Watch,
     period_ns: u64,
-) -> Result<Check, ClientError> {
+) -> Result<Check, ScenarioError> {
     let limits = conn.limits().clone();
     let n = limits.velocity.len();
     let q = conn.model().ready();
@@ -231,7 +238,7 @@ fn override_inside(
     r: &mut Report,
     w: &mut Watch,
     period_ns: u64,
-) -> Result<Check, ClientError> {
+) -> Result<Check, ScenarioError> {
     let step = OVERRIDE_RATE * period_ns as f64 * 1e-9;
     let mut got = Vec::new();
     let mut ok = true;
@@ -285,7 +292,7 @@ fn motion_while_halted(
     conn: &mut Connection,
     r: &mut Report,
     w: &mut Watch,
-) -> Result<Check, ClientError> {
+) -> Result<Check, ScenarioError> {
     let halts0 = conn.poll_status().map(|s| s.halts).unwrap_or(0);
     conn.send_halt()?;
     let halted = until(conn, w, None, |_, s| s == ControllerState::Halted)?.is_some();
@@ -332,7 +339,7 @@ fn halt_during_a_fast_motion(
     r: &mut Report,
     w: &mut Watch,
     period_ns: u64,
-) -> Result<Check, ClientError> {
+) -> Result<Check, ScenarioError> {
     let limits = conn.limits().clone();
     let n = limits.velocity.len();
     let here = next(conn, w)?;

@@ -21,7 +21,7 @@
 //!   undisturbed samples remain to judge).
 //!
 //! ```
-//! use rtik_client::stall::{judge, split, CatchUp, Judgement, StallLog};
+//! use rtik_lab::stall::{judge, split, CatchUp, Judgement, StallLog};
 //! let mut log = StallLog::new(1_000_000); // a 1 ms loop
 //! log.late(10_000_000, 40_000_000);       // the loop ran 30 ms late
 //! let samples: Vec<(u64, f64)> = (0..1000u64).map(|k| {
@@ -302,54 +302,6 @@ impl Steal {
             f(self.controller_cpu, self.at_start[0]),
             f(self.client_cpu, self.at_start[1])
         )
-    }
-}
-
-/// Writes the run's stalls and steal into a report (once per report).
-pub fn report_machine(r: &mut crate::report::Report, log: &StallLog, steal: &Steal) {
-    r.line(format!(
-        "  machine: {} stall(s), the longest {:.1} ms; {}; {}",
-        log.stalls().len(),
-        log.longest_ns() as f64 * 1e-6,
-        steal.describe(),
-        CatchUp::default().describe()
-    ));
-    r.value("stalls", serde_json::json!(log.stalls().len()));
-    r.value(
-        "longest_stall_ms",
-        serde_json::json!(log.longest_ns() as f64 * 1e-6),
-    );
-}
-
-/// Writes a stall-attributed figure into a report, over all samples and
-/// over the undisturbed ones; then judges it against `bound` (if any).
-pub fn report_figure(
-    r: &mut crate::report::Report,
-    name: &str,
-    unit: &str,
-    f: &Figure,
-    bound: Option<(f64, usize)>,
-) {
-    let s = |x: &Summary| {
-        format!(
-            "p50 {:.4}  p99 {:.4}  max {:.4} {unit}",
-            x.p50, x.p99, x.max
-        )
-    };
-    r.line(format!("  {name}, all {} samples: {}", f.all.n, s(&f.all)));
-    r.line(format!(
-        "  {name}, the {} undisturbed by a stall: {}",
-        f.undisturbed.n,
-        s(&f.undisturbed)
-    ));
-    let key = name.replace(' ', "_");
-    let js = |x: &Summary| serde_json::json!({"n": x.n, "p50": x.p50, "p99": x.p99, "max": x.max});
-    r.value(
-        &key,
-        serde_json::json!({"all": js(&f.all), "undisturbed": js(&f.undisturbed), "unit": unit}),
-    );
-    if let Some((bound, min_samples)) = bound {
-        r.judge(name, judge(f, bound, min_samples));
     }
 }
 

@@ -5,7 +5,8 @@
 use rtik_shared_types::{monotonic_ns, JointCommand, Mode, Slowing};
 
 use super::{at_rest, StreamArgs, Watch, GIVE_UP_NS, REST_CONFIRM};
-use crate::connection::{ClientError, Connection};
+use crate::scenario::ScenarioError;
+use rtik_client::{ClientError, Connection};
 
 /// What a stream left: every command from the first sample's send to the
 /// end of the rest check, and the samples' sequence numbers.
@@ -57,7 +58,7 @@ pub fn record(
     args: &StreamArgs,
     w: &mut Watch,
     mut send: impl FnMut(&mut Connection) -> Result<u64, ClientError>,
-) -> Result<Recording, ClientError> {
+) -> Result<Recording, ScenarioError> {
     let interval = (1e9 / args.rate) as u64;
     let mut rec = Recording {
         commands: Vec::with_capacity(((args.duration + 2.0) * 1100.0) as usize),

@@ -6,8 +6,9 @@ use std::time::Duration;
 use rtik_shared_types::monotonic_ns;
 
 use super::Common;
-use crate::connection::{ClientError, Connection};
 use crate::measure::us;
+use crate::scenario::ScenarioError;
+use rtik_client::Connection;
 
 /// The scenario's name: its subcommand.
 pub const NAME: &str = "monitor";
@@ -25,7 +26,7 @@ pub struct Args {
 /// A live view of Status, refreshed in place (ANSI), for `--duration` or
 /// until the controller goes silent. It writes no report (it measures
 /// nothing), hence no `out` and no `Report`.
-pub fn run(conn: &mut Connection, args: &Args) -> Result<(), ClientError> {
+pub fn run(conn: &mut Connection, args: &Args) -> Result<(), ScenarioError> {
     let duration = args.duration.map(Duration::from_secs_f64);
     let start = monotonic_ns();
     let mut last_seq = u64::MAX;

@@ -4,7 +4,7 @@
 use rtik_shared_types::{ControllerState, JointCommand, Mode, Slowing};
 
 use super::Recording;
-use crate::limits::CommandLimits;
+use rtik_client::limits::CommandLimits;
 
 pub fn limits(n: usize) -> CommandLimits {
     CommandLimits {

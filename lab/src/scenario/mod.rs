@@ -3,11 +3,13 @@
 //!
 //! ```
 //! use std::path::Path;
-//! use rtik_client::connection::{ClientError, Connection};
-//! use rtik_client::report::Report;
-//! use rtik_client::scenario::{faults, jog, latency, random, soak, table1, track, twist, Run};
+//! use rtik_client::Connection;
+//! use rtik_lab::scenario::ScenarioError;
+
+//! use rtik_lab::report::Report;
+//! use rtik_lab::scenario::{faults, jog, latency, random, soak, table1, track, twist, Run};
 //!
-//! let run: fn(&mut Connection, &table1::Args, &Path) -> Result<Report, ClientError> =
+//! let run: fn(&mut Connection, &table1::Args, &Path) -> Result<Report, ScenarioError> =
 //!     table1::run;
 //! let _: Run<table1::Args> = run;
 //! let _: Run<latency::Args> = latency::run;
@@ -33,12 +35,12 @@ pub mod jog;
 pub mod latency;
 pub mod monitor;
 pub mod pingpong;
+pub mod processes;
 pub mod random;
 pub mod record;
 pub mod replay;
 pub mod robot;
 mod robot_analysis;
-mod robot_start;
 pub mod soak;
 pub mod streams;
 pub mod table1;
@@ -49,14 +51,37 @@ use std::path::{Path, PathBuf};
 
 use rtik_shared_types::ControllerState;
 
-use crate::connection::{ClientError, Connection, Received};
-use crate::limits::LimitCheck;
+use rtik_client::{ClientError, Connection, LimitCheck, Received};
+
 use crate::report::Report;
+
+/// What stops a scenario: the connection, its input, or a controller it
+/// cannot run against; each says what to do.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ScenarioError {
+    #[error(transparent)]
+    Client(#[from] ClientError),
+    /// The scenario's input (a file, a flag) cannot be used: said why.
+    #[error("{0}")]
+    Input(String),
+    /// The scenario cannot run against this controller (its model).
+    #[error("{0}")]
+    Unsupported(String),
+    /// A report file or a baseline's own ports could not be made.
+    #[error("{0}")]
+    Output(String),
+}
+
+impl From<rtik_shared_types::UnknownValue> for ScenarioError {
+    fn from(e: rtik_shared_types::UnknownValue) -> Self {
+        ScenarioError::Client(e.into())
+    }
+}
 
 /// The shape of a scenario's `run` (all but [`monitor`] and [`demo`]):
 /// drive the scenario over the connection with these flags, fill the
 /// report for this folder.
-pub type Run<A> = fn(&mut Connection, &A, &Path) -> Result<Report, ClientError>;
+pub type Run<A> = fn(&mut Connection, &A, &Path) -> Result<Report, ScenarioError>;
 
 /// The flags every scenario takes.
 #[derive(clap::Args, Clone, Debug)]

@@ -1,0 +1,21 @@
+//! rtik-lab: the `rtik-client` binary. It drives scenarios against a running
+//! controller through the `rtik-client` library and writes reports people
+//! can read and plot (HdrHistogram `.hgrm`, `summary.json`, SVG).
+//!
+//! - [`scenario`]: one module per scenario, each an `Args` and a `run`;
+//!   [`scenario::ScenarioError`] is what stops one.
+//! - [`measure`]: histograms, percentile rows, tick gaps, shared verdicts.
+//! - [`stall`]: telling a stalled machine from a fault of the software.
+//! - [`procfs`]: CPU steal time and resident memory from /proc.
+//! - [`report`]: the report folder, `.hgrm` in HdrHistogram's text format,
+//!   and `summary.json`.
+//! - [`plot`]: the SVG plots.
+//! - [`recording`]: MCAP recordings (`record`, `replay`).
+
+pub mod measure;
+pub mod plot;
+pub mod procfs;
+pub mod recording;
+pub mod report;
+pub mod scenario;
+pub mod stall;

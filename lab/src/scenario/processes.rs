@@ -1,0 +1,284 @@
+//! Starting the processes a scenario needs: a controller (`demo`, when
+//! none serves), or a controller and the simulator per clock mode
+//! (`robot --sim`); each is stopped when its [`Started`] is dropped and
+//! told to die with this client.
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command};
+use std::time::Duration;
+
+use crate::scenario::ScenarioError;
+use rtik_client::ClientError;
+use rtik_shared_types::Clock;
+
+/// How long a controller (and simulator) this client started may take to
+/// serve.
+pub const STARTUP: Duration = Duration::from_secs(20);
+
+/// Why a scenario that starts its own processes (`demo`, `robot --sim`)
+/// could not run.
+#[derive(Debug)]
+pub enum RunError {
+    /// Talking to the controller failed.
+    Client(ScenarioError),
+    /// A file or folder of the report could not be made or written.
+    Io {
+        path: PathBuf,
+        error: std::io::Error,
+    },
+    /// The controller binary could not be started.
+    Start {
+        controller: PathBuf,
+        error: std::io::Error,
+    },
+    /// The controller the demo started exited before it served.
+    Exited {
+        code: Option<i32>,
+        log: PathBuf,
+        /// The log's last line (its reason).
+        last: String,
+    },
+}
+
+impl std::fmt::Display for RunError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            RunError::Client(e) => write!(f, "{e}"),
+            RunError::Io { path, error } => write!(f, "cannot write {}: {error}", path.display()),
+            RunError::Start { controller, error } => write!(
+                f,
+                "cannot start {}: {error} (build it with `cargo build --release`)",
+                controller.display()
+            ),
+            RunError::Exited { code, log, last } => write!(
+                f,
+                "the controller this demo started exited ({}) before it served: {last} (its log: {})",
+                code.map_or("killed by a signal".into(), |c| format!("code {c}")),
+                log.display()
+            ),
+        }
+    }
+}
+
+impl std::error::Error for RunError {}
+
+impl From<ScenarioError> for RunError {
+    fn from(e: ScenarioError) -> Self {
+        RunError::Client(e)
+    }
+}
+
+impl From<ClientError> for RunError {
+    fn from(e: ClientError) -> Self {
+        RunError::Client(e.into())
+    }
+}
+
+/// A process this client started (stopped with SIGTERM when dropped).
+pub(super) struct Started(pub(super) Child);
+
+impl Started {
+    /// Why it is gone, if it exited: its code and its log's last line.
+    pub(super) fn exited(&mut self, base: &Path) -> Option<RunError> {
+        let status = self.0.try_wait().ok()??;
+        let log = base.join("controller.log");
+        let last = std::fs::read_to_string(&log)
+            .ok()
+            .and_then(|t| {
+                t.lines()
+                    .rev()
+                    .find(|l| !l.trim().is_empty())
+                    .map(str::to_string)
+            })
+            .unwrap_or_else(|| "(its log is empty)".into());
+        Some(RunError::Exited {
+            code: status.code(),
+            log,
+            last,
+        })
+    }
+}
+
+impl Drop for Started {
+    fn drop(&mut self) {
+        // SAFETY: kill(2) on our own child.
+        unsafe { libc::kill(self.0.id() as i32, libc::SIGTERM) };
+        for _ in 0..500 {
+            if let Ok(Some(_)) = self.0.try_wait() {
+                return;
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+/// The simulator's folder: `--sim-dir`, else `sim/` two levels above this
+/// binary (`target/release/rtik-client`), else `./sim`.
+pub fn sim_dir(given: Option<&Path>) -> PathBuf {
+    if let Some(d) = given {
+        return d.to_path_buf();
+    }
+    let beside = std::env::current_exe().ok().and_then(|exe| {
+        let d = exe.parent()?.parent()?.parent()?.join("sim");
+        d.join("rtik_sim.py").exists().then_some(d)
+    });
+    beside.unwrap_or_else(|| PathBuf::from("sim"))
+}
+
+/// The simulator's Python, or what to do when its venv is missing.
+pub fn sim_python(dir: &Path) -> Result<PathBuf, String> {
+    let py = dir.join(".venv/bin/python");
+    if !dir.join("rtik_sim.py").exists() {
+        return Err(format!(
+            "no simulator at {}: give --sim-dir (the folder of rtik_sim.py)",
+            dir.display()
+        ));
+    }
+    if !py.exists() {
+        return Err(format!(
+            "the simulator's venv {} is missing: run bash sim/setup.sh first",
+            dir.join(".venv").display()
+        ));
+    }
+    Ok(py)
+}
+
+pub(super) fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> RunError {
+    let path = path.to_path_buf();
+    move |error| RunError::Io { path, error }
+}
+
+pub(super) fn usage(msg: String) -> RunError {
+    RunError::Client(ScenarioError::Unsupported(msg))
+}
+
+/// Starts `exe args`, output into `log`, on the cores of `cpu` (None:
+/// every core, not this thread's pinning). It stops with this process
+/// however that ends, killed too: SIGTERM when this process dies.
+fn spawn(exe: &Path, args: &[String], log: &Path, cpu: Option<usize>) -> Result<Started, RunError> {
+    let out = std::fs::File::create(log).map_err(io_err(log))?;
+    let mut command = Command::new(exe);
+    command
+        .args(args)
+        .stdout(out.try_clone().map_err(io_err(log))?)
+        .stderr(out);
+    // SAFETY: prctl and sched_setaffinity are async-signal-safe and touch
+    // only the child.
+    unsafe {
+        use std::os::unix::process::CommandExt;
+        command.pre_exec(move || {
+            libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM);
+            let mut set: libc::cpu_set_t = std::mem::zeroed();
+            match cpu {
+                Some(c) => libc::CPU_SET(c, &mut set),
+                None => (0..libc::CPU_SETSIZE as usize).for_each(|c| libc::CPU_SET(c, &mut set)),
+            }
+            libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set);
+            Ok(())
+        });
+    }
+    let child = command.spawn().map_err(|error| RunError::Start {
+        controller: exe.to_path_buf(),
+        error,
+    })?;
+    Ok(Started(child))
+}
+
+/// What `robot --sim` starts: a controller and the simulator, each arm.
+#[derive(Clone, Debug)]
+pub struct RobotProcesses {
+    /// `--sim-dir` (None: [`sim_dir`]'s default).
+    pub sim_dir: Option<PathBuf>,
+    /// The arm (`seed` or a model file) and its tip link.
+    pub model: String,
+    pub tip_link: Option<String>,
+    pub controller_cpu: usize,
+    pub sim_cpu: usize,
+}
+
+/// Starts `rtik-controller` (beside this binary) on `instance` and
+/// `controller_cpu`, at home, its output in `dir/controller.log`.
+pub(super) fn start_controller(
+    instance: &str,
+    controller_cpu: usize,
+    dir: &Path,
+) -> Result<Started, RunError> {
+    let exe = std::env::current_exe().map_err(io_err(Path::new("/proc/self/exe")))?;
+    let controller = exe.with_file_name("rtik-controller");
+    std::fs::create_dir_all(dir).map_err(io_err(dir))?;
+    let log = dir.join("controller.log");
+    println!(
+        "no controller on instance `{instance}`: starting {} (log: {})",
+        controller.display(),
+        log.display()
+    );
+    let args = [
+        "run",
+        "--instance",
+        instance,
+        "--cpu",
+        &controller_cpu.to_string(),
+        "--start",
+        "home",
+    ]
+    .map(String::from);
+    spawn(&controller, &args, &log, None)
+}
+
+/// Starts a controller (`--feedback state --clock <clock>`) and then the
+/// simulator on `instance`, logs and the simulator's JSON in `dir`.
+pub(super) fn start_robot(
+    args: &RobotProcesses,
+    clock: Clock,
+    instance: &str,
+    dir: &Path,
+) -> Result<(Started, Started), RunError> {
+    let sim = sim_dir(args.sim_dir.as_deref());
+    let py = sim_python(&sim).map_err(usage)?;
+    std::fs::create_dir_all(dir).map_err(io_err(dir))?;
+    let exe = std::env::current_exe().map_err(io_err(Path::new("/proc/self/exe")))?;
+    let controller = exe.with_file_name("rtik-controller");
+    let mut ca: Vec<String> = ["run", "--instance", instance, "--feedback", "state"]
+        .map(String::from)
+        .into();
+    ca.extend(["--clock".into(), clock.name().into()]);
+    ca.extend(["--cpu".into(), args.controller_cpu.to_string()]);
+    let mut sa: Vec<String> = vec![
+        sim.join("rtik_sim.py").display().to_string(),
+        "--instance".into(),
+        instance.into(),
+        "--model".into(),
+        args.model.clone(),
+        "--json-out".into(),
+        dir.join("sim.json").display().to_string(),
+        "--require-controller".into(),
+        STARTUP.as_secs().to_string(),
+    ];
+    if args.model != "seed" {
+        ca.extend(["--model".into(), args.model.clone()]);
+    }
+    if let Some(t) = &args.tip_link {
+        ca.extend(["--tip-link".into(), t.clone()]);
+        sa.extend(["--tip-link".into(), t.clone()]);
+    }
+    // Table I starts at home (the seed arm); another arm at its ready
+    // posture (its home may stand at a limit). The controller starts from
+    // what the simulator measures.
+    let posture = if args.model == "seed" {
+        "home"
+    } else {
+        "ready"
+    };
+    sa.extend(["--start".into(), posture.into()]);
+    println!(
+        "starting {} {} and the simulator (logs in {})",
+        controller.display(),
+        ca.join(" "),
+        dir.display()
+    );
+    let ctl = spawn(&controller, &ca, &dir.join("controller.log"), None)?;
+    let sim = spawn(&py, &sa, &dir.join("sim.log"), Some(args.sim_cpu))?;
+    Ok((ctl, sim))
+}
