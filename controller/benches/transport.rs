@@ -24,7 +24,7 @@ use std::time::Instant;
 use hdrhistogram::Histogram;
 use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
-use rtik::alloc_count::{
+use rtik_controller::alloc_count::{
     in_transport, pool_high_water, system_calls, transport_allocations, watch_this_thread,
     CountingAllocator,
 };

@@ -12,7 +12,8 @@ mod cmd;
 
 /// Counts heap allocations on the loop thread (reported in Status).
 #[global_allocator]
-static ALLOCATOR: rtik::alloc_count::CountingAllocator = rtik::alloc_count::CountingAllocator;
+static ALLOCATOR: rtik_controller::alloc_count::CountingAllocator =
+    rtik_controller::alloc_count::CountingAllocator;
 
 #[derive(Parser)]
 #[command(
@@ -28,7 +29,7 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Run the controller: a fixed-rate IK loop serving targets over iceoryx2 (the default).
-    Run(Box<rtik::config::RunArgs>),
+    Run(Box<rtik_controller::config::RunArgs>),
     /// Solve IK for one target (X Y Z) or a file of targets.
     Solve(cmd::solve::Args),
     /// The standard IK benchmark: random reachable targets, solve from ready.

@@ -6,10 +6,11 @@ use std::collections::BTreeSet;
 #[test]
 fn every_configuration_key_has_its_row_in_the_controller_doc_and_no_row_is_stale() {
     // The keys a file may hold: the serde names of the run configuration.
-    let keys: BTreeSet<String> = match serde_json::to_value(rtik::config::RunConfig::default()) {
-        Ok(serde_json::Value::Object(map)) => map.keys().cloned().collect(),
-        other => panic!("the configuration serializes to an object: {other:?}"),
-    };
+    let keys: BTreeSet<String> =
+        match serde_json::to_value(rtik_controller::config::RunConfig::default()) {
+            Ok(serde_json::Value::Object(map)) => map.keys().cloned().collect(),
+            other => panic!("the configuration serializes to an object: {other:?}"),
+        };
     assert!(keys.len() > 25, "{keys:?}");
     let doc = std::fs::read_to_string(concat!(
         env!("CARGO_MANIFEST_DIR"),

@@ -138,7 +138,7 @@ fn a_whole_solve_does_not_allocate() {
 #[test]
 fn an_iceoryx2_log_line_is_queued_without_allocating() {
     use iceoryx2_log::{Log, LogLevel};
-    use rtik::iox_log::QueueLogger;
+    use rtik_controller::iox_log::QueueLogger;
     let logger = QueueLogger::new(4);
     let peer = 42u64;
     let n = allocations_during(|| {
@@ -215,7 +215,7 @@ fn a_tick_of_the_control_core_in_every_mode_does_not_allocate() {
     let n = allocations_during(|| {
         for k in 0..5000u64 {
             while next < script.len() && script[next].0 == k {
-                let _ = core.offer(&script[next].1, 0, k * 1_000_000);
+                let _ = core.offer(&script[next].1, k * 1_000_000);
                 next += 1;
             }
             if k % 7 == 0 {
@@ -260,17 +260,17 @@ fn a_tick_with_joint_state_feedback_and_its_faults_does_not_allocate() {
             let now = k * 1_000_000;
             match k {
                 10 | 1000 => {
-                    let _ = core.offer(&goal, 0, now);
+                    let _ = core.offer(&goal, now);
                 }
                 1100 => {
-                    let _ = core.offer(&Target::of_kind(Kind::Reset, 2, 0), 0, now);
+                    let _ = core.offer(&Target::of_kind(Kind::Reset, 2, 0), now);
                     // silent: refused
                 }
                 1300 => {
-                    let _ = core.offer(&Target::of_kind(Kind::Reset, 3, 0), 0, now);
+                    let _ = core.offer(&Target::of_kind(Kind::Reset, 3, 0), now);
                 }
                 1400 => {
-                    let _ = core.offer(&Target::joints(4, 0, &arm.ready().as_slice()[..8]), 0, now);
+                    let _ = core.offer(&Target::joints(4, 0, &arm.ready().as_slice()[..8]), now);
                 }
                 _ => {}
             }

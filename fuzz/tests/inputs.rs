@@ -190,11 +190,11 @@ proptest! {
         std::fs::create_dir_all(&dir).unwrap();
         let path = dir.join(format!("c-{:?}.toml", std::thread::current().id()));
         std::fs::write(&path, apply(CONFIG.as_bytes().to_vec(), &e)).unwrap();
-        let args = rtik::config::RunArgs {
+        let args = rtik_controller::config::RunArgs {
             config: Some(path),
-            ..rtik::config::RunArgs::default()
+            ..rtik_controller::config::RunArgs::default()
         };
-        if let Ok(cfg) = rtik::config::RunConfig::resolve(&args) {
+        if let Ok(cfg) = rtik_controller::config::RunConfig::resolve(&args) {
             let model = Model::seed_arm();
             if let Ok(start) = cfg.start_posture(&model) {
                 let mut core = ControlCore::new(model, cfg.core_config(), start);
@@ -315,7 +315,7 @@ proptest! {
         let t = Target::from_bytes(&b).expect("the size of a Target");
         let _ = t.check();
         let mut core = live_core();
-        let _ = core.offer(&t, 0, 2_000_000);
+        let _ = core.offer(&t, 2_000_000);
         for k in 1..60 {
             core.tick(&Tick::at(k, (k + 1) * 1_000_000));
             commands_sound(&core);

@@ -8,8 +8,8 @@
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
-use rtik::config::{RunConfig, StartPosture};
 use rtik_control::{ControlCore, Tick};
+use rtik_controller::config::{RunConfig, StartPosture};
 use rtik_kinematics::Model;
 use rtik_shared_types::{ControllerState, WireBytes};
 use rtik_tests::{instance, Controller, Proc, PATIENCE};
@@ -114,7 +114,7 @@ fn a_recording_replayed_through_the_core_gives_every_command_again_bit_for_bit()
             let t = targets
                 .next()
                 .expect("a recorded target for every one taken");
-            if core.offer(&t, 0, want.wake_ns).is_err() {
+            if core.offer(&t, want.wake_ns).is_err() {
                 rejected += 1;
             }
             taken += 1;

@@ -54,7 +54,7 @@ fn bench(c: &mut Criterion) {
             b.iter(|| {
                 let now = k * 1_000_000;
                 if let Some(t) = script(k, now) {
-                    let _ = core.offer(&t, 0, now);
+                    let _ = core.offer(&t, now);
                 }
                 core.tick(&Tick::at(k, now));
                 k += 1;

@@ -13,7 +13,7 @@
 //! let arm = Model::seed_arm();
 //! let start = arm.ready();
 //! let mut core = ControlCore::new(arm, CoreConfig::default(), start);
-//! core.offer(&Target::position(1, 0, [20.0, 20.0, 20.0]), 0, 0);
+//! core.offer(&Target::position(1, 0, [20.0, 20.0, 20.0]), 0);
 //! let period = core.config().period_ns;
 //! for k in 0..5000 {
 //!     core.tick(&Tick::at(k, k * period));

@@ -288,7 +288,7 @@ impl Rig {
         self.seq += 1;
         t.sequence = self.seq;
         t.send_time_ns = self.now;
-        self.core.offer(&t, 0, self.now + self.late).is_ok()
+        self.core.offer(&t, self.now + self.late).is_ok()
     }
 
     /// The controller stops for `ns` (longer than the state timeout: a
@@ -640,7 +640,7 @@ fn a_first_state_at_a_limit_moving_outward_is_a_fault_that_sends_nothing() {
     let qd = JointVector::zeros();
     let t1 = t0 + period();
     core.offer_state(&measured(n, 2, t1, &q, &qd), t1);
-    core.offer(&Target::of_kind(Kind::Reset, 1, t1), 0, t1)
+    core.offer(&Target::of_kind(Kind::Reset, 1, t1), t1)
         .expect("a reset from a state that can stop");
     core.tick(&Tick::at(1, t1));
     assert_eq!(core.state(), ControllerState::Holding);
@@ -671,7 +671,7 @@ fn a_reset_at_a_limit_moving_outward_is_refused_and_the_brake_goes_on() {
     rig.core.offer_state(&s, rig.now);
     let refused = rig
         .core
-        .offer(&Target::of_kind(Kind::Reset, 99, rig.now), 0, rig.now);
+        .offer(&Target::of_kind(Kind::Reset, 99, rig.now), rig.now);
     assert_eq!(refused, Err(rtik_shared_types::RejectReason::CannotStop));
     rig.core.tick(&Tick::at(rig.k, rig.now));
     assert_eq!(rig.core.state(), ControllerState::Fault);

@@ -39,7 +39,7 @@ impl Run {
 
     fn offer(&mut self, t: Target) -> Result<(), R> {
         let now = self.now();
-        self.core.offer(&t, 0, now)
+        self.core.offer(&t, now)
     }
 
     /// One tick; checks the command's velocity and acceleration bounds.

@@ -74,7 +74,7 @@ impl Robot {
 
     fn offer(&mut self, t: Target) -> Result<(), R> {
         let now = self.now();
-        self.core.offer(&t, 0, now)
+        self.core.offer(&t, now)
     }
 
     /// One tick after the state `s` (if any) came; checks that a published
@@ -414,8 +414,7 @@ fn open_loop_ignores_the_watchdog_and_a_reset_changes_nothing() {
     let mut core = ControlCore::new(arm, CoreConfig::default(), home);
     assert_eq!(core.state(), S::Holding);
     assert!(core.publishing());
-    core.offer(&Target::of_kind(Kind::Reset, 1, 0), 0, 0)
-        .unwrap();
+    core.offer(&Target::of_kind(Kind::Reset, 1, 0), 0).unwrap();
     for k in 0..200 {
         let out = core.tick(&Tick::at(k, k * PERIOD));
         assert!(out.publish);

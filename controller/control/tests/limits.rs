@@ -104,7 +104,7 @@ fn drive(model: Model, seed: u64, n: usize, scale: f64) -> [f64; 3] {
             Ok(Kind::Resume) => halted = false,
             _ => {}
         }
-        core.offer(&target, 0, k * PERIOD).unwrap();
+        core.offer(&target, k * PERIOD).unwrap();
         let switch_after = (rng.next_f64() * 400.0) as u64;
         let stream = matches!(target.check(), Ok(Kind::Twist | Kind::Jog));
         for j in 0..switch_after {
@@ -112,7 +112,7 @@ fn drive(model: Model, seed: u64, n: usize, scale: f64) -> [f64; 3] {
             if stream && j % 10 == 0 && j < switch_after / 2 {
                 let mut again = target;
                 again.send_time_ns = k * PERIOD;
-                let _ = core.offer(&again, 0, k * PERIOD);
+                let _ = core.offer(&again, k * PERIOD);
             }
             core.tick(&Tick::at(k, k * PERIOD));
             check.push(&core);
@@ -122,9 +122,9 @@ fn drive(model: Model, seed: u64, n: usize, scale: f64) -> [f64; 3] {
     // The inputs stop: a resume and the full speed back, so that a goal
     // halted or slowed to a crawl ends too.
     let end = n as u64 + 1;
-    core.offer(&Target::of_kind(Kind::Resume, end, 0), 0, k * PERIOD)
+    core.offer(&Target::of_kind(Kind::Resume, end, 0), k * PERIOD)
         .unwrap();
-    core.offer(&Target::speed_override(end + 1, 0, 1.0), 0, k * PERIOD)
+    core.offer(&Target::speed_override(end + 1, 0, 1.0), k * PERIOD)
         .unwrap();
     // The targets stop: the arm comes to rest, within the limits.
     let mut rest_for = 0;
@@ -246,7 +246,7 @@ proptest! {
 fn the_command_carries_accelerations_and_the_trajectory_time() {
     let model = Model::seed_arm();
     let mut core = ControlCore::new(model.clone(), CoreConfig::default(), model.ready());
-    core.offer(&Target::position(1, 0, [20.0, 20.0, 20.0]), 0, 0)
+    core.offer(&Target::position(1, 0, [20.0, 20.0, 20.0]), 0)
         .unwrap();
     let start = 5_000_000_000;
     let (mut moved, mut last_qdot) = (false, [0.0; 16]);

@@ -59,7 +59,7 @@ fn random_poses(model: Model, n: usize, seed: u64) -> ControlCore {
             [position.x, position.y, position.z],
             [orientation.w, orientation.i, orientation.j, orientation.k],
         );
-        core.offer(&target, 0, k * PERIOD).unwrap();
+        core.offer(&target, k * PERIOD).unwrap();
         let first = k;
         loop {
             core.tick(&Tick::at(k, k * PERIOD));
@@ -139,7 +139,7 @@ fn unreachable_means_the_offline_solver_from_the_same_start_finds_nothing_better
     };
     let start = model.ready();
     let mut core = ControlCore::new(model.clone(), cfg, start);
-    core.offer(&target, 0, 0).unwrap();
+    core.offer(&target, 0).unwrap();
     let mut k = 0;
     while core.state() == ControllerState::Tracking || k == 0 {
         core.tick(&Tick::at(k, k * PERIOD));

@@ -27,7 +27,7 @@ fn a_circle_streamed_at_100_hz_is_followed_close_to_its_continuous_path() {
     let arm = Model::seed_arm();
     let ready = arm.ready();
     let mut core = ControlCore::new(arm, CoreConfig::default(), ready);
-    core.offer(&Target::position(1, 1, circle(0.0).into()), 0, 0)
+    core.offer(&Target::position(1, 1, circle(0.0).into()), 0)
         .unwrap();
     let mut k = 0u64;
     while core.state() != ControllerState::Converged {
@@ -47,7 +47,7 @@ fn a_circle_streamed_at_100_hz_is_followed_close_to_its_continuous_path() {
         let t = j as f64 * 1e-3;
         if j % 10 == 0 {
             let p = circle(speed * t);
-            core.offer(&Target::position(2 + j, now, p.into()), 0, now)
+            core.offer(&Target::position(2 + j, now, p.into()), now)
                 .unwrap();
         }
         core.tick(&Tick::at(start + j, now));

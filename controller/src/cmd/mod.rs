@@ -45,7 +45,8 @@ impl ChainArgs {
 /// `--from home|ready|Q1,...,Qn`: the start posture, read as `run --start`
 /// reads it (degrees for revolute joints).
 pub fn parse_start(model: &Model, from: &str) -> Result<Vec<f64>, String> {
-    let start: rtik::config::StartPosture = from.parse().map_err(|e| format!("--from {e}"))?;
+    let start: rtik_controller::config::StartPosture =
+        from.parse().map_err(|e| format!("--from {e}"))?;
     let q = start
         .joints(model)
         .map_err(|allowed| format!("--from {from}: must be {allowed}"))?;

@@ -2,8 +2,8 @@
 
 use std::process::ExitCode;
 
-use rtik::config::{RunArgs, RunConfig};
-use rtik::runtime::{self, Output, Report};
+use rtik_controller::config::{RunArgs, RunConfig};
+use rtik_controller::runtime::{self, Output, Report};
 
 use super::load_model;
 
@@ -28,7 +28,7 @@ pub fn run(args: RunArgs) -> Result<ExitCode, String> {
                 us(s.compute.max_ns),
                 summary.own_allocations,
                 summary.transport_allocations,
-                rtik::alloc_count::POOL_BYTES / 1024,
+                rtik_controller::alloc_count::POOL_BYTES / 1024,
                 summary.pool_high_water_bytes,
                 summary.system_allocations,
             );

@@ -12,8 +12,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
 
-use rtik::config::{RunConfig, Source, Sources, WaitStrategy};
-use rtik::runtime;
+use rtik_controller::config::{RunConfig, Source, Sources, WaitStrategy};
+use rtik_controller::runtime;
 use rtik_shared_types::{monotonic_ns, node, ClientPorts, Percentiles, Target};
 
 #[derive(clap::Args)]
@@ -139,7 +139,7 @@ fn ratio(a: u64, b: u64) -> String {
 
 pub fn run(args: Args) -> Result<ExitCode, String> {
     // Every flag checked before the first measurement, naming the flag.
-    let cores = rtik::config::allowed_cores();
+    let cores = rtik_controller::config::allowed_cores();
     for (flag, cpu) in [("--cpu", args.cpu), ("--feeder-cpu", args.feeder_cpu)] {
         if !cores.contains(&cpu) {
             return Err(format!(
@@ -176,7 +176,7 @@ pub fn run(args: Args) -> Result<ExitCode, String> {
             spin_us: (50.0f64).min(0.5e6 / rate),
             priority: args.priority,
             duration_s: Some(args.duration),
-            start: rtik::config::StartPosture::Ready,
+            start: rtik_controller::config::StartPosture::Ready,
             quiet: true,
             sources: Sources::all(Source::Program("loop-timing".into())),
             ..RunConfig::default()

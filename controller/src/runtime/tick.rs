@@ -371,7 +371,7 @@ impl LoopThread {
         let mut rejected = false;
         let core = &mut self.core;
         let mut take = |t: &rtik_shared_types::Target| {
-            if let Err(reason) = core.offer(t, 0, woke_ns) {
+            if let Err(reason) = core.offer(t, woke_ns) {
                 rejected = true;
                 let _ = events.push(Event::Rejected {
                     deadline_ns: wake_up.deadline_ns,

@@ -230,6 +230,11 @@ pub fn validate_wire_target(t: &Target) -> Result<(Goal, f64), RejectReason> {
     if t.check()? != Kind::Goal {
         return Err(RejectReason::UnknownKind);
     }
+    goal_of(t)
+}
+
+/// The kinematics goal and speed cap of a target already checked as a goal.
+fn goal_of(t: &Target) -> Result<(Goal, f64), RejectReason> {
     let position = Vector3::from(t.position);
     let [w, x, y, z] = t.orientation;
     let target = match t.task()? {
@@ -434,14 +439,12 @@ impl ControlCore {
         &self.command
     }
 
-    /// A target taken this tick, in the order sent; `superseded` older ones
-    /// came with it and were dropped unseen. An invalid one is rejected with
+    /// A target taken this tick, in the order sent. An invalid one is rejected with
     /// a reason and changes nothing. A goal, joints, twist or jog replaces
     /// the motion waiting for the tick (which counts as superseded); halt,
     /// resume and override take effect at the next tick.
-    pub fn offer(&mut self, t: &Target, superseded: u64, now_ns: u64) -> Result<(), RejectReason> {
-        self.counters.received += 1 + superseded;
-        self.counters.superseded += superseded;
+    pub fn offer(&mut self, t: &Target, now_ns: u64) -> Result<(), RejectReason> {
+        self.counters.received += 1;
         match self.accept(t, now_ns) {
             Ok(()) => {
                 self.last_valid_ns = Some(now_ns);
@@ -485,7 +488,7 @@ impl ControlCore {
             _ if self.state == ControllerState::Fault => return Err(RejectReason::Faulted),
             _ if self.halt => return Err(RejectReason::Halted),
             Kind::Goal => {
-                let (target, speed) = validate_wire_target(t)?;
+                let (target, speed) = goal_of(t)?;
                 if !self.cfg.step.method.solves_pose() && matches!(target, Goal::Pose { .. }) {
                     return Err(RejectReason::UnsupportedTask);
                 }
