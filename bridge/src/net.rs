@@ -55,30 +55,21 @@ impl Link {
 }
 
 /// Why a bridge could not start or had to stop.
-#[derive(Debug)]
+#[derive(Debug, thiserror::Error)]
 pub enum BridgeError {
     /// A flag or the Zenoh config file is wrong.
+    #[error("{0}")]
     Config(String),
     /// The Zenoh session could not be opened or declared on.
+    #[error("{0}")]
     Zenoh(String),
     /// The instance's iceoryx2 ports could not be made.
+    #[error("{0}")]
     Ports(rtik_shared_types::PortsError),
     /// iceoryx2 or Zenoh failed while the bridge ran.
+    #[error("{0}")]
     Transport(String),
 }
-
-impl std::fmt::Display for BridgeError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            BridgeError::Config(m) | BridgeError::Zenoh(m) | BridgeError::Transport(m) => {
-                f.write_str(m)
-            }
-            BridgeError::Ports(e) => write!(f, "{e}"),
-        }
-    }
-}
-
-impl std::error::Error for BridgeError {}
 
 impl From<rtik_shared_types::PortsError> for BridgeError {
     fn from(e: rtik_shared_types::PortsError) -> Self {

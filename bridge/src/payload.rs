@@ -24,9 +24,10 @@ macro_rules! versioned {
 versioned!(Target, JointCommand, Status, ModelInfo, JointState);
 
 /// Why a payload was not forwarded.
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum Refused {
     /// Not the size of the type the key carries.
+    #[error("refused a {got}-byte payload on `{from}`: an {type_name} of layout {LAYOUT_VERSION} is {want} bytes; the sender is not rtik or another version of it: use the same rtik version on both sides")]
     Length {
         /// Where it came from (a Zenoh key or an iceoryx2 service).
         from: String,
@@ -38,6 +39,7 @@ pub enum Refused {
         got: usize,
     },
     /// The right size, another layout version.
+    #[error("refused an {type_name} of layout {theirs} on `{from}`: this bridge speaks layout {LAYOUT_VERSION}: use the same rtik version on both sides")]
     Layout {
         /// Where it came from.
         from: String,
@@ -46,30 +48,6 @@ pub enum Refused {
         /// The payload's `layout_version`.
         theirs: u32,
     },
-}
-
-impl std::fmt::Display for Refused {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            Refused::Length {
-                from,
-                type_name,
-                want,
-                got,
-            } => write!(
-                f,
-                "refused a {got}-byte payload on `{from}`: an {type_name} of layout {LAYOUT_VERSION} is {want} bytes; the sender is not rtik or another version of it: use the same rtik version on both sides"
-            ),
-            Refused::Layout {
-                from,
-                type_name,
-                theirs,
-            } => write!(
-                f,
-                "refused an {type_name} of layout {theirs} on `{from}`: this bridge speaks layout {LAYOUT_VERSION}: use the same rtik version on both sides"
-            ),
-        }
-    }
 }
 
 /// The payload in `bytes`, if it is a `T` of this layout version.

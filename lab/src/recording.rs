@@ -30,60 +30,31 @@ pub const CHUNK_BYTES: u64 = 64 * 1024;
 pub const MESSAGE_ENCODING: &str = "rtik-repr-c";
 
 /// Why a recording could not be written or read; says what to do.
-#[derive(Debug)]
+#[derive(Debug, thiserror::Error)]
 pub enum RecordingError {
     /// The file could not be made, written or read.
+    #[error("{path}: {error}")]
     Io {
         path: PathBuf,
         error: std::io::Error,
     },
     /// The MCAP library refused (a corrupt file).
+    #[error("{path}: not a readable MCAP recording ({error}): it is corrupt, or not an rtik recording; record again")]
     Mcap { path: PathBuf, error: String },
     /// Writing stopped because the file system is full.
+    #[error("{path}: disk full: the recording ends at its last complete chunk (replay and read take it up to there); free space on that file system and record again")]
     DiskFull { path: PathBuf },
     /// A chunk's CRC does not match its bytes: the file was altered.
+    #[error("{path}: {error}: the file was altered or damaged after it was written, so none of it is trusted; record again")]
     Tampered { path: PathBuf, error: String },
     /// The MCAP library failed inside on these bytes (a file no recorder
     /// wrote).
+    #[error("{path}: not a readable MCAP recording (the reader failed on its bytes: {why}): it is corrupt, or not one rtik-client record wrote; record again")]
     Unreadable { path: PathBuf, why: String },
     /// It is not an rtik recording of this layout version.
+    #[error("{path}: {why}; record it again with this rtik (layout {LAYOUT_VERSION})")]
     Foreign { path: PathBuf, why: String },
 }
-
-impl std::fmt::Display for RecordingError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            RecordingError::Io { path, error } => write!(f, "{}: {error}", path.display()),
-            RecordingError::Mcap { path, error } => write!(
-                f,
-                "{}: not a readable MCAP recording ({error}): it is corrupt, or not an rtik recording; record again",
-                path.display()
-            ),
-            RecordingError::DiskFull { path } => write!(
-                f,
-                "{}: disk full: the recording ends at its last complete chunk (replay and read take it up to there); free space on that file system and record again",
-                path.display()
-            ),
-            RecordingError::Tampered { path, error } => write!(
-                f,
-                "{}: {error}: the file was altered or damaged after it was written, so none of it is trusted; record again",
-                path.display()
-            ),
-            RecordingError::Unreadable { path, why } => write!(
-                f,
-                "{}: not a readable MCAP recording (the reader failed on its bytes: {why}): it is corrupt, or not one rtik-client record wrote; record again",
-                path.display()
-            ),
-            RecordingError::Foreign { path, why } => write!(
-                f,
-                "{}: {why}; record it again with this rtik (layout {LAYOUT_VERSION})",
-                path.display()
-            ),
-        }
-    }
-}
-
-impl std::error::Error for RecordingError {}
 
 /// Writes a recording.
 pub struct Recorder {

@@ -71,25 +71,16 @@ pub const JOINT_NAME_LEN: usize = 32;
 
 /// A `u32` field that holds no value of its enum: a peer of another
 /// version, or a corrupted payload. Never read as a default.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
+#[error(
+    "unknown `{field}` value {value}: the peer speaks another rtik protocol version (this side: layout {LAYOUT_VERSION})"
+)]
 pub struct UnknownValue {
     /// The payload field, e.g. `state`.
     pub field: &'static str,
     /// The value found there.
     pub value: u32,
 }
-
-impl std::fmt::Display for UnknownValue {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(
-            f,
-            "unknown `{}` value {}: the peer speaks another rtik protocol version (this side: layout {LAYOUT_VERSION})",
-            self.field, self.value
-        )
-    }
-}
-
-impl std::error::Error for UnknownValue {}
 
 /// The joint command of one tick, published by the controller every tick.
 #[repr(C)]

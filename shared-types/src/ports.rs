@@ -31,16 +31,21 @@ use crate::{
 };
 
 /// Why a node or a port could not be made: says which, and what to do.
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum PortsError {
     /// iceoryx2 could not make a node (shared memory not writable).
+    #[error("{}", node_message(.error))]
     Node {
         /// iceoryx2's error.
         error: String,
     },
-    /// A service could not be opened.
+    /// A service could not be opened. Its message is the service error's
+    /// own, and it is not a source: printers that walk the chain would
+    /// repeat it.
+    #[error("{0}")]
     Service(ServiceError),
     /// A publisher could not be made on a service.
+    #[error("{}", publisher_message(.service, .error))]
     Publisher {
         /// The service's name.
         service: String,
@@ -48,6 +53,7 @@ pub enum PortsError {
         error: PublisherCreateError,
     },
     /// A subscriber could not be made on a service.
+    #[error("{}", subscriber_message(.service, .error))]
     Subscriber {
         /// The service's name.
         service: String,
@@ -57,6 +63,11 @@ pub enum PortsError {
     /// Too little room in the shared-memory file system: mapping the
     /// services would succeed and the first write kill the process
     /// (SIGBUS).
+    #[error(
+        "{path} has {:.1} MiB free, and {who} maps about {:.1} MiB there (its services' shared memory): stop programs that use it (other rtik instances included), or give it more room (in a container: `docker run --shm-size=256m`; on a host: `mount -o remount,size=256m {path}`); never delete its iox2_* files by hand",
+        mib(*.free),
+        mib(*.needed)
+    )]
     ShmFull {
         /// The file system checked (`/dev/shm`).
         path: &'static str,
@@ -68,6 +79,10 @@ pub enum PortsError {
         who: &'static str,
     },
     /// Another controller already publishes on the instance.
+    #[error(
+        "another controller already serves instance `{instance}`{}: stop it first, or start this one with another --instance",
+        pid_note(*.pid)
+    )]
     AnotherController {
         /// The instance asked for.
         instance: String,
@@ -76,65 +91,58 @@ pub enum PortsError {
     },
 }
 
-impl std::fmt::Display for PortsError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            PortsError::Node { error } => match foreign_owner() {
-                Some((path, uid)) => write!(
-                    f,
-                    "cannot create an iceoryx2 node ({error}): {path} belongs to another user (uid {uid}) and iceoryx2's resources are owner-only: run as that user (the one who started the controller); do not chmod them"
-                ),
-                None => write!(
-                    f,
-                    "cannot create an iceoryx2 node ({error}): check that /dev/shm and /tmp/iceoryx2 are writable by this user, and that /dev/shm has room (df /dev/shm)"
-                ),
-            },
-            PortsError::Service(e) => write!(f, "{e}"),
-            PortsError::ShmFull {
-                path,
-                free,
-                needed,
-                who,
-            } => write!(
-                f,
-                "{path} has {:.1} MiB free, and {who} maps about {:.1} MiB there (its services' shared memory): stop programs that use it (other rtik instances included), or give it more room (in a container: `docker run --shm-size=256m`; on a host: `mount -o remount,size=256m {path}`); never delete its iox2_* files by hand",
-                *free as f64 / MIB,
-                *needed as f64 / MIB
-            ),
-            PortsError::Publisher { service, error } => match error {
-                PublisherCreateError::ExceedsMaxSupportedPublishers => write!(
-                    f,
-                    "`{service}` (instance `{}`) has all its {} publisher slots taken: stop a client that publishes there (a process that only watches should open it as an observer: `rtik-client monitor` does), or use another --instance; a client that died is cleaned up within a second, then retry",
-                    instance_of(service),
-                    crate::services::qos_of(service).map_or(0, |q| q.max_publishers)
-                ),
-                _ => write!(
-                    f,
-                    "cannot create a publisher on `{service}` ({error:?}): check /dev/shm space and permissions"
-                ),
-            },
-            PortsError::Subscriber { service, error } => match error {
-                SubscriberCreateError::ExceedsMaxSupportedSubscribers => write!(
-                    f,
-                    "`{service}` (instance `{}`) has all its {} subscriber slots taken: stop a monitor, recorder or client that listens there, or use another --instance; a client that died is cleaned up within a second, then retry",
-                    instance_of(service),
-                    crate::services::qos_of(service).map_or(0, |q| q.max_subscribers)
-                ),
-                _ => write!(
-                    f,
-                    "cannot subscribe to `{service}` ({error:?}): check /dev/shm space and permissions"
-                ),
-            },
-            PortsError::AnotherController { instance, pid } => write!(
-                f,
-                "another controller already serves instance `{instance}`{}: stop it first, or start this one with another --instance",
-                pid.map(|p| format!(" (pid {p})")).unwrap_or_default()
-            ),
-        }
+/// The message of [`PortsError::Node`]: names the owner when another user
+/// owns iceoryx2's resources, else says what to check.
+fn node_message(error: &str) -> String {
+    match foreign_owner() {
+        Some((path, uid)) => format!(
+            "cannot create an iceoryx2 node ({error}): {path} belongs to another user (uid {uid}) and iceoryx2's resources are owner-only: run as that user (the one who started the controller); do not chmod them"
+        ),
+        None => format!(
+            "cannot create an iceoryx2 node ({error}): check that /dev/shm and /tmp/iceoryx2 are writable by this user, and that /dev/shm has room (df /dev/shm)"
+        ),
     }
 }
 
-impl std::error::Error for PortsError {}
+/// The message of [`PortsError::Publisher`]: full publisher slots get the
+/// service's limit and what to stop.
+fn publisher_message(service: &str, error: &PublisherCreateError) -> String {
+    match error {
+        PublisherCreateError::ExceedsMaxSupportedPublishers => format!(
+            "`{service}` (instance `{}`) has all its {} publisher slots taken: stop a client that publishes there (a process that only watches should open it as an observer: `rtik-client monitor` does), or use another --instance; a client that died is cleaned up within a second, then retry",
+            instance_of(service),
+            crate::services::qos_of(service).map_or(0, |q| q.max_publishers)
+        ),
+        _ => format!(
+            "cannot create a publisher on `{service}` ({error:?}): check /dev/shm space and permissions"
+        ),
+    }
+}
+
+/// The message of [`PortsError::Subscriber`]: full subscriber slots get
+/// the service's limit and what to stop.
+fn subscriber_message(service: &str, error: &SubscriberCreateError) -> String {
+    match error {
+        SubscriberCreateError::ExceedsMaxSupportedSubscribers => format!(
+            "`{service}` (instance `{}`) has all its {} subscriber slots taken: stop a monitor, recorder or client that listens there, or use another --instance; a client that died is cleaned up within a second, then retry",
+            instance_of(service),
+            crate::services::qos_of(service).map_or(0, |q| q.max_subscribers)
+        ),
+        _ => format!(
+            "cannot subscribe to `{service}` ({error:?}): check /dev/shm space and permissions"
+        ),
+    }
+}
+
+/// ` (pid <pid>)` when the other controller's pid is known, else nothing.
+fn pid_note(pid: Option<u32>) -> String {
+    pid.map(|p| format!(" (pid {p})")).unwrap_or_default()
+}
+
+/// Bytes in MiB.
+fn mib(bytes: u64) -> f64 {
+    bytes as f64 / MIB
+}
 
 /// The instance part of a service name `<instance>/<service>`.
 fn instance_of(service: &str) -> &str {
@@ -359,9 +367,12 @@ impl ControllerPorts {
 }
 
 /// Why [`ClientPorts::wait_for_controller`] returned without a controller.
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum WaitError {
     /// No command came within the time allowed.
+    #[error(
+        "no controller is running on instance `{instance}` (no command within {waited:?}): start one with `rtik-controller run --instance {instance}`"
+    )]
     NoController {
         /// The instance waited on.
         instance: String,
@@ -369,6 +380,9 @@ pub enum WaitError {
         waited: Duration,
     },
     /// The controller speaks another layout version.
+    #[error(
+        "the controller on instance `{instance}` uses payload layout {theirs}, this client {LAYOUT_VERSION}: use matching rtik versions"
+    )]
     LayoutMismatch {
         /// The instance.
         instance: String,
@@ -376,6 +390,9 @@ pub enum WaitError {
         theirs: u32,
     },
     /// Commands come but no model within the time allowed.
+    #[error(
+        "the controller on instance `{instance}` announced no model within {waited:?}: it is not an rtik controller of this version"
+    )]
     NoModel {
         /// The instance waited on.
         instance: String,
@@ -383,30 +400,9 @@ pub enum WaitError {
         waited: Duration,
     },
     /// iceoryx2 failed to receive.
+    #[error("iceoryx2: receive: {0}")]
     Receive(String),
 }
-
-impl std::fmt::Display for WaitError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            WaitError::NoController { instance, waited } => write!(
-                f,
-                "no controller is running on instance `{instance}` (no command within {waited:?}): start one with `rtik-controller run --instance {instance}`"
-            ),
-            WaitError::LayoutMismatch { instance, theirs } => write!(
-                f,
-                "the controller on instance `{instance}` uses payload layout {theirs}, this client {LAYOUT_VERSION}: use matching rtik versions"
-            ),
-            WaitError::NoModel { instance, waited } => write!(
-                f,
-                "the controller on instance `{instance}` announced no model within {waited:?}: it is not an rtik controller of this version"
-            ),
-            WaitError::Receive(e) => write!(f, "iceoryx2: receive: {e}"),
-        }
-    }
-}
-
-impl std::error::Error for WaitError {}
 
 /// A client's side of an instance: it publishes targets and subscribes to
 /// commands and status.

@@ -126,14 +126,18 @@ pub fn qos_of(service: &str) -> Option<Qos> {
 }
 
 /// Why a service could not be opened: says which, and what to do.
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum ServiceError {
     /// The instance name cannot be part of a service name.
+    #[error(
+        "instance name `{instance}`: use letters, digits, `-`, `_` or `.` (1 to 64 characters)"
+    )]
     BadInstance {
         /// The name given.
         instance: String,
     },
     /// iceoryx2 refused to open or create the service.
+    #[error("{}", open_message(.service, .error))]
     Open {
         /// The service's name.
         service: String,
@@ -142,36 +146,23 @@ pub enum ServiceError {
     },
 }
 
-impl std::fmt::Display for ServiceError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            ServiceError::BadInstance { instance } => write!(
-                f,
-                "instance name `{instance}`: use letters, digits, `-`, `_` or `.` (1 to 64 characters)"
-            ),
-            ServiceError::Open { service, error } => {
-                let what = advice(error);
-                let nodes = qos_of(service)
-                    .filter(|_| {
-                        matches!(
-                            error,
-                            PublishSubscribeOpenOrCreateError::PublishSubscribeOpenError(
-                                PublishSubscribeOpenError::ExceedsMaxNumberOfNodes
-                            )
-                        )
-                    })
-                    .map(|q| format!(" (at most {} processes)", q.max_nodes))
-                    .unwrap_or_default();
-                write!(
-                    f,
-                    "cannot open iceoryx2 service `{service}`{nodes}: {what} ({error:?})"
+/// The message of [`ServiceError::Open`]: the service, its node limit when
+/// that is what was exceeded, what to do, and iceoryx2's error.
+fn open_message(service: &str, error: &PublishSubscribeOpenOrCreateError) -> String {
+    let what = advice(error);
+    let nodes = qos_of(service)
+        .filter(|_| {
+            matches!(
+                error,
+                PublishSubscribeOpenOrCreateError::PublishSubscribeOpenError(
+                    PublishSubscribeOpenError::ExceedsMaxNumberOfNodes
                 )
-            }
-        }
-    }
+            )
+        })
+        .map(|q| format!(" (at most {} processes)", q.max_nodes))
+        .unwrap_or_default();
+    format!("cannot open iceoryx2 service `{service}`{nodes}: {what} ({error:?})")
 }
-
-impl std::error::Error for ServiceError {}
 
 fn advice(e: &PublishSubscribeOpenOrCreateError) -> &'static str {
     use PublishSubscribeOpenError as O;
@@ -385,25 +376,16 @@ pub const JOINT_STATE_READY_QOS: EventQos = EventQos {
 pub type JointStateReadyService = iceoryx2::service::port_factory::event::PortFactory<ipc::Service>;
 
 /// Why the `joint_state_ready` event service could not be opened.
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error(
+    "cannot open iceoryx2 event service `{service}` ({error:?}): a process not built on rtik-shared-types made it with other settings, or it is being created or removed: retry, or use another --instance"
+)]
 pub struct EventServiceError {
     /// The service's name.
     pub service: String,
     /// iceoryx2's error.
     pub error: iceoryx2::service::builder::event::EventOpenOrCreateError,
 }
-
-impl std::fmt::Display for EventServiceError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(
-            f,
-            "cannot open iceoryx2 event service `{}` ({:?}): a process not built on rtik-shared-types made it with other settings, or it is being created or removed: retry, or use another --instance",
-            self.service, self.error
-        )
-    }
-}
-
-impl std::error::Error for EventServiceError {}
 
 /// Opens (or creates) `<instance>/joint_state_ready` with
 /// [`JOINT_STATE_READY_QOS`].

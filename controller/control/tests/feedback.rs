@@ -299,6 +299,28 @@ fn a_stamp_going_backwards_faults_stamp_backwards() {
 }
 
 #[test]
+fn a_state_stamped_ahead_faults_stamp_ahead_and_a_fresh_state_and_reset_recover() {
+    // 2^64 - 10 (a wedge for good if kept), 10 s ahead (a wedge for 10 s).
+    for ahead in [u64::MAX - 10, 10_000_000_000] {
+        let mut r = trips(config(|_| {}), F::StampAhead, |r| {
+            let mut s = r.sample();
+            s.stamp_ns = r.now().saturating_add(ahead);
+            Some(s)
+        });
+        // It never became the reference: the driver's true states after it
+        // are taken, not `stamp_backwards`, and a reset goes on from them.
+        for _ in 0..3 {
+            let s = r.sample();
+            r.tick_with(Some(s));
+        }
+        assert_eq!(r.status().fault_reason, F::StampAhead as u32);
+        r.offer(Target::of_kind(Kind::Reset, 9, 0)).unwrap();
+        r.follow_for(3);
+        assert_eq!(r.core.state(), S::Holding, "{ahead} ns ahead: recovered");
+    }
+}
+
+#[test]
 fn a_nan_position_or_velocity_faults_non_finite() {
     trips(config(|_| {}), F::NonFinite, |r| {
         let mut s = r.sample();

@@ -35,36 +35,24 @@ use super::model::{DhJoint, DhRow, JointKind, JointSpec, Model, ModelBuilder, Mo
 use super::name::UnknownName;
 
 /// Why a model file could not be loaded.
-#[derive(Debug)]
+///
+/// Each message already includes the wrapped error's text, so no variant
+/// reports it again as a `source()`.
+#[derive(Debug, thiserror::Error)]
 pub enum ModelFileError {
     /// The file could not be read.
+    #[error("model file {}: cannot read: {error}", .path.display())]
     Io {
         path: PathBuf,
         error: std::io::Error,
     },
     /// Not valid TOML, a wrong type, a missing or unknown field.
+    #[error("model file {}: {}", .path.display(), .message.trim_end())]
     Syntax { path: PathBuf, message: String },
     /// Well-formed but inconsistent: a field has a value that is not allowed.
+    #[error("model file {}: {error}", .path.display())]
     Invalid { path: PathBuf, error: ModelError },
 }
-
-impl std::fmt::Display for ModelFileError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            ModelFileError::Io { path, error } => {
-                write!(f, "model file {}: cannot read: {error}", path.display())
-            }
-            ModelFileError::Syntax { path, message } => {
-                write!(f, "model file {}: {}", path.display(), message.trim_end())
-            }
-            ModelFileError::Invalid { path, error } => {
-                write!(f, "model file {}: {error}", path.display())
-            }
-        }
-    }
-}
-
-impl std::error::Error for ModelFileError {}
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]

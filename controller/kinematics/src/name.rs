@@ -12,7 +12,8 @@
 //! ```
 
 /// A name that is none of the allowed ones.
-#[derive(Clone, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("unknown {what} `{got}`: expected one of {}", .allowed.join(", "))]
 pub struct UnknownName {
     /// What was being named: `method`, `joint type`.
     pub what: &'static str,
@@ -20,20 +21,6 @@ pub struct UnknownName {
     /// Every accepted name, in order.
     pub allowed: Vec<&'static str>,
 }
-
-impl std::fmt::Display for UnknownName {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(
-            f,
-            "unknown {} `{}`: expected one of {}",
-            self.what,
-            self.got,
-            self.allowed.join(", ")
-        )
-    }
-}
-
-impl std::error::Error for UnknownName {}
 
 /// The value of `all` whose `name` is `s`.
 pub(crate) fn parse_name<T: Copy>(

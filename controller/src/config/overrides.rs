@@ -229,7 +229,7 @@ impl Layers {
             return Err(ConfigError::OutOfRange {
                 field: "model",
                 value: model.display().to_string(),
-                source: Source::Flag(flag_of("model")),
+                origin: Source::Flag(flag_of("model")),
                 allowed: "a path in UTF-8".into(),
             });
         }

@@ -69,11 +69,16 @@ impl Sources {
 
 /// A configuration problem, said so the operator can fix it: which file or
 /// flag, which field, which value, what is allowed.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ConfigError {
     /// The file named by `--config` cannot be read.
+    #[error("cannot read the config file {path} ({reason}): check the path given to --config")]
     Unreadable { path: PathBuf, reason: String },
     /// Not valid TOML, an unknown key, or a value of the wrong type.
+    #[error(
+        "{path}, line {line}: `{text}`: {reason} (the keys are the flags of \
+         `rtik-controller run --help`, with _ for -)"
+    )]
     Malformed {
         path: PathBuf,
         line: usize,
@@ -81,44 +86,16 @@ pub enum ConfigError {
         reason: String,
     },
     /// A value outside its range.
+    #[error("{field} = {value} (from {origin}): must be {allowed}")]
     OutOfRange {
         field: &'static str,
         value: String,
-        source: Source,
+        /// Where the value came from. Not named `source`: thiserror takes a
+        /// field of that name for the error's cause, which a [`Source`] is not.
+        origin: Source,
         allowed: String,
     },
 }
-
-impl fmt::Display for ConfigError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            ConfigError::Unreadable { path, reason } => write!(
-                f,
-                "cannot read the config file {} ({reason}): check the path given to --config",
-                path.display()
-            ),
-            ConfigError::Malformed {
-                path,
-                line,
-                text,
-                reason,
-            } => write!(
-                f,
-                "{}, line {line}: `{text}`: {reason} (the keys are the flags of \
-                 `rtik-controller run --help`, with _ for -)",
-                path.display()
-            ),
-            ConfigError::OutOfRange {
-                field,
-                value,
-                source,
-                allowed,
-            } => write!(f, "{field} = {value} (from {source}): must be {allowed}"),
-        }
-    }
-}
-
-impl std::error::Error for ConfigError {}
 
 impl RunConfig {
     /// An [`ConfigError::OutOfRange`] for `field`, naming its source.
@@ -131,7 +108,7 @@ impl RunConfig {
         ConfigError::OutOfRange {
             field,
             value: value.to_string(),
-            source: self.sources.of(field).clone(),
+            origin: self.sources.of(field).clone(),
             allowed: allowed.into(),
         }
     }

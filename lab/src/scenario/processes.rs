@@ -17,21 +17,28 @@ pub const STARTUP: Duration = Duration::from_secs(20);
 
 /// Why a scenario that starts its own processes (`demo`, `robot --sim`)
 /// could not run.
-#[derive(Debug)]
+#[derive(Debug, thiserror::Error)]
 pub enum RunError {
     /// Talking to the controller failed.
+    #[error("{0}")]
     Client(ScenarioError),
     /// A file or folder of the report could not be made or written.
+    #[error("cannot write {path}: {error}")]
     Io {
         path: PathBuf,
         error: std::io::Error,
     },
     /// The controller binary could not be started.
+    #[error("cannot start {controller}: {error} (build it with `cargo build --release`)")]
     Start {
         controller: PathBuf,
         error: std::io::Error,
     },
     /// The controller the demo started exited before it served.
+    #[error(
+        "the controller this demo started exited ({}) before it served: {last} (its log: {log})",
+        exit_status(*.code)
+    )]
     Exited {
         code: Option<i32>,
         log: PathBuf,
@@ -40,27 +47,10 @@ pub enum RunError {
     },
 }
 
-impl std::fmt::Display for RunError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            RunError::Client(e) => write!(f, "{e}"),
-            RunError::Io { path, error } => write!(f, "cannot write {}: {error}", path.display()),
-            RunError::Start { controller, error } => write!(
-                f,
-                "cannot start {}: {error} (build it with `cargo build --release`)",
-                controller.display()
-            ),
-            RunError::Exited { code, log, last } => write!(
-                f,
-                "the controller this demo started exited ({}) before it served: {last} (its log: {})",
-                code.map_or("killed by a signal".into(), |c| format!("code {c}")),
-                log.display()
-            ),
-        }
-    }
+/// How a process ended, by its exit code (`None`: a signal).
+fn exit_status(code: Option<i32>) -> String {
+    code.map_or("killed by a signal".into(), |c| format!("code {c}"))
 }
-
-impl std::error::Error for RunError {}
 
 impl From<ScenarioError> for RunError {
     fn from(e: ScenarioError) -> Self {

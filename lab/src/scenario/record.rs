@@ -36,22 +36,13 @@ pub struct Args {
 }
 
 /// Why a recording failed.
-#[derive(Debug)]
+#[derive(Debug, thiserror::Error)]
 pub enum RecordError {
+    #[error("{0}")]
     Ports(PortsError),
+    #[error("{0}")]
     Recording(RecordingError),
 }
-
-impl std::fmt::Display for RecordError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            RecordError::Ports(e) => write!(f, "{e}"),
-            RecordError::Recording(e) => write!(f, "{e}"),
-        }
-    }
-}
-
-impl std::error::Error for RecordError {}
 
 impl From<RecordingError> for RecordError {
     fn from(e: RecordingError) -> Self {

@@ -11,52 +11,33 @@ use crate::model::{JointVector, Model};
 pub use rtik_shared_types::UNIT_QUATERNION_TOLERANCE;
 
 /// Why an input was rejected before any work was done.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
 pub enum InvalidInput {
+    #[error("target has a NaN or infinite coordinate")]
     NonFiniteTarget,
+    #[error(
+        "target orientation is not a unit quaternion (|q| must be within {} of 1)",
+        UNIT_QUATERNION_TOLERANCE
+    )]
     NonUnitQuaternion,
     /// The start vector has the wrong number of joints.
-    WrongDimension {
-        expected: usize,
-        got: usize,
-    },
+    #[error("start has {got} joint values, the model has {expected}")]
+    WrongDimension { expected: usize, got: usize },
+    #[error("start posture has a NaN or infinite value")]
     NonFiniteStart,
     /// A start joint lies outside its limits.
-    StartOutsideLimits {
-        joint: usize,
-    },
+    #[error("start posture joint {} is outside its limits", .joint + 1)]
+    StartOutsideLimits { joint: usize },
     /// A pose goal for a method that solves position goals only (`seed`,
     /// `dls`; see [`Method::solves_pose`]).
-    PositionOnlyMethod {
-        method: Method,
-    },
+    #[error(
+        "the {method} method solves position targets only; pose targets need {}",
+        Method::pose_methods()
+    )]
+    PositionOnlyMethod { method: Method },
     /// A solver option is out of range (non-positive tolerance, and so on).
+    #[error("a solver option is out of range")]
     BadOption,
-}
-
-impl std::fmt::Display for InvalidInput {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match *self {
-            InvalidInput::NonFiniteTarget => write!(f, "target has a NaN or infinite coordinate"),
-            InvalidInput::NonUnitQuaternion => write!(
-                f,
-                "target orientation is not a unit quaternion (|q| must be within {UNIT_QUATERNION_TOLERANCE} of 1)"
-            ),
-            InvalidInput::WrongDimension { expected, got } => {
-                write!(f, "start has {got} joint values, the model has {expected}")
-            }
-            InvalidInput::NonFiniteStart => write!(f, "start posture has a NaN or infinite value"),
-            InvalidInput::StartOutsideLimits { joint } => {
-                write!(f, "start posture joint {} is outside its limits", joint + 1)
-            }
-            InvalidInput::PositionOnlyMethod { method } => write!(
-                f,
-                "the {method} method solves position targets only; pose targets need {}",
-                Method::pose_methods()
-            ),
-            InvalidInput::BadOption => write!(f, "a solver option is out of range"),
-        }
-    }
 }
 
 /// Checks a goal: finite, and a unit quaternion for a pose.
