@@ -132,20 +132,13 @@ pub struct Counters {
     pub rejected_sequence: u64,
 }
 
-/// A motion asked for, checked, waiting for the next tick.
+/// A motion asked for, checked, waiting for the next tick: a goal (a
+/// Cartesian one or a joint posture) or a stream's velocity.
 #[derive(Clone, Copy, Debug)]
 enum Request {
-    Goal {
-        target: Goal,
-        speed: f64,
-    },
+    Goal { target: Goal, speed: f64 },
     Joints(JointVector),
-    Twist {
-        task: Task,
-        frame: Frame,
-        twist: [f64; 6],
-    },
-    Jog(JointVector),
+    Stream(StreamVelocity),
 }
 
 #[derive(Clone, Copy, Debug)]
@@ -214,6 +207,7 @@ struct Stream {
     qd: JointVector,
 }
 
+/// The velocity a twist or jog stream asks for.
 #[derive(Clone, Copy, Debug)]
 enum StreamVelocity {
     Twist {
@@ -501,12 +495,12 @@ impl ControlCore {
                 }
                 Request::Joints(q)
             }
-            Kind::Twist => Request::Twist {
+            Kind::Twist => Request::Stream(StreamVelocity::Twist {
                 task: t.task()?,
                 frame: t.frame(),
                 twist: t.twist,
-            },
-            Kind::Jog => Request::Jog(self.joint_values(t)?),
+            }),
+            Kind::Jog => Request::Stream(StreamVelocity::Jog(self.joint_values(t)?)),
         };
         if self.pending.is_some() {
             self.counters.superseded += 1;
@@ -653,10 +647,7 @@ impl ControlCore {
                 self.stream = None;
                 self.start_joints(p.sequence, p.send_ns, q);
             }
-            Request::Twist { task, frame, twist } => {
-                self.start_stream(&p, StreamVelocity::Twist { task, frame, twist })
-            }
-            Request::Jog(qd) => self.start_stream(&p, StreamVelocity::Jog(qd)),
+            Request::Stream(velocity) => self.start_stream(&p, velocity),
         }
         self.state = ControllerState::Tracking;
     }
