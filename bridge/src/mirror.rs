@@ -17,7 +17,8 @@ use zenoh::Wait;
 use crate::key;
 use crate::net::{check_prefix, BridgeError, Link};
 use crate::payload::decode;
-use crate::watch::{Change, Refusals, TickGaps};
+use crate::watch::{Change, Refusals};
+use rtik_shared_types::TickGaps;
 
 /// Flags of `rtik-bridge mirror`.
 #[derive(clap::Args, Clone, Debug)]

@@ -12,8 +12,9 @@ use zenoh::Wait;
 
 use crate::net::{check_prefix, BridgeError, Link};
 use crate::payload::decode;
-use crate::watch::{Change, Refusals, TickGaps};
+use crate::watch::{Change, Refusals};
 use crate::{default_prefix, key};
+use rtik_shared_types::TickGaps;
 
 /// Flags of `rtik-bridge serve`.
 #[derive(clap::Args, Clone, Debug)]

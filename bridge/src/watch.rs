@@ -89,27 +89,6 @@ impl Silence {
     }
 }
 
-/// Ticks missing from a command stream (a gap in `tick`; a restarted
-/// controller's ticks start again and are not a gap).
-#[derive(Debug, Default)]
-pub struct TickGaps {
-    last: Option<u64>,
-    /// Ticks missed so far.
-    pub missed: u64,
-}
-
-impl TickGaps {
-    /// A command of `tick`.
-    pub fn see(&mut self, tick: u64) {
-        if let Some(l) = self.last {
-            if tick > l + 1 {
-                self.missed += tick - l - 1;
-            }
-        }
-        self.last = Some(tick);
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -158,14 +137,5 @@ mod tests {
         assert_eq!(s.check(5_000), None, "said once");
         assert_eq!(s.seen(5_001), Some(Change::Resumed));
         assert_eq!(s.check(5_050), None);
-    }
-
-    #[test]
-    fn tick_gaps_count_the_ticks_missing() {
-        let mut g = TickGaps::default();
-        for t in [1, 2, 3, 7, 8, 1, 2] {
-            g.see(t);
-        }
-        assert_eq!(g.missed, 3, "4, 5 and 6; the restart at 1 is not a gap");
     }
 }

@@ -50,21 +50,21 @@ pub struct Connection {
     last_command_ns: u64,
     last_status: Option<Status>,
     next_sequence: u64,
-    recorder: Option<Recorder>,
+    capturer: Option<Capturer>,
 }
 
-/// What [`Connection::record`] keeps: every command received and every
+/// What [`Connection::capture`] keeps: every command received and every
 /// joint state the robot driver published, observed on `<instance>/joint_state`
 /// by a subscriber (no publisher slot taken).
-struct Recorder {
+struct Capturer {
     states: iceoryx2::port::subscriber::Subscriber<ipc::Service, JointState, ()>,
     commands: Vec<JointCommand>,
     joint_states: Vec<JointState>,
 }
 
-/// What was recorded since [`Connection::record`] (or the last take).
+/// What was captured since [`Connection::capture`] (or the last take).
 #[derive(Clone, Debug, Default)]
-pub struct Recording {
+pub struct Capture {
     /// Every command received, in order.
     pub commands: Vec<JointCommand>,
     /// Every joint state received, in order.
@@ -139,7 +139,7 @@ impl Connection {
             last_command_ns: monotonic_ns(),
             last_status: None,
             next_sequence: 1,
-            recorder: None,
+            capturer: None,
         };
         // The last status says who the controller is and where the sequence
         // numbers stand; it follows soon.
@@ -305,10 +305,10 @@ impl Connection {
 
     /// From now on keeps every command received and every joint state on
     /// `<instance>/joint_state` (a subscriber of its own, drained at each
-    /// poll for a command), until [`Connection::take_recording`]. Whatever
-    /// scenario runs meanwhile is recorded without knowing it.
-    pub fn record(&mut self) -> Result<(), ClientError> {
-        if self.recorder.is_some() {
+    /// poll for a command), until [`Connection::take_capture`]. Whatever
+    /// scenario runs meanwhile is captured without knowing it.
+    pub fn capture(&mut self) -> Result<(), ClientError> {
+        if self.capturer.is_some() {
             return Ok(());
         }
         let service = open_joint_state_service(&self._node, &self.instance)
@@ -323,7 +323,7 @@ impl Connection {
                     error,
                 })
             })?;
-        self.recorder = Some(Recorder {
+        self.capturer = Some(Capturer {
             states,
             commands: Vec::with_capacity(64 * 1024),
             joint_states: Vec::with_capacity(64 * 1024),
@@ -331,20 +331,20 @@ impl Connection {
         Ok(())
     }
 
-    /// What was recorded so far; recording goes on into empty buffers.
-    pub fn take_recording(&mut self) -> Recording {
+    /// What was captured so far; capturing goes on into empty buffers.
+    pub fn take_capture(&mut self) -> Capture {
         self.drain_states();
-        match &mut self.recorder {
-            Some(r) => Recording {
+        match &mut self.capturer {
+            Some(r) => Capture {
                 commands: std::mem::take(&mut r.commands),
                 states: std::mem::take(&mut r.joint_states),
             },
-            None => Recording::default(),
+            None => Capture::default(),
         }
     }
 
     fn drain_states(&mut self) {
-        if let Some(r) = &mut self.recorder {
+        if let Some(r) = &mut self.capturer {
             while let Ok(Some(s)) = r.states.receive() {
                 r.joint_states.push(*s.payload());
             }
@@ -359,7 +359,7 @@ impl Connection {
             Ok(Some(s)) => {
                 let receive_ns = monotonic_ns();
                 self.last_command_ns = receive_ns;
-                if let Some(r) = &mut self.recorder {
+                if let Some(r) = &mut self.capturer {
                     r.commands.push(*s.payload());
                 }
                 Ok(Some(Received {

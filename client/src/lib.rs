@@ -25,6 +25,6 @@ pub mod connection;
 mod error;
 pub mod limits;
 
-pub use connection::{Connection, Received, Recording};
+pub use connection::{Capture, Connection, Received};
 pub use error::ClientError;
 pub use limits::{CommandLimits, LimitCheck};

@@ -15,6 +15,7 @@
 pub mod measure;
 pub mod plot;
 pub mod procfs;
+pub mod quantiles;
 pub mod recording;
 pub mod report;
 pub mod scenario;

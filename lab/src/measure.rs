@@ -51,29 +51,6 @@ pub fn non_finite(c: &JointCommand) -> bool {
         .all(|x| x.is_finite())
 }
 
-/// Command ticks that never arrived: the gaps in the tick numbers seen.
-#[derive(Clone, Copy, Debug, Default)]
-pub struct TickGaps {
-    last: Option<u64>,
-    /// Ticks missed so far.
-    pub missed: u64,
-}
-
-impl TickGaps {
-    /// Notes the tick of the next command received.
-    pub fn see(&mut self, tick: u64) {
-        if let Some(t) = self.last {
-            self.missed += tick.saturating_sub(t + 1);
-        }
-        self.last = Some(tick);
-    }
-
-    /// A new controller process: its ticks start again.
-    pub fn restart(&mut self) {
-        self.last = None;
-    }
-}
-
 /// The verdict checks of a command stream: no missed tick, no NaN.
 pub fn check_stream(r: &mut Report, missed: u64, non_finite: u64) {
     if missed > 0 {
@@ -87,18 +64,6 @@ pub fn check_stream(r: &mut Report, missed: u64, non_finite: u64) {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn gaps_in_the_ticks_count_as_missed() {
-        let mut g = TickGaps::default();
-        for t in [1, 2, 3, 6, 7] {
-            g.see(t);
-        }
-        assert_eq!(g.missed, 2);
-        g.restart();
-        g.see(1);
-        assert_eq!(g.missed, 2);
-    }
 
     #[test]
     fn records_outside_the_range_are_clamped_not_lost() {

@@ -30,6 +30,7 @@ use std::path::{Path, PathBuf};
 use hdrhistogram::Histogram;
 use rtik_client::LimitCheck;
 
+use crate::quantiles::Quantiles;
 use crate::stall::{self, Figure, StallLog, Steal};
 use serde_json::{json, Map, Value};
 
@@ -324,7 +325,7 @@ impl Report {
     /// Writes a stall-attributed figure into a report, over all samples and
     /// over the undisturbed ones; then judges it against `bound` (if any).
     pub fn figure(&mut self, name: &str, unit: &str, f: &Figure, bound: Option<(f64, usize)>) {
-        let s = |x: &stall::Summary| {
+        let s = |x: &Quantiles| {
             format!(
                 "p50 {:.4}  p99 {:.4}  max {:.4} {unit}",
                 x.p50, x.p99, x.max
@@ -337,7 +338,8 @@ impl Report {
             s(&f.undisturbed)
         ));
         let key = name.replace(' ', "_");
-        let js = |x: &stall::Summary| serde_json::json!({"n": x.n, "p50": x.p50, "p99": x.p99, "max": x.max});
+        let js =
+            |x: &Quantiles| serde_json::json!({"n": x.n, "p50": x.p50, "p99": x.p99, "max": x.max});
         self.value(
             &key,
             serde_json::json!({"all": js(&f.all), "undisturbed": js(&f.undisturbed), "unit": unit}),

@@ -34,6 +34,8 @@
 //! assert_eq!(judge(&figure, 1.0, 100), Judgement::Pass);
 //! ```
 
+use crate::quantiles::Quantiles;
+
 /// A stretch of time in which the loop or the client did not run on time,
 /// `CLOCK_MONOTONIC` ns.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -160,36 +162,11 @@ impl CatchUp {
     }
 }
 
-/// Percentiles of one set of samples.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Summary {
-    pub n: usize,
-    pub p50: f64,
-    pub p99: f64,
-    pub max: f64,
-}
-
-impl Summary {
-    fn of(mut values: Vec<f64>) -> Summary {
-        if values.is_empty() {
-            return Summary::default();
-        }
-        values.sort_by(f64::total_cmp);
-        let at = |q: f64| values[((values.len() - 1) as f64 * q).round() as usize];
-        Summary {
-            n: values.len(),
-            p50: at(0.5),
-            p99: at(0.99),
-            max: values[values.len() - 1],
-        }
-    }
-}
-
 /// A figure over all samples and over the undisturbed ones.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Figure {
-    pub all: Summary,
-    pub undisturbed: Summary,
+    pub all: Quantiles,
+    pub undisturbed: Quantiles,
 }
 
 /// Whether a sample at `t_ns` is disturbed by one of `stalls`.
@@ -201,15 +178,15 @@ pub fn disturbed(t_ns: u64, stalls: &[Stall], catch_up: CatchUp) -> bool {
 
 /// Splits `(time, value)` samples into all and undisturbed.
 pub fn split(samples: &[(u64, f64)], stalls: &[Stall], catch_up: CatchUp) -> Figure {
-    let all = samples.iter().map(|s| s.1).collect();
-    let undisturbed = samples
+    let all: Vec<f64> = samples.iter().map(|s| s.1).collect();
+    let undisturbed: Vec<f64> = samples
         .iter()
         .filter(|(t, _)| !disturbed(*t, stalls, catch_up))
         .map(|s| s.1)
         .collect();
     Figure {
-        all: Summary::of(all),
-        undisturbed: Summary::of(undisturbed),
+        all: Quantiles::of(&all),
+        undisturbed: Quantiles::of(&undisturbed),
     }
 }
 
@@ -223,15 +200,15 @@ pub fn disturbed_span(start_ns: u64, end_ns: u64, stalls: &[Stall], catch_up: Ca
 
 /// [`split`] for figures that span time: `(start, end, value)`.
 pub fn split_spans(samples: &[(u64, u64, f64)], stalls: &[Stall], catch_up: CatchUp) -> Figure {
-    let all = samples.iter().map(|s| s.2).collect();
-    let undisturbed = samples
+    let all: Vec<f64> = samples.iter().map(|s| s.2).collect();
+    let undisturbed: Vec<f64> = samples
         .iter()
         .filter(|(a, b, _)| !disturbed_span(*a, *b, stalls, catch_up))
         .map(|s| s.2)
         .collect();
     Figure {
-        all: Summary::of(all),
-        undisturbed: Summary::of(undisturbed),
+        all: Quantiles::of(&all),
+        undisturbed: Quantiles::of(&undisturbed),
     }
 }
 

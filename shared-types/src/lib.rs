@@ -37,6 +37,7 @@ mod joint_state;
 mod model;
 pub mod stop;
 mod target;
+mod ticks;
 pub use bytes::WireBytes;
 pub use enums::{
     Clock, ControllerState, FaultReason, Feedback, Frame, Kind, Mode, RejectReason, Slowing, Task,
@@ -45,6 +46,7 @@ pub use intake::{Intake, INTAKE_CLIENTS, INTAKE_HALTS};
 pub use joint_state::*;
 pub use model::{JointKindWire, ModelInfo};
 pub use target::*;
+pub use ticks::TickGaps;
 
 #[cfg(feature = "iceoryx2")]
 mod ports;

@@ -39,5 +39,5 @@ pub use self::core::{
 pub use path::{Path, PathBounds, Progress};
 pub use schedule::{RobotClock, Schedule, WakeUp, ROBOT_CLOCK_BURST};
 pub use smoother::{JointSmoother, LimitError, MotionLimits, MAX_JERK_PER_ACCELERATION};
-pub use stats::{LatencyStats, Recorder};
+pub use stats::{LatencyStats, TimeHistograms};
 pub use velocity::{joint_rate, limit_velocity, task_sigma, twist_velocity, TwistSettings};

@@ -9,13 +9,13 @@ use rtik_shared_types::Percentiles;
 pub const MAX_RECORDED_NS: u64 = 10_000_000_000;
 
 /// One quantity, since start and since the last interval reset.
-pub struct Recorder {
+pub struct TimeHistograms {
     total: Histogram<u64>,
     interval: Histogram<u64>,
 }
 
-impl Recorder {
-    pub fn new() -> Recorder {
+impl TimeHistograms {
+    pub fn new() -> TimeHistograms {
         let make = || {
             // Two significant digits (1% resolution) keep the counts array
             // small, so the percentiles of a status message cost a few us
@@ -25,7 +25,7 @@ impl Recorder {
             h.auto(false);
             h
         };
-        Recorder {
+        TimeHistograms {
             total: make(),
             interval: make(),
         }
@@ -55,7 +55,7 @@ impl Recorder {
     }
 }
 
-impl Default for Recorder {
+impl Default for TimeHistograms {
     fn default() -> Self {
         Self::new()
     }
@@ -78,9 +78,9 @@ fn percentiles(h: &Histogram<u64>) -> Percentiles {
 #[derive(Default)]
 pub struct LatencyStats {
     /// Wake time minus deadline.
-    pub lateness: Recorder,
+    pub lateness: TimeHistograms,
     /// Wake to publish.
-    pub compute: Recorder,
+    pub compute: TimeHistograms,
 }
 
 #[cfg(test)]
@@ -89,7 +89,7 @@ mod tests {
 
     #[test]
     fn percentiles_and_intervals() {
-        let mut r = Recorder::new();
+        let mut r = TimeHistograms::new();
         for v in 1..=1000u64 {
             r.record(v * 1000);
         }

@@ -3,11 +3,11 @@
 use std::path::Path;
 use std::time::Duration;
 
-use rtik_shared_types::{monotonic_ns, ControllerState, Percentiles, Target};
+use rtik_shared_types::{monotonic_ns, ControllerState, Percentiles, Target, TickGaps};
 use serde_json::json;
 
 use super::{pingpong, Common};
-use crate::measure::{check_stream, latency_histogram, percentile_row, record, us, TickGaps};
+use crate::measure::{check_stream, latency_histogram, percentile_row, record, us};
 use crate::report::Report;
 use crate::scenario::ScenarioError;
 use crate::stall::{split, CatchUp, StallLog, Steal};

@@ -24,7 +24,7 @@ use crate::measure::{latency_histogram, record};
 use crate::report::{Report, Verdict};
 use crate::scenario::ScenarioError;
 use crate::stall::{judge, split, CatchUp, Figure, Judgement, StallLog};
-use rtik_client::{ClientError, Connection, Recording};
+use rtik_client::{Capture, ClientError, Connection};
 
 /// The scenario's name: its subcommand and report folder.
 pub const NAME: &str = "robot";
@@ -191,14 +191,14 @@ fn run_clock(
     let tip_bound = args.max_tip_error.unwrap_or(TIP_ERROR_BOUND * scale);
     let mut parts = Vec::new();
     let status0 = conn.poll_status().unwrap_or_default();
-    conn.record()?;
+    conn.capture()?;
     let mut joint_samples: Vec<(u64, f64)> = Vec::new();
     let mut stalls = StallLog::new(period_ns);
     let mut observed_gaps = 0u64;
-    let mut all = Recording::default();
+    let mut all = Capture::default();
     let mut settled = Vec::new();
-    let mut take = |conn: &mut Connection, stalls: &mut StallLog, all: &mut Recording| {
-        let rec = conn.take_recording();
+    let mut take = |conn: &mut Connection, stalls: &mut StallLog, all: &mut Capture| {
+        let rec = conn.take_capture();
         for cm in &rec.commands {
             stalls.command(cm.deadline_ns, cm.publish_ns);
         }
@@ -208,7 +208,7 @@ fn run_clock(
         all.states.extend_from_slice(&rec.states);
         rec
     };
-    let settled_error = |rec: &Recording| -> f64 {
+    let settled_error = |rec: &Capture| -> f64 {
         let sp = Setpoints::new(&rec.commands, n, period_ns);
         let tail = &rec.states[rec.states.len().saturating_sub(100)..];
         joint_errors(&sp, tail)
@@ -534,13 +534,14 @@ pub fn run(args: &Args) -> Result<Report, RunError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::quantiles::Quantiles;
     use crate::scenario::processes::sim_python;
-    use crate::stall::Summary;
 
     fn fig(all: (usize, f64), undisturbed: (usize, f64)) -> Figure {
-        let s = |(n, p99): (usize, f64)| Summary {
+        let s = |(n, p99): (usize, f64)| Quantiles {
             n,
             p50: p99 / 2.0,
+            p90: p99,
             p99,
             max: p99,
         };

@@ -1,4 +1,4 @@
-//! The figures of `robot` from a [`Recording`](rtik_client::connection::Recording):
+//! The figures of `robot` from a [`Capture`](rtik_client::Capture):
 //! the measured joints against the commanded ones at the same instant, the
 //! measured tip (FK of the measured joints) against a reference path, the
 //! gaps in the joint-state stream and the stalls they show. Pure functions

@@ -4,11 +4,11 @@ use std::path::Path;
 use std::time::Duration;
 
 use rtik_kinematics::{rng::SplitMix64, Model};
-use rtik_shared_types::{monotonic_ns, Frame, Kind, Target, Task};
+use rtik_shared_types::{monotonic_ns, Frame, Kind, Target, Task, TickGaps};
 use serde_json::json;
 
 use super::Common;
-use crate::measure::{check_stream, latency_histogram, non_finite, record, us, TickGaps};
+use crate::measure::{check_stream, latency_histogram, non_finite, record, us};
 use crate::procfs::{cpu_times, rss_kib, steal_fraction};
 use crate::report::{Hlog, Report};
 use crate::scenario::ScenarioError;

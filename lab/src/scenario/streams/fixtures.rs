@@ -3,7 +3,7 @@
 
 use rtik_shared_types::{ControllerState, JointCommand, Mode, Slowing};
 
-use super::Recording;
+use super::StreamRun;
 use rtik_client::limits::CommandLimits;
 
 pub fn limits(n: usize) -> CommandLimits {
@@ -35,7 +35,7 @@ fn command(tick: u64, seq: u64, qdot: f64, state: ControllerState, mode: Mode) -
 /// A jog stream of samples 1..=3 at 1 rad/s from tick 10; the last
 /// sample taken at tick 30; the timeout at tick 130; `rest` ticks later
 /// at rest.
-pub fn stream(rest: u64, error_at: Option<u64>) -> Recording {
+pub fn stream(rest: u64, error_at: Option<u64>) -> StreamRun {
     let mut commands = Vec::new();
     for k in 0..10 {
         commands.push(command(k, 0, 0.0, ControllerState::Converged, Mode::Joint));
@@ -65,7 +65,7 @@ pub fn stream(rest: u64, error_at: Option<u64>) -> Recording {
         c.q[0] = q;
         commands.push(c);
     }
-    Recording {
+    StreamRun {
         commands,
         first_seq: 1,
         last_seq: 3,

@@ -18,7 +18,7 @@
 //! (`velocity`) and [`report`] writes the figures and verdicts
 //! (`verdict`).
 
-mod recording;
+mod run;
 mod stop;
 mod velocity;
 mod verdict;
@@ -26,15 +26,15 @@ mod verdict;
 #[cfg(test)]
 mod fixtures;
 
-pub use recording::{record, Recording};
+pub use run::{record, StreamRun};
 pub use stop::{analyse_stop, braking_time, stopping_time, Stop};
-pub use velocity::{judge_velocity, ramp_ns, Percentiles, Velocity};
+pub use velocity::{judge_velocity, ramp_ns, Velocity};
 pub use verdict::report;
 
-use rtik_shared_types::{ControllerState, JointCommand, Mode};
+use rtik_shared_types::{ControllerState, JointCommand, Mode, TickGaps};
 use serde_json::json;
 
-use crate::measure::{non_finite, TickGaps};
+use crate::measure::non_finite;
 use crate::report::Report;
 use crate::scenario::ScenarioError;
 use crate::stall::StallLog;

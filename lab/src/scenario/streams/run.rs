@@ -1,6 +1,6 @@
 //! A stream as it went: [`record`] sends the samples at their rate, then
 //! receives until the arm is at rest, and keeps every command in a
-//! [`Recording`].
+//! [`StreamRun`].
 
 use rtik_shared_types::{monotonic_ns, JointCommand, Mode, Slowing};
 
@@ -11,14 +11,14 @@ use rtik_client::{ClientError, Connection};
 /// What a stream left: every command from the first sample's send to the
 /// end of the rest check, and the samples' sequence numbers.
 #[derive(Clone, Debug, Default)]
-pub struct Recording {
+pub struct StreamRun {
     pub commands: Vec<JointCommand>,
     pub first_seq: u64,
     pub last_seq: u64,
     pub sent: u64,
 }
 
-impl Recording {
+impl StreamRun {
     /// Whether a command serves one of the stream's samples.
     pub fn serves(&self, c: &JointCommand) -> bool {
         c.target_sequence >= self.first_seq && c.target_sequence <= self.last_seq
@@ -58,11 +58,11 @@ pub fn record(
     args: &StreamArgs,
     w: &mut Watch,
     mut send: impl FnMut(&mut Connection) -> Result<u64, ClientError>,
-) -> Result<Recording, ScenarioError> {
+) -> Result<StreamRun, ScenarioError> {
     let interval = (1e9 / args.rate) as u64;
-    let mut rec = Recording {
+    let mut rec = StreamRun {
         commands: Vec::with_capacity(((args.duration + 2.0) * 1100.0) as usize),
-        ..Recording::default()
+        ..StreamRun::default()
     };
     let start = monotonic_ns();
     let end = start + (args.duration * 1e9) as u64;

@@ -5,7 +5,7 @@
 use rtik_shared_types::Slowing;
 use serde_json::json;
 
-use super::{at_rest, Recording, BOUND_PERIODS, REST_CONFIRM};
+use super::{at_rest, StreamRun, BOUND_PERIODS, REST_CONFIRM};
 use rtik_client::limits::CommandLimits;
 
 /// Seconds a joint needs to brake to rest from velocity `v` and
@@ -93,7 +93,7 @@ impl Stop {
 
 /// The stop of a recorded stream (`timeout_ns`: the timeout in force).
 pub fn analyse_stop(
-    rec: &Recording,
+    rec: &StreamRun,
     limits: &CommandLimits,
     period_ns: u64,
     timeout_ns: u64,

@@ -1,14 +1,14 @@
 //! The velocity the arm moved at on a stream, against the one asked:
 //! [`judge_velocity`] judges it command by command once the ramp-up
-//! ([`ramp_ns`]) is over, [`Percentiles`] sums the errors up.
+//! ([`ramp_ns`]) is over, [`Quantiles`] sums the errors up.
 
 use std::collections::BTreeMap;
 
 use rtik_shared_types::{JointCommand, Slowing};
-use serde_json::json;
 
-use super::recording::streaming;
-use super::{stopping_time, Recording, StreamArgs, BOUND_PERIODS};
+use super::run::streaming;
+use super::{stopping_time, StreamArgs, StreamRun, BOUND_PERIODS};
+use crate::quantiles::Quantiles;
 use rtik_client::limits::CommandLimits;
 
 /// The velocity the arm moved at against the one asked, command by
@@ -27,41 +27,9 @@ pub struct Velocity {
     pub ramp_ns: u64,
 }
 
-/// Percentiles of a set of values (nearest rank).
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Percentiles {
-    pub n: usize,
-    pub p50: f64,
-    pub p90: f64,
-    pub p99: f64,
-    pub max: f64,
-}
-
-impl Percentiles {
-    pub fn of(values: &[f64]) -> Percentiles {
-        if values.is_empty() {
-            return Percentiles::default();
-        }
-        let mut v = values.to_vec();
-        v.sort_by(f64::total_cmp);
-        let at = |q: f64| v[((v.len() - 1) as f64 * q).round() as usize];
-        Percentiles {
-            n: v.len(),
-            p50: at(0.5),
-            p90: at(0.9),
-            p99: at(0.99),
-            max: v[v.len() - 1],
-        }
-    }
-
-    pub fn to_json(self) -> serde_json::Value {
-        json!({"n": self.n, "p50": self.p50, "p90": self.p90, "p99": self.p99, "max": self.max})
-    }
-}
-
 impl Velocity {
-    pub fn errors(&self) -> Percentiles {
-        Percentiles::of(&self.judged.iter().map(|s| s.1).collect::<Vec<_>>())
+    pub fn errors(&self) -> Quantiles {
+        Quantiles::of(&self.judged.iter().map(|s| s.1).collect::<Vec<_>>())
     }
 }
 
@@ -78,7 +46,7 @@ fn stopping(c: &JointCommand) -> bool {
 /// timeout: those commands count as slowed by it). `slowing` of `cur`
 /// other than none: counted, not judged.
 pub fn judge_velocity(
-    rec: &Recording,
+    rec: &StreamRun,
     ramp_ns: u64,
     mut error: impl FnMut(&JointCommand, &JointCommand) -> f64,
 ) -> Velocity {

@@ -21,11 +21,11 @@ use std::path::Path;
 use std::time::Duration;
 
 use nalgebra::Vector3;
-use rtik_shared_types::{monotonic_ns, ControllerState, JointCommand, Target};
+use rtik_shared_types::{monotonic_ns, ControllerState, JointCommand, Target, TickGaps};
 use serde_json::json;
 
 use super::Common;
-use crate::measure::{check_stream, latency_histogram, non_finite, record, TickGaps};
+use crate::measure::{check_stream, latency_histogram, non_finite, record};
 use crate::plot::{Curve, Level, Shaded};
 use crate::report::Report;
 use crate::scenario::ScenarioError;
