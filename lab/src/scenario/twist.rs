@@ -151,38 +151,21 @@ pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, Sce
     let rec = streams::record(conn, &args.stream, &mut w, |c| {
         c.send_twist(task, frame, twist, timeout)
     })?;
-    let stop = streams::analyse_stop(&rec, &limits, period_ns, args.stream.timeout_ns());
-    let ramp = streams::ramp_ns(&args.stream, &limits, &stop.peak_velocity, period_ns);
-    let v = streams::judge_velocity(&rec, ramp, |p, c| {
-        twist_error(&model, task, frame, &twist, p, c)
-    });
-    let timeouts = conn
-        .poll_status()
-        .zip(timeouts0)
-        .map(|(s, t0)| s.stream_timeouts.saturating_sub(t0));
-    r.line(format!(
-        "  {} samples sent, {} commands received",
-        rec.sent,
-        rec.commands.len()
-    ));
-    streams::report(
-        &mut r,
-        "tip velocity",
-        &v,
-        &stop,
-        args.stream.tolerance,
-        timeouts,
-    );
-    w.report(&mut r, &limits);
-    r.machine(&w.stalls, &steal);
     r.value("task", json!(args.task));
     r.value("frame", json!(args.frame));
     r.value("twist", json!(twist));
-    r.value("rate_hz", json!(args.stream.rate));
-    r.value("duration_s", json!(args.stream.duration));
-    r.value("timeout_ns", json!(args.stream.timeout_ns()));
-    r.value("samples_sent", json!(rec.sent));
-    r.value("commands", json!(rec.commands.len()));
+    streams::judge(
+        conn,
+        &mut r,
+        &w,
+        &steal,
+        &args.stream,
+        &rec,
+        period_ns,
+        timeouts0,
+        "tip velocity",
+        |p, c| twist_error(&model, task, frame, &twist, p, c),
+    );
     Ok(r)
 }
 

@@ -29,7 +29,7 @@ mod fixtures;
 pub use run::{record, StreamRun};
 pub use stop::{analyse_stop, braking_time, stopping_time, Stop};
 pub use velocity::{judge_velocity, ramp_ns, Velocity};
-pub use verdict::report;
+pub use verdict::{judge, report};
 
 use rtik_shared_types::{ControllerState, JointCommand, Mode, TickGaps};
 use serde_json::json;

@@ -3,8 +3,15 @@
 
 use serde_json::json;
 
-use super::{Stop, Velocity, BOUND_PERIODS, GIVE_UP_NS};
+use rtik_client::Connection;
+use rtik_shared_types::JointCommand;
+
+use super::{
+    analyse_stop, judge_velocity, ramp_ns, Stop, StreamArgs, StreamRun, Velocity, Watch,
+    BOUND_PERIODS, GIVE_UP_NS,
+};
 use crate::report::Report;
+use crate::stall::Steal;
 
 /// The velocity and stop figures into the report, and their verdicts.
 pub fn report(
@@ -131,4 +138,45 @@ pub fn report(
             None,
         ),
     );
+}
+
+/// A stream that ran, judged: its stop, its velocity against the one asked
+/// (`error` of the command before and the command, once the ramp-up is
+/// over) and the stream timeouts the Status counted since `timeouts0`,
+/// said under `what`; then the limit checks, the machine's stalls and the
+/// figures every stream's summary carries.
+#[allow(clippy::too_many_arguments)]
+pub fn judge(
+    conn: &mut Connection,
+    r: &mut Report,
+    w: &Watch,
+    steal: &Steal,
+    stream: &StreamArgs,
+    rec: &StreamRun,
+    period_ns: u64,
+    timeouts0: Option<u64>,
+    what: &str,
+    error: impl FnMut(&JointCommand, &JointCommand) -> f64,
+) {
+    let limits = conn.limits().clone();
+    let stop = analyse_stop(rec, &limits, period_ns, stream.timeout_ns());
+    let ramp = ramp_ns(stream, &limits, &stop.peak_velocity, period_ns);
+    let v = judge_velocity(rec, ramp, error);
+    let timeouts = conn
+        .poll_status()
+        .zip(timeouts0)
+        .map(|(s, t0)| s.stream_timeouts.saturating_sub(t0));
+    r.line(format!(
+        "  {} samples sent, {} commands received",
+        rec.sent,
+        rec.commands.len()
+    ));
+    report(r, what, &v, &stop, stream.tolerance, timeouts);
+    w.report(r, &limits);
+    r.machine(&w.stalls, steal);
+    r.value("rate_hz", json!(stream.rate));
+    r.value("duration_s", json!(stream.duration));
+    r.value("timeout_ns", json!(stream.timeout_ns()));
+    r.value("samples_sent", json!(rec.sent));
+    r.value("commands", json!(rec.commands.len()));
 }
