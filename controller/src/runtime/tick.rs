@@ -123,10 +123,8 @@ pub struct LoopThread {
     /// Faults and stalls already told to the main thread.
     faults_told: u64,
     stalls_told: u64,
-    /// Kinds of malformed joint state told (bits of `StateRefusal::kind`),
-    /// and the refusal count at the last valid state.
+    /// Kinds of malformed joint state told (bits of `StateRefusal::kind`).
     refusals_told: u32,
-    rejected_at_valid: u64,
     /// Each tick's targets in their senders' order, halts never lost.
     intake: Intake,
     /// `clock = robot`: which wake-ups are ticks, and the joint states
@@ -168,7 +166,6 @@ impl LoopThread {
             faults_told: 0,
             stalls_told: 0,
             refusals_told: 0,
-            rejected_at_valid: 0,
             intake: Intake::default(),
             robot_clock: RobotClock::new(settings.period_ns),
             states: [JointState::default(); JOINT_STATE_QOS.subscriber_buffer],
@@ -460,10 +457,7 @@ impl LoopThread {
         if faults > self.faults_told {
             self.faults_told = faults;
             if let Some(reason) = self.core.fault_reason() {
-                let refused = self
-                    .core
-                    .last_state_refusal()
-                    .filter(|_| counters.states_rejected > self.rejected_at_valid);
+                let refused = self.core.refusal_since_valid();
                 let _ = events.push(Event::Fault {
                     deadline_ns: done.wake_up.deadline_ns,
                     reason,
@@ -471,9 +465,6 @@ impl LoopThread {
                     refused,
                 });
             }
-        }
-        if self.core.state() != ControllerState::Fault {
-            self.rejected_at_valid = counters.states_rejected;
         }
         let now = monotonic_ns();
         if done.changed || done.rejected || done.stopping || now >= self.next_status_ns {

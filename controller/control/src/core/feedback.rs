@@ -147,6 +147,7 @@ impl ControlCore {
         if let Some(r) = refusal {
             self.counters.states_rejected += 1;
             self.last_state_refusal = Some(r);
+            self.refused_since_valid = true;
             if r == StateRefusal::NonFinite && self.cfg.feedback.mode == Feedback::State {
                 self.trip(FaultReason::NonFinite);
             }
@@ -155,6 +156,7 @@ impl ControlCore {
         let q = self.smoother.q();
         self.state_error = (0..n).fold(0.0, |m, i| m.max((s.position[i] - q[i]).abs()));
         self.last_state_ns = Some(now_ns);
+        self.refused_since_valid = false;
         if self.cfg.feedback.mode == Feedback::None {
             return true;
         }
@@ -385,6 +387,12 @@ impl ControlCore {
     /// Why the last joint state refused as malformed was, if one was.
     pub fn last_state_refusal(&self) -> Option<StateRefusal> {
         self.last_state_refusal
+    }
+
+    /// The last malformed joint state's refusal, if one came after the
+    /// last valid state: why a `no_state` fault saw no valid one.
+    pub fn refusal_since_valid(&self) -> Option<StateRefusal> {
+        self.last_state_refusal.filter(|_| self.refused_since_valid)
     }
 
     /// Whether commands go out (with feedback `state`, from the first

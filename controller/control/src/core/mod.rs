@@ -290,6 +290,8 @@ pub struct ControlCore {
     last_stall_ns: u64,
     /// Why the last malformed joint state was refused.
     last_state_refusal: Option<feedback::StateRefusal>,
+    /// A malformed joint state was refused after the last valid one.
+    refused_since_valid: bool,
     status: Status,
     status_sequence: u64,
 }
@@ -341,6 +343,7 @@ impl ControlCore {
             last_wake_ns: None,
             last_stall_ns: 0,
             last_state_refusal: None,
+            refused_since_valid: false,
             status: Status::default(),
             status_sequence: 0,
         };
