@@ -9,7 +9,7 @@ use super::load_model;
 
 pub fn run(args: RunArgs) -> Result<ExitCode, String> {
     let cfg = RunConfig::resolve(&args).map_err(|e| e.to_string())?;
-    let model = load_model(cfg.model_path.as_deref(), &cfg.urdf_chain())?;
+    let model = load_model(cfg.model.as_deref(), &cfg.urdf_chain())?;
     let mut printer = Printer { quiet: cfg.quiet };
     match runtime::run(cfg, model, &mut printer) {
         Ok(summary) => {

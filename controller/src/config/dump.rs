@@ -1,128 +1,63 @@
-//! The configuration dump printed at start: what is in force, and what was
-//! set other than by default, and where.
+//! The configuration dump printed at start: every key in force, one line
+//! each in the file's own syntax, with where a value not a default came
+//! from and what follows from it.
 
 use rtik_kinematics::Model;
 
-use super::{ClockMode, FeedbackMode, RunConfig, StartPosture, WaitStrategy};
+use super::overrides::table;
+use super::{FeedbackMode, RunConfig, StartPosture, KEYS};
 
 impl RunConfig {
-    /// The dump printed at start: what is in force.
+    /// The dump printed at start: every key of [`KEYS`], in their order.
     pub fn dump(&self, model: &Model) -> String {
-        let start = match &self.start {
-            StartPosture::Given(v) => format!("{v:?} deg"),
-            named => named.to_string(),
-        };
-        let set: Vec<String> = self
-            .sources
-            .explicit()
-            .map(|(key, source)| format!("{key} from {source}"))
-            .collect();
-        format!(
-            "rtik-controller configuration in force:\n\
-             \x20 instance            {}\n\
-             \x20 model               {} ({} joints{})\n\
-             \x20 rate                {} Hz (period {} ns)\n\
-             \x20 loop thread cpu     {}\n\
-             \x20 wait                {}{}\n\
-             \x20 scheduling          {}\n\
-             \x20 memory lock         {}\n\
-             \x20 method              {} ({} iterations per tick{})\n\
-             \x20 tolerance           {:e} length units, {:e} rad\n\
-             \x20 cartesian speed     {} units/s\n\
-             \x20 joint velocity      {} deg/s, {} deg/s^2, {} deg/s^3 where the model gives none, x {} (every command keeps the position, velocity, acceleration and jerk limits)\n\
-             \x20 start posture       {}\n\
-             \x20 stale after         {} s\n\
-             \x20 feedback            {}\n\
-             \x20 status              {} Hz and on every state change\n\
-             \x20 duration            {}\n\
-             \x20 not defaults        {}",
-            self.instance,
-            model.name,
-            model.dof(),
-            self.model_path
-                .as_ref()
-                .map(|p| {
-                    let link = |l: &Option<String>| l.clone().unwrap_or_else(|| "default".into());
-                    if self.base_link.is_some() || self.tip_link.is_some() {
-                        format!(
-                            ", from {}, chain {} -> {}",
-                            p.display(),
-                            link(&self.base_link),
-                            link(&self.tip_link)
-                        )
-                    } else {
-                        format!(", from {}", p.display())
-                    }
-                })
-                .unwrap_or_else(|| ", built in".into()),
-            self.rate_hz,
-            self.period_ns(),
-            self.cpu
-                .map(|c| c.to_string())
-                .unwrap_or_else(|| "not pinned".into()),
-            self.wait,
-            if self.wait == WaitStrategy::Hybrid {
-                format!(" (spin the last {} us)", self.spin_us)
+        let values = table(self);
+        let mut out = String::from(
+            "rtik-controller configuration in force (as a config file would give it):\n",
+        );
+        for key in KEYS {
+            let entry = match values.get(key.name) {
+                Some(value) => format!("{} = {value}", key.name),
+                None => format!("# {}: {}", key.name, key.unset.unwrap_or("not set")),
+            };
+            let mut notes: Vec<String> = self.notes(key.name, model);
+            if let Some((_, source)) = self.sources.explicit().find(|(k, _)| *k == key.name) {
+                notes.insert(0, format!("from {source}"));
+            }
+            if notes.is_empty() {
+                out.push_str(&format!("  {entry}\n"));
             } else {
-                String::new()
-            },
-            if self.priority > 0 {
-                format!("SCHED_FIFO priority {}", self.priority)
-            } else {
-                "normal (SCHED_OTHER)".into()
-            },
-            if self.lock_memory { "mlockall" } else { "off" },
-            self.method,
-            self.iterations_per_tick,
-            if self.method.solves_pose() {
-                ""
-            } else {
-                "; position targets only: pose targets are rejected"
-            },
-            self.position_tolerance,
-            self.orientation_tolerance,
-            self.cartesian_speed,
-            self.joint_velocity_deg_s,
-            self.joint_acceleration_deg_s2,
-            self.joint_jerk_deg_s3,
-            self.velocity_scale,
-            start,
-            self.stale_after_s,
-            self.feedback_line(),
-            self.status_hz,
-            self.duration_s
-                .map(|d| format!("{d} s"))
-                .unwrap_or_else(|| "until SIGINT/SIGTERM".into()),
-            if set.is_empty() {
-                "none".to_string()
-            } else {
-                set.join("; ")
-            },
-        )
-    }
-}
-
-impl RunConfig {
-    fn feedback_line(&self) -> String {
-        match self.feedback {
-            FeedbackMode::None => "none (open loop: the commands are the joint state)".into(),
-            FeedbackMode::State => format!(
-                "the measured joint state, clock {}; fault after {} periods without one, a state older than {} periods, more than {} missing in a row, or {} rad from the command{}",
-                match self.clock {
-                    ClockMode::Own => "own",
-                    ClockMode::Robot => "robot (each joint state starts a tick)",
-                },
-                self.state_timeout_periods,
-                self.max_state_age_periods,
-                self.max_missed_states,
-                self.resync_bound,
-                if self.auto_resync {
-                    " (then at once go on from the measured posture)"
-                } else {
-                    "; reset to go on"
-                }
-            ),
+                out.push_str(&format!("  {entry:<38} # {}\n", notes.join("; ")));
+            }
         }
+        out.pop();
+        out
+    }
+
+    /// What follows from the value of `key`, where that is not plain.
+    fn notes(&self, key: &str, model: &Model) -> Vec<String> {
+        let note = match key {
+            "model" => Some(format!("{}, {} joints", model.name, model.dof())),
+            "rate_hz" => Some(format!("period {} ns", self.period_ns())),
+            "priority" if self.priority == 0 => Some("normal scheduling (SCHED_OTHER)".into()),
+            "method" if !self.method.solves_pose() => {
+                Some("position targets only: pose targets are rejected".into())
+            }
+            "joint_velocity_deg_s" | "joint_acceleration_deg_s2" | "joint_jerk_deg_s3" => {
+                Some("where the model gives none, times velocity_scale".into())
+            }
+            "start" if matches!(self.start, StartPosture::Given(_)) => Some("degrees".into()),
+            "state_timeout_periods"
+            | "max_state_age_periods"
+            | "max_missed_states"
+            | "resync_bound"
+            | "auto_resync"
+                if self.feedback == FeedbackMode::None =>
+            {
+                Some("unused: feedback = \"none\"".into())
+            }
+            _ => None,
+        };
+        note.into_iter().collect()
     }
 }
 
@@ -132,30 +67,39 @@ mod tests {
     use super::*;
 
     #[test]
-    fn the_dump_says_what_is_in_force() {
+    fn the_dump_gives_every_key_in_force_in_the_file_syntax() {
         let d = RunConfig::default().dump(&Model::seed_arm());
         for part in [
-            "instance            rtik",
-            "1000 Hz",
-            "hybrid",
-            "lm",
-            "home",
-            "built in",
-            "not defaults        none",
+            "instance = \"rtik\"\n",
+            "rate_hz = 1000.0                       # period 1000000 ns\n",
+            "wait = \"hybrid\"\n",
+            "method = \"lm\"\n",
+            "start = \"home\"\n",
+            "# model: the built-in seed arm         # seed-arm, 8 joints\n",
+            "# duration_s: until SIGINT/SIGTERM",
         ] {
-            assert!(d.contains(part), "{part} missing from\n{d}");
+            assert!(d.contains(part), "{part:?} missing from\n{d}");
         }
+        assert_eq!(d.lines().count(), KEYS.len() + 1, "{d}");
+        assert!(!d.contains("from "), "{d}");
     }
 
     #[test]
     fn the_dump_says_where_each_value_not_a_default_came_from() {
         let (path, cfg) = file("rate_hz = 500\n\nwait = \"spin\"\n");
         let d = cfg.unwrap().dump(&Model::seed_arm());
-        let want = format!(
-            "not defaults        rate_hz from {0}, line 1; wait from {0}, line 3",
-            path.display()
-        );
-        assert!(d.contains(&want), "{want} missing from\n{d}");
+        for want in [
+            format!(
+                "rate_hz = 500.0                        # from {}, line 1; period 2000000 ns",
+                path.display()
+            ),
+            format!(
+                "wait = \"spin\"                          # from {}, line 3",
+                path.display()
+            ),
+        ] {
+            assert!(d.contains(&want), "{want} missing from\n{d}");
+        }
     }
 
     #[test]
@@ -165,8 +109,24 @@ mod tests {
         let (_, cfg) = file("method = \"dls\"\n");
         let d = cfg.unwrap().dump(&Model::seed_arm());
         assert!(
-            d.contains(&format!("dls (4 iterations per tick; {note})")),
+            d.contains("method = \"dls\"") && d.contains(note),
             "{d}"
         );
+    }
+
+    #[test]
+    fn the_dump_is_a_config_file_that_runs_the_same() {
+        let (_, cfg) = file("rate_hz = 500\nstart = [0, 30, 0, 30, 0, 30, 0, 30]\ncpu = 0\n");
+        let cfg = cfg.unwrap();
+        let text: String = cfg
+            .dump(&Model::seed_arm())
+            .lines()
+            .skip(1)
+            .map(|l| format!("{}\n", l.split(" # ").next().unwrap().trim()))
+            .collect();
+        let (_, again) = file(&text);
+        let mut again = again.unwrap();
+        again.sources = cfg.sources.clone();
+        assert_eq!(again, cfg, "{text}");
     }
 }

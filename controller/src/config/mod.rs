@@ -1,40 +1,9 @@
 //! The controller's run configuration: the defaults ([`RunConfig::default`]),
 //! then a TOML file (`--config FILE`), then command-line flags (flags win).
 //!
-//! A file key and its flag are the same name, `_` for `-` (`rate_hz` is
-//! `--rate-hz`); the one exception is `lock_memory = false`, which is
-//! `--no-lock-memory` on the command line, since the default is on.
-//!
-//! ```toml
-//! instance = "rtik"
-//! model = "models/seed-arm.toml"   # default: the built-in seed arm
-//! rate_hz = 1000
-//! cpu = 1                          # core of the loop thread; omit to not pin
-//! wait = "hybrid"                  # sleep | spin | hybrid
-//! spin_us = 50                     # hybrid: spin this long before each deadline
-//! priority = 0                     # SCHED_FIFO 1..99; 0 = normal scheduling
-//! lock_memory = true               # mlockall(MCL_CURRENT | MCL_FUTURE)
-//! method = "lm"                    # seed | dls | lm
-//! iterations_per_tick = 4
-//! position_tolerance = 1e-6        # length units
-//! orientation_tolerance = 1e-6     # radians (pose targets)
-//! cartesian_speed = 100.0          # length units / s toward a new target
-//! joint_velocity_deg_s = 180.0     # where the model gives no velocity limit
-//! joint_acceleration_deg_s2 = 600  # where the model gives no acceleration limit
-//! joint_jerk_deg_s3 = 30000        # where the model gives no jerk limit
-//! velocity_scale = 1.0             # multiplies the joint limits (at most 10)
-//! start = "home"                   # home | ready | [q1, ..., qn] in degrees
-//! stale_after_s = 1.0
-//! feedback = "none"                # none | state (the measured joint state)
-//! clock = "own"                    # own | robot (each joint state starts a tick)
-//! state_timeout_periods = 50       # feedback state: fault after this many periods without one
-//! max_state_age_periods = 50       # ... or a state older than this when it comes
-//! max_missed_states = 10           # ... or more consecutive samples missing
-//! resync_bound = 0.1               # ... or measured this far from commanded (rad)
-//! auto_resync = false              # on divergence go on from the measured posture at once
-//! status_hz = 10.0
-//! duration_s = 60                  # omit to run until SIGINT/SIGTERM
-//! ```
+//! Every key is declared once, in `keys.rs`: its help, type, default and
+//! range rule; [`KEYS`] lists them (docs/controller.md's table is tested
+//! against it).
 //!
 //! One [`Overrides`] struct (every field optional) is read from the file and
 //! parsed from the flags; each layer is laid over the defaults by one
@@ -44,17 +13,17 @@
 //! The library does not need clap: the flag derives sit behind the `cli`
 //! feature (on by default; the binary requires it).
 
-use std::path::PathBuf;
-
 use serde::{Deserialize, Serialize};
 
-use rtik_kinematics::{JointVector, Method, Model};
+use rtik_kinematics::{JointVector, Model};
 
 mod dump;
+mod keys;
 mod overrides;
 mod validate;
 
-pub use overrides::{Overrides, RunArgs};
+pub use keys::{key, Key, Overrides, RunConfig, Value, KEYS};
+pub use overrides::{default_shown, RunArgs};
 pub use validate::{allowed_cores, ConfigError, Source, Sources};
 
 /// The longest `duration_s` accepted (about 31 years): keeps deadline
@@ -267,8 +236,8 @@ impl<'de> Deserialize<'de> for StartPosture {
     }
 }
 
-/// `Method` has no serde yet (`rtik-kinematics` is getting it): until then
-/// it goes by the names its `FromStr` and `name()` use.
+/// `Method` in a file goes by the names its `FromStr` and `name()` use, so
+/// an unknown one is refused with that list.
 mod method_by_name {
     use rtik_kinematics::Method;
     use serde::{de::Error, Deserialize, Deserializer, Serializer};
@@ -293,99 +262,6 @@ mod method_by_name {
 
         pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Option<Method>, D::Error> {
             super::deserialize(d).map(Some)
-        }
-    }
-}
-
-/// Everything `rtik-controller run` needs.
-///
-/// Its serde names are the file's keys: the merged layers are deserialized
-/// into it, missing keys taking [`RunConfig::default`].
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct RunConfig {
-    pub instance: String,
-    #[serde(rename = "model")]
-    pub model_path: Option<PathBuf>,
-    /// URDF models: the chain's first and last links (see `UrdfChain`).
-    pub base_link: Option<String>,
-    pub tip_link: Option<String>,
-    pub rate_hz: f64,
-    pub cpu: Option<usize>,
-    pub wait: WaitStrategy,
-    pub spin_us: f64,
-    pub priority: i32,
-    pub lock_memory: bool,
-    #[serde(with = "method_by_name")]
-    pub method: Method,
-    pub iterations_per_tick: usize,
-    pub position_tolerance: f64,
-    pub orientation_tolerance: f64,
-    pub cartesian_speed: f64,
-    pub joint_velocity_deg_s: f64,
-    pub joint_acceleration_deg_s2: f64,
-    pub joint_jerk_deg_s3: f64,
-    pub velocity_scale: f64,
-    pub start: StartPosture,
-    pub stale_after_s: f64,
-    pub feedback: FeedbackMode,
-    pub clock: ClockMode,
-    pub state_timeout_periods: u64,
-    pub max_state_age_periods: u64,
-    pub max_missed_states: u64,
-    pub resync_bound: f64,
-    pub auto_resync: bool,
-    pub status_hz: f64,
-    /// Stop after this many seconds (tests, timing runs); none = until signalled.
-    pub duration_s: Option<f64>,
-    /// Print nothing but errors (timing runs).
-    #[serde(skip)]
-    pub quiet: bool,
-    /// Where each value came from, for errors and the dump.
-    #[serde(skip)]
-    pub sources: Sources,
-}
-
-/// The defaults: the one place they are written. Resolution, the dump and
-/// the `[default: ...]` of `--help` all read them from here.
-impl Default for RunConfig {
-    /// The control law's own defaults (`rtik_control::CoreConfig`) where it
-    /// has them, so each default lives in one place.
-    fn default() -> Self {
-        let core = rtik_control::CoreConfig::default();
-        RunConfig {
-            instance: rtik_shared_types::DEFAULT_INSTANCE.to_string(),
-            model_path: None,
-            base_link: None,
-            tip_link: None,
-            rate_hz: 1e9 / core.period_ns as f64,
-            cpu: None,
-            wait: WaitStrategy::Hybrid,
-            spin_us: 50.0,
-            priority: 0,
-            lock_memory: true,
-            method: core.step.method,
-            iterations_per_tick: core.iterations_per_tick,
-            position_tolerance: core.tolerance.position,
-            orientation_tolerance: core.tolerance.orientation,
-            cartesian_speed: core.cartesian_speed,
-            joint_velocity_deg_s: core.joint_velocity.to_degrees(),
-            joint_acceleration_deg_s2: core.joint_acceleration.to_degrees(),
-            joint_jerk_deg_s3: core.joint_jerk.to_degrees(),
-            velocity_scale: core.velocity_scale,
-            start: StartPosture::Home,
-            stale_after_s: core.stale_after_ns as f64 * 1e-9,
-            feedback: FeedbackMode::None,
-            clock: ClockMode::Own,
-            state_timeout_periods: core.feedback.state_timeout_periods,
-            max_state_age_periods: core.feedback.max_state_age_periods,
-            max_missed_states: core.feedback.max_missed_states,
-            resync_bound: core.feedback.resync_bound,
-            auto_resync: core.feedback.auto_resync,
-            status_hz: 10.0,
-            duration_s: None,
-            quiet: false,
-            sources: Sources::default(),
         }
     }
 }

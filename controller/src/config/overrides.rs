@@ -5,134 +5,11 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use serde::{Deserialize, Serialize};
+use serde::Serialize;
 
+use super::{key, ConfigError, Overrides, RunConfig, Source, Sources};
+#[cfg(feature = "cli")]
 use rtik_kinematics::Method;
-
-use super::{
-    ClockMode, ConfigError, FeedbackMode, RunConfig, Source, Sources, StartPosture, WaitStrategy,
-};
-
-/// The settings a file or the flags may give, every one optional. A file
-/// key is its flag's name with `_` for `-` (`rate_hz` is `--rate-hz`),
-/// except `lock_memory = false`, which is the flag `--no-lock-memory`.
-///
-/// The flags carry no clap default (an absent flag must stay `None`, or it
-/// would hide the file's value): `--help` shows [`RunConfig::default`]
-/// instead, added by `show_default`.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-#[cfg_attr(feature = "cli", derive(clap::Args), command(mut_args(show_default)))]
-#[serde(deny_unknown_fields)]
-pub struct Overrides {
-    /// Instance name: services are <instance>/target, /command, /status.
-    #[cfg_attr(feature = "cli", arg(long))]
-    pub instance: Option<String>,
-    /// Robot model (.toml or .urdf) [default: the built-in seed arm].
-    #[cfg_attr(feature = "cli", arg(long, value_name = "FILE"))]
-    pub model: Option<PathBuf>,
-    /// URDF models: the chain's first link [default: the tree's root].
-    #[cfg_attr(feature = "cli", arg(long, value_name = "LINK"))]
-    pub base_link: Option<String>,
-    /// URDF models: the chain's last link [default: the one leaf below the base].
-    #[cfg_attr(feature = "cli", arg(long, value_name = "LINK"))]
-    pub tip_link: Option<String>,
-    /// Loop rate, Hz.
-    #[cfg_attr(feature = "cli", arg(long, visible_alias = "rate"))]
-    pub rate_hz: Option<f64>,
-    /// CPU core for the loop thread [default: not pinned].
-    #[cfg_attr(feature = "cli", arg(long))]
-    pub cpu: Option<usize>,
-    /// How the loop thread waits for each deadline.
-    #[cfg_attr(feature = "cli", arg(long, value_enum))]
-    pub wait: Option<WaitStrategy>,
-    /// Hybrid wait: spin this many microseconds before each deadline.
-    #[cfg_attr(feature = "cli", arg(long))]
-    pub spin_us: Option<f64>,
-    /// SCHED_FIFO priority (1..99); 0 keeps normal scheduling.
-    #[cfg_attr(feature = "cli", arg(long))]
-    pub priority: Option<i32>,
-    /// Do not mlockall (in a file: lock_memory = false).
-    #[cfg_attr(
-        feature = "cli",
-        arg(long = "no-lock-memory", num_args = 0, default_missing_value = "false")
-    )]
-    pub lock_memory: Option<bool>,
-    /// IK method.
-    #[cfg_attr(feature = "cli", arg(long, value_parser = method_parser()))]
-    #[serde(default, with = "super::method_by_name::option")]
-    pub method: Option<Method>,
-    /// IK iterations per tick at most.
-    #[cfg_attr(feature = "cli", arg(long, visible_alias = "iterations"))]
-    pub iterations_per_tick: Option<usize>,
-    /// Converged when the tip is within this distance of the target
-    /// (length units)...
-    #[cfg_attr(feature = "cli", arg(long))]
-    pub position_tolerance: Option<f64>,
-    /// ...and, for a pose target, within this angle of its orientation
-    /// (radians).
-    #[cfg_attr(feature = "cli", arg(long))]
-    pub orientation_tolerance: Option<f64>,
-    /// Cartesian speed toward a new target, length units per second.
-    #[cfg_attr(feature = "cli", arg(long, visible_alias = "speed"))]
-    pub cartesian_speed: Option<f64>,
-    /// Joint velocity limit (deg/s) where the model gives none.
-    #[cfg_attr(feature = "cli", arg(long, visible_alias = "joint-velocity"))]
-    pub joint_velocity_deg_s: Option<f64>,
-    /// Joint acceleration limit (deg/s^2) where the model gives none.
-    #[cfg_attr(feature = "cli", arg(long))]
-    pub joint_acceleration_deg_s2: Option<f64>,
-    /// Joint jerk limit (deg/s^3) where the model gives none.
-    #[cfg_attr(feature = "cli", arg(long))]
-    pub joint_jerk_deg_s3: Option<f64>,
-    /// Fraction of the joint velocity limits the controller commands; above
-    /// 1 (at most 10) only while no robot is attached: a dry run of the
-    /// model goes faster than the arm may.
-    #[cfg_attr(feature = "cli", arg(long))]
-    pub velocity_scale: Option<f64>,
-    /// Start posture: home, ready, or Q1,...,Qn in degrees.
-    #[cfg_attr(feature = "cli", arg(long, allow_hyphen_values = true))]
-    pub start: Option<StartPosture>,
-    /// Seconds without a valid target before Status says stale.
-    #[cfg_attr(feature = "cli", arg(long, visible_alias = "stale-after"))]
-    pub stale_after_s: Option<f64>,
-    /// Joint-state feedback: none (open loop) or state (wait for the
-    /// driver's first joint state, start from it, watch it).
-    #[cfg_attr(feature = "cli", arg(long, value_enum))]
-    pub feedback: Option<FeedbackMode>,
-    /// What starts a tick: own (absolute deadlines) or robot (each joint
-    /// state; needs feedback state).
-    #[cfg_attr(feature = "cli", arg(long, value_enum))]
-    pub clock: Option<ClockMode>,
-    /// Feedback state: fault (no_state) after this many periods without a
-    /// joint state.
-    #[cfg_attr(feature = "cli", arg(long))]
-    pub state_timeout_periods: Option<u64>,
-    /// Feedback state: fault (delayed) when a joint state is older than
-    /// this many periods when it comes.
-    #[cfg_attr(feature = "cli", arg(long))]
-    pub max_state_age_periods: Option<u64>,
-    /// Feedback state: fault (dropped) when more consecutive samples than
-    /// this are missing.
-    #[cfg_attr(feature = "cli", arg(long))]
-    pub max_missed_states: Option<u64>,
-    /// Feedback state: fault (diverged) when measured and commanded are
-    /// further apart than this (rad, or length units).
-    #[cfg_attr(feature = "cli", arg(long))]
-    pub resync_bound: Option<f64>,
-    /// Feedback state: on divergence go on from the measured posture at
-    /// once instead of waiting for reset (in a file: auto_resync = true).
-    #[cfg_attr(
-        feature = "cli",
-        arg(long, num_args = 0, default_missing_value = "true")
-    )]
-    pub auto_resync: Option<bool>,
-    /// Status messages per second (plus one on every state change).
-    #[cfg_attr(feature = "cli", arg(long))]
-    pub status_hz: Option<f64>,
-    /// Stop by itself after this many seconds [default: at SIGINT/SIGTERM].
-    #[cfg_attr(feature = "cli", arg(long, visible_alias = "duration"))]
-    pub duration_s: Option<f64>,
-}
 
 /// The arguments of `rtik-controller run`.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -146,7 +23,7 @@ pub struct RunArgs {
 }
 
 #[cfg(feature = "cli")]
-fn method_parser() -> impl clap::builder::TypedValueParser<Value = Method> {
+pub(super) fn method_parser() -> impl clap::builder::TypedValueParser<Value = Method> {
     use clap::builder::TypedValueParser;
     clap::builder::PossibleValuesParser::new(Method::ALL.map(Method::name))
         .map(|name| name.parse::<Method>().expect("one of Method::ALL's names"))
@@ -155,15 +32,10 @@ fn method_parser() -> impl clap::builder::TypedValueParser<Value = Method> {
 /// Appends `[default: ...]`, from [`RunConfig::default`], to the help of
 /// each flag that takes a value.
 #[cfg(feature = "cli")]
-fn show_default(arg: clap::Arg) -> clap::Arg {
+pub(super) fn show_default(arg: clap::Arg) -> clap::Arg {
     let takes_value = arg.get_num_args().is_none_or(|n| n.takes_values());
-    match table(&RunConfig::default()).get(arg.get_id().as_str()) {
-        Some(value) if takes_value => {
-            let shown = match value {
-                toml::Value::String(s) => s.clone(),
-                toml::Value::Float(x) => x.to_string(),
-                other => other.to_string(),
-            };
+    match default_shown(arg.get_id().as_str()) {
+        Some(shown) if takes_value => {
             let help = arg.get_help().map(ToString::to_string).unwrap_or_default();
             arg.help(format!("{help} [default: {shown}]"))
         }
@@ -171,17 +43,26 @@ fn show_default(arg: clap::Arg) -> clap::Arg {
     }
 }
 
-/// The flag that sets the field `key`.
-pub(super) fn flag_of(key: &str) -> String {
-    match key {
-        "lock_memory" => "--no-lock-memory".to_string(),
-        _ => format!("--{}", key.replace('_', "-")),
+/// The default of `key` as `--help` and docs/controller.md show it: the
+/// value of [`RunConfig::default`], or what leaving it unset means.
+pub fn default_shown(name: &str) -> Option<String> {
+    let unset = key(name)?.unset;
+    match table(&RunConfig::default()).get(name) {
+        Some(toml::Value::String(s)) => Some(s.clone()),
+        Some(toml::Value::Float(x)) => Some(x.to_string()),
+        Some(other) => Some(other.to_string()),
+        None => unset.map(str::to_string),
     }
+}
+
+/// The flag that sets the field `name`.
+pub(super) fn flag_of(name: &str) -> String {
+    key(name).map_or_else(|| format!("--{}", name.replace('_', "-")), |k| k.flag())
 }
 
 /// A value's keys and values, those not set left out: the form in which the
 /// layers are merged.
-fn table(value: &impl Serialize) -> toml::Table {
+pub(super) fn table(value: &impl Serialize) -> toml::Table {
     toml::Table::try_from(value).expect("the configuration types serialize to a TOML table")
 }
 
@@ -272,6 +153,9 @@ fn key_lines(text: &str) -> BTreeMap<String, usize> {
 #[cfg(test)]
 pub(super) mod tests {
     use super::*;
+    use crate::config::WaitStrategy;
+    #[cfg(not(feature = "cli"))]
+    use rtik_kinematics::Method;
     use std::sync::atomic::{AtomicUsize, Ordering};
 
     /// Writes `text` to a fresh `c.toml` and resolves it with `args`.

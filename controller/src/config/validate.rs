@@ -5,7 +5,7 @@ use std::collections::BTreeMap;
 use std::fmt;
 use std::path::PathBuf;
 
-use super::{RunConfig, MAX_DURATION_S, MAX_VELOCITY_SCALE};
+use super::RunConfig;
 
 /// Where a value came from.
 #[derive(Clone, Debug, PartialEq)]
@@ -113,124 +113,13 @@ impl RunConfig {
         }
     }
 
-    /// The range checks; each error names where its value came from.
+    /// The range checks, each key's rule from its declaration; each error
+    /// names where its value came from.
     pub fn check(&self) -> Result<(), ConfigError> {
-        let positive = |field, v: f64, unit: &str| {
-            if v.is_finite() && v > 0.0 {
-                Ok(())
-            } else {
-                Err(self.out_of_range(field, v, format!("> 0{unit}")))
-            }
-        };
-        let rate = || {
-            format!(
-                "rate_hz = {} from {}",
-                self.rate_hz,
-                self.sources.of("rate_hz")
-            )
-        };
-        if rtik_shared_types::check_instance(&self.instance).is_err() {
-            let allowed = "1 to 64 letters, digits, -, _ or .";
-            return Err(self.out_of_range("instance", format!("{:?}", self.instance), allowed));
+        match self.first_refused() {
+            Some((field, refused)) => Err(self.out_of_range(field, refused.value, refused.allowed)),
+            None => Ok(()),
         }
-        if !(self.rate_hz.is_finite() && (1.0..=100_000.0).contains(&self.rate_hz)) {
-            return Err(self.out_of_range("rate_hz", self.rate_hz, "1 to 100000 Hz"));
-        }
-        let period_us = 1e6 / self.rate_hz;
-        if !(self.spin_us.is_finite() && self.spin_us >= 0.0 && self.spin_us < period_us) {
-            let allowed = format!("0 <= spin_us < the period, {period_us} us at {}", rate());
-            return Err(self.out_of_range("spin_us", self.spin_us, allowed));
-        }
-        if !(0..=99).contains(&self.priority) {
-            let allowed = "0 (normal scheduling) or a SCHED_FIFO priority 1 to 99";
-            return Err(self.out_of_range("priority", self.priority, allowed));
-        }
-        if !(1..=1000).contains(&self.iterations_per_tick) {
-            let n = self.iterations_per_tick;
-            return Err(self.out_of_range("iterations_per_tick", n, "1 to 1000"));
-        }
-        positive(
-            "position_tolerance",
-            self.position_tolerance,
-            " length units",
-        )?;
-        positive("orientation_tolerance", self.orientation_tolerance, " rad")?;
-        let max_scale = MAX_VELOCITY_SCALE;
-        if !(self.velocity_scale > 0.0 && self.velocity_scale <= max_scale) {
-            let allowed = format!("> 0 and at most {max_scale} (1: the joint limits; above 1 exceeds them, for a dry run with no robot)");
-            return Err(self.out_of_range("velocity_scale", self.velocity_scale, allowed));
-        }
-        positive("cartesian_speed", self.cartesian_speed, " length units / s")?;
-        // The defaults in degrees, within the ranges every limit keeps.
-        for (key, value, (lo, hi), unit) in [
-            (
-                "joint_velocity_deg_s",
-                self.joint_velocity_deg_s,
-                rtik_kinematics::LIMIT_RANGE_VELOCITY,
-                "deg/s",
-            ),
-            (
-                "joint_acceleration_deg_s2",
-                self.joint_acceleration_deg_s2,
-                rtik_kinematics::LIMIT_RANGE_ACCELERATION,
-                "deg/s^2",
-            ),
-            (
-                "joint_jerk_deg_s3",
-                self.joint_jerk_deg_s3,
-                rtik_kinematics::LIMIT_RANGE_JERK,
-                "deg/s^3",
-            ),
-        ] {
-            let (lo, hi) = (lo.to_degrees(), hi.to_degrees());
-            if !(value >= lo && value <= hi) {
-                let allowed = format!("from {lo:.3} to {hi:.0} {unit}");
-                return Err(self.out_of_range(key, value, allowed));
-            }
-        }
-        positive("stale_after_s", self.stale_after_s, " s")?;
-        if self.clock == super::ClockMode::Robot && self.feedback != super::FeedbackMode::State {
-            let allowed =
-                "own, unless feedback = \"state\" (the joint states are the robot's clock)";
-            return Err(self.out_of_range("clock", "robot", allowed));
-        }
-        for (key, value) in [
-            ("state_timeout_periods", self.state_timeout_periods),
-            ("max_state_age_periods", self.max_state_age_periods),
-        ] {
-            if !(1..=1_000_000).contains(&value) {
-                return Err(self.out_of_range(key, value, "1 to 1000000 periods"));
-            }
-        }
-        if self.max_missed_states > 1_000_000 {
-            let allowed = "0 to 1000000 samples";
-            return Err(self.out_of_range("max_missed_states", self.max_missed_states, allowed));
-        }
-        positive("resync_bound", self.resync_bound, " rad (or length units)")?;
-        if !(self.status_hz >= 0.1 && self.status_hz <= self.rate_hz) {
-            let allowed = format!("0.1 Hz up to the loop rate, {}", rate());
-            return Err(self.out_of_range("status_hz", self.status_hz, allowed));
-        }
-        if let Some(d) = self.duration_s {
-            if !(d > 0.0 && d <= MAX_DURATION_S) {
-                let allowed = "> 0 s and at most 1e9 s (leave it out to run until stopped)";
-                return Err(self.out_of_range("duration_s", d, allowed));
-            }
-        }
-        if let Some(cpu) = self.cpu {
-            // The cores this process may run on (its affinity mask: taskset,
-            // a container's cpuset), not how many there are.
-            let cores = allowed_cores();
-            if !cores.contains(&cpu) {
-                let list: Vec<String> = cores.iter().map(|c| c.to_string()).collect();
-                let allowed = format!(
-                    "one of the cores this process may run on: {} (its affinity mask: taskset or a container's cpuset)",
-                    list.join(", ")
-                );
-                return Err(self.out_of_range("cpu", cpu, allowed));
-            }
-        }
-        Ok(())
     }
 }
 
