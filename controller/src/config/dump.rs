@@ -108,10 +108,7 @@ mod tests {
         assert!(!RunConfig::default().dump(&Model::seed_arm()).contains(note));
         let (_, cfg) = file("method = \"dls\"\n");
         let d = cfg.unwrap().dump(&Model::seed_arm());
-        assert!(
-            d.contains("method = \"dls\"") && d.contains(note),
-            "{d}"
-        );
+        assert!(d.contains("method = \"dls\"") && d.contains(note), "{d}");
     }
 
     #[test]
