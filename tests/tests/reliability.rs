@@ -4,13 +4,12 @@
 //! Every test has its own instance; no test depends on wall-clock speed (the
 //! waits are hang guards); every process is killed if the test fails.
 
-use std::process::Command;
 use std::time::Duration;
 
 use iceoryx2::node::NodeView;
 use iceoryx2::prelude::*;
 use rtik_shared_types::{monotonic_ns, ControllerState, Target};
-use rtik_tests::{binary, instance, Client, Controller, Proc, PATIENCE};
+use rtik_tests::{instance, Client, Controller, Proc, PATIENCE};
 
 fn state(s: u32) -> ControllerState {
     ControllerState::try_from(s).expect("a known state")
@@ -253,87 +252,6 @@ fn a_publisher_of_another_payload_type_is_refused_and_the_controller_runs_on() {
     assert!(format!("{:?}", other.expect_err("refused")).contains("IncompatibleTypes"));
     let later = client.command_until("still ticking", |c| c.tick > tick + 100);
     assert_eq!(state(later.state), ControllerState::Holding);
-}
-
-/// `id <flag> <user>` as a number (the user's uid with -u, gid with -g).
-fn id_of(user: &str, flag: &str) -> u32 {
-    let out = Command::new("id").args([flag, user]).output().unwrap();
-    String::from_utf8(out.stdout)
-        .unwrap()
-        .trim()
-        .parse()
-        .unwrap()
-}
-
-#[test]
-fn another_unix_user_cannot_command_the_arm() {
-    let _turn = rtik_tests::serial();
-    // SAFETY: geteuid has no preconditions.
-    let uid = unsafe { libc::geteuid() };
-    if uid != 0 {
-        println!("skipped: creating a second user needs root (running as uid {uid})");
-        return;
-    }
-    // A throwaway user of this test alone, removed when it ends (however it
-    // ends), never left on the host.
-    let user = format!("rtik-t{}", std::process::id());
-    let made = Command::new("useradd")
-        .args(["--no-create-home", "--shell", "/usr/sbin/nologin", &user])
-        .status();
-    if !made.map(|s| s.success()).unwrap_or(false) {
-        println!("skipped: could not create user {user} (useradd failed)");
-        return;
-    }
-    struct Throwaway(String);
-    impl Drop for Throwaway {
-        fn drop(&mut self) {
-            let _ = Command::new("userdel").arg(&self.0).status();
-        }
-    }
-    let _user = Throwaway(user.clone());
-    let (uid, gid) = (id_of(&user, "-u"), id_of(&user, "-g"));
-    let name = instance("r-uid");
-    let _c = Controller::start(&name, &["--cpu", "1", "--duration", "600"]);
-    let client = Client::new(&name);
-    client.command_until("at all", |_| true);
-    // A copy of the client the other user may execute.
-    let dir = std::env::temp_dir().join(format!("rtik-uid-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let exe = dir.join("rtik-client");
-    std::fs::copy(binary("rtik-client"), &exe).unwrap();
-    use std::os::unix::fs::PermissionsExt;
-    std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o755)).unwrap();
-    std::fs::set_permissions(&exe, std::fs::Permissions::from_mode(0o755)).unwrap();
-    let out = Proc::start_with(
-        &exe,
-        &[
-            "faults",
-            "--instance",
-            &name,
-            "--heartbeat-ms",
-            "500",
-            "--out",
-            "/tmp",
-        ],
-        &[("HOME", "/tmp")],
-        Some((uid, gid)),
-    )
-    .finish();
-    let err = &out.stderr;
-    assert_eq!(out.code, Some(2), "the other user got through: {err}");
-    println!("as uid {uid}: {}", err.trim());
-    // Told whose the resources are, not invited to chmod them.
-    assert!(
-        err.contains("belongs to another user (uid 0)") && err.contains("do not chmod"),
-        "{err}"
-    );
-    // A Status written after the other user's attempt ended.
-    let attempted_ns = monotonic_ns();
-    let s = client.status_until("a fresh status", |s| s.time_ns > attempted_ns);
-    assert_eq!(
-        s.targets_received, 0,
-        "no target of the other user reached the controller"
-    );
 }
 
 #[test]

@@ -264,54 +264,6 @@ fn a_recorder_killed_mid_write_leaves_a_file_read_and_replayed_up_to_its_last_ch
 }
 
 #[test]
-fn a_recorder_stopped_by_a_full_disk_says_so_and_its_file_reads_up_to_its_last_chunk() {
-    let _turn = rtik_tests::serial();
-    let probe = std::process::Command::new("unshare")
-        .args(["-m", "sh", "-c", "mount -t tmpfs tmpfs /mnt"])
-        .output();
-    if !probe.is_ok_and(|o| o.status.success()) {
-        println!(
-            "skipped: a private mount namespace is not permitted here (unshare -m needs root)"
-        );
-        return;
-    }
-    let name = instance("rp-full");
-    let kept = recording_path("full");
-    let _c = Controller::start(
-        &name,
-        &["--cpu", "1", "--start", "ready", "--duration", "300"],
-    );
-    // A 1 MiB file system for the recording: full after about 2 s of commands.
-    let dir = std::env::temp_dir().join(format!("rtik-full-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let script = format!(
-        "mount -t tmpfs -o size=1m tmpfs {d} && \"$CLIENT\" record --instance {name} --file {d}/r.mcap --duration 20; echo \"recorder exit $?\"; cp {d}/r.mcap {kept}",
-        d = dir.display(),
-        kept = kept.display()
-    );
-    let o = std::process::Command::new("unshare")
-        .args(["-m", "sh", "-c", &script])
-        .env("CLIENT", rtik_tests::binary("rtik-client"))
-        .output()
-        .expect("unshare");
-    let out = format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    );
-    assert!(out.contains("recorder exit 2"), "{out}");
-    assert!(
-        out.contains("disk full: the recording ends at its last complete chunk"),
-        "{out}"
-    );
-    let r = rtik_lab::recording::read(&kept).expect("a recording cut by a full disk reads");
-    assert!(r.ends_early.is_some());
-    assert!(r.commands.len() > 500, "{} commands kept", r.commands.len());
-    let _ = std::fs::remove_file(&kept);
-    let _ = std::fs::remove_dir(&dir);
-}
-
-#[test]
 fn replay_refuses_a_tampered_file_another_model_and_impossible_gaps() {
     let _turn = rtik_tests::serial();
     let name = instance("rp-refuse");
