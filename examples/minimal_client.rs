@@ -39,7 +39,8 @@ fn run(instance: &str, goal: [f64; 3]) -> Result<(), Box<dyn std::error::Error>>
     let node = node(None)?;
     let ports = ClientPorts::open(&node, instance)?;
     // 2. A target sent before the controller subscribes is lost: wait for
-    //    its first command.
+    //    a running controller (its Status; it subscribes before it
+    //    publishes).
     let first = ports.wait_for_controller(instance, Duration::from_secs(2))?;
     println!(
         "controller on `{instance}`: {} joints, state {}",

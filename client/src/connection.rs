@@ -47,7 +47,7 @@ pub struct Connection {
     /// connection's number in it.
     client_id: u64,
     _node: Node<ipc::Service>,
-    last_command_ns: u64,
+    last_heard_ns: u64,
     last_status: Option<Status>,
     next_sequence: u64,
     capturer: Option<Capturer>,
@@ -72,8 +72,10 @@ pub struct Capture {
 }
 
 impl Connection {
-    /// Opens the services and waits (up to `heartbeat`) for the first
-    /// command, then for the first Status (history 1 delivers the last one).
+    /// Opens the services and waits (up to `heartbeat`) for a running
+    /// controller: its first Status after a command, or one that says
+    /// `waiting` (a controller with feedback `state` before its first joint
+    /// state publishes no command).
     pub fn open(instance: &str, heartbeat: Duration) -> Result<Connection, ClientError> {
         Connection::connect(instance, heartbeat, true)
     }
@@ -118,7 +120,8 @@ impl Connection {
         } else {
             None
         };
-        wait_for_controller(&ports.commands, instance, heartbeat).map_err(ClientError::Wait)?;
+        let first = wait_for_controller(&ports.commands, &ports.status, instance, heartbeat)
+            .map_err(ClientError::Wait)?;
         let info = wait_for_model(&ports.model, instance, heartbeat).map_err(ClientError::Wait)?;
         let model = rtik_kinematics::Model::from_wire(&info).map_err(|e| ClientError::Model {
             instance: instance.to_string(),
@@ -136,26 +139,13 @@ impl Connection {
             client_id: (u64::from(std::process::id()) << 32)
                 | (CONNECTIONS.fetch_add(1, Ordering::Relaxed) + 1),
             _node: node,
-            last_command_ns: monotonic_ns(),
-            last_status: None,
+            last_heard_ns: monotonic_ns(),
+            last_status: Some(first),
             next_sequence: 1,
             capturer: None,
         };
-        // The last status says who the controller is and where the sequence
-        // numbers stand; it follows soon.
-        let t1 = monotonic_ns();
-        while c.poll_status().is_none() && monotonic_ns() - t1 < heartbeat.as_nanos() as u64 {
-            while let Ok(Some(_)) = c.ports.commands.receive() {}
-            std::thread::sleep(Duration::from_micros(200));
-        }
-        c.last_command_ns = monotonic_ns();
-        let Some(st) = c.last_status else {
-            return Err(ClientError::NoStatus {
-                instance: instance.to_string(),
-                waited: heartbeat,
-            });
-        };
-        c.next_sequence = st.target_sequence + 1;
+        // The newest Status says where the sequence numbers stand.
+        c.next_sequence = first.target_sequence + 1;
         Ok(c)
     }
 
@@ -358,7 +348,7 @@ impl Connection {
         match self.ports.commands.receive() {
             Ok(Some(s)) => {
                 let receive_ns = monotonic_ns();
-                self.last_command_ns = receive_ns;
+                self.last_heard_ns = receive_ns;
                 if let Some(r) = &mut self.capturer {
                     r.commands.push(*s.payload());
                 }
@@ -369,7 +359,12 @@ impl Connection {
                 }))
             }
             Ok(None) => {
-                let silent = monotonic_ns().saturating_sub(self.last_command_ns);
+                let mut silent = monotonic_ns().saturating_sub(self.last_heard_ns);
+                if silent > self.heartbeat.as_nanos() as u64 && self.status_came() {
+                    // A controller waiting for its first joint state
+                    // publishes Status only.
+                    silent = 0;
+                }
                 if silent > self.heartbeat.as_nanos() as u64 {
                     Err(ClientError::ControllerGone {
                         instance: self.instance.clone(),
@@ -392,7 +387,7 @@ impl Connection {
             match self.ports.commands.receive() {
                 Ok(Some(s)) => {
                     let receive_ns = monotonic_ns();
-                    self.last_command_ns = receive_ns;
+                    self.last_heard_ns = receive_ns;
                     return Ok(Received {
                         command: *s.payload(),
                         state: s.state()?,
@@ -453,9 +448,21 @@ impl Connection {
 
     /// Drains status messages; returns the newest seen so far.
     pub fn poll_status(&mut self) -> Option<Status> {
+        self.status_came();
+        self.last_status
+    }
+
+    /// Takes the Status samples waiting; whether there was one (it counts
+    /// as hearing from the controller).
+    fn status_came(&mut self) -> bool {
+        let mut came = false;
         while let Ok(Some(s)) = self.ports.status.receive() {
             self.last_status = Some(*s.payload());
+            came = true;
         }
-        self.last_status
+        if came {
+            self.last_heard_ns = monotonic_ns();
+        }
+        came
     }
 }

@@ -7,19 +7,17 @@ use rtik_shared_types::{PortsError, UnknownValue, WaitError};
 /// An error of [`crate::Connection`]: connecting, sending or waiting.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ClientError {
-    /// No controller (no command within the heartbeat timeout after
-    /// connecting), or one that speaks another layout version.
+    /// No controller (no Status within the heartbeat timeout after
+    /// connecting), a publisher that is not one, or one that speaks another
+    /// layout version.
     #[error("{0}")]
     Wait(WaitError),
     /// Commands stopped coming mid-run.
-    #[error("the controller on instance `{instance}` went silent: no command for {:.1} s (heartbeat timeout); it crashed or was stopped: check its log, and restart it with `rtik-controller run --instance {instance}`", silent_for.as_secs_f64())]
+    #[error("the controller on instance `{instance}` went silent: no command or Status for {:.1} s (heartbeat timeout); it crashed or was stopped: check its log, and restart it with `rtik-controller run --instance {instance}`", silent_for.as_secs_f64())]
     ControllerGone {
         instance: String,
         silent_for: Duration,
     },
-    /// Commands come but no Status within the heartbeat timeout.
-    #[error("commands come on instance `{instance}` but no Status within {:.1} s: the publisher is not an rtik controller of this version: stop the process publishing on `{instance}/command`, or use another --instance", waited.as_secs_f64())]
-    NoStatus { instance: String, waited: Duration },
     /// The node or a port could not be made (type or version mismatch,
     /// permissions, slots taken).
     #[error("{0}")]

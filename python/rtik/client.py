@@ -665,7 +665,9 @@ def _timeout_ns(timeout_s):
 def connect(instance: str = DEFAULT_INSTANCE, timeout: float = 2.0, observe: bool = False,
             heartbeat: float = 2.0) -> Client:
     """Connects to the controller serving `instance`: waits up to `timeout` seconds for
-    its first JointCommand, its ModelInfo and a Status, or raises `NoController` (naming
+    its first JointCommand (or a Status saying `waiting`: under feedback `state` no
+    command goes out before the first joint state), its ModelInfo and a Status, or
+    raises `NoController` (naming
     the instance and the command that starts a controller). `observe=True` opens
     subscribers only: no target publisher slot is taken and nothing can be sent.
     `heartbeat`: seconds of silence after which a wait raises `ControllerGone`."""

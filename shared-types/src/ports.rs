@@ -369,11 +369,21 @@ impl ControllerPorts {
 /// Why [`ClientPorts::wait_for_controller`] returned without a controller.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum WaitError {
-    /// No command came within the time allowed.
+    /// No controller's Status came within the time allowed.
     #[error(
-        "no controller is running on instance `{instance}` (no command within {waited:?}): start one with `rtik-controller run --instance {instance}`"
+        "no controller is running on instance `{instance}` (no Status within {waited:?}): start one with `rtik-controller run --instance {instance}`"
     )]
     NoController {
+        /// The instance waited on.
+        instance: String,
+        /// How long.
+        waited: Duration,
+    },
+    /// Commands come but no Status: a publisher that is not a controller.
+    #[error(
+        "commands come on instance `{instance}` but no Status within {:.1} s: the publisher is not an rtik controller of this version: stop the process publishing on `{instance}/command`, or use another --instance", waited.as_secs_f64()
+    )]
+    NoStatus {
         /// The instance waited on.
         instance: String,
         /// How long.
@@ -482,14 +492,14 @@ impl ClientPorts {
         send_target(&self.targets, &self.halts, t)
     }
 
-    /// Waits up to `timeout` for the first [`JointCommand`]: a controller
-    /// serves the instance once it publishes. Checks its layout version.
+    /// Waits up to `timeout` for a running controller (see the free
+    /// [`wait_for_controller`]): its newest Status. Checks layout versions.
     pub fn wait_for_controller(
         &self,
         instance: &str,
         timeout: Duration,
-    ) -> Result<JointCommand, WaitError> {
-        wait_for_controller(&self.commands, instance, timeout)
+    ) -> Result<Status, WaitError> {
+        wait_for_controller(&self.commands, &self.status, instance, timeout)
     }
 
     /// Waits up to `timeout` for the controller's model (history 1 delivers
@@ -539,29 +549,48 @@ impl ObserverPorts {
     }
 }
 
-/// Waits up to `timeout` for the first [`JointCommand`] on `commands`.
+/// Waits up to `timeout` for a running controller: the first [`Status`]
+/// after a [`JointCommand`], or one that says `waiting` (under feedback
+/// `state` no command goes out before the first joint state). The
+/// controller subscribes to the targets before it publishes either, so a
+/// target sent after this is taken.
 pub fn wait_for_controller(
     commands: &Subscriber<ipc::Service, JointCommand, ()>,
+    status: &Subscriber<ipc::Service, Status, ()>,
     instance: &str,
     timeout: Duration,
-) -> Result<JointCommand, WaitError> {
+) -> Result<Status, WaitError> {
     let t0 = monotonic_ns();
+    let mismatch = |theirs| WaitError::LayoutMismatch {
+        instance: instance.to_string(),
+        theirs,
+    };
+    let receive = |e: iceoryx2::port::ReceiveError| WaitError::Receive(format!("{e:?}"));
+    let mut commanded = false;
+    let mut newest: Option<Status> = None;
     loop {
-        match commands.receive() {
-            Ok(Some(s)) if s.layout_version != LAYOUT_VERSION => {
-                return Err(WaitError::LayoutMismatch {
-                    instance: instance.to_string(),
-                    theirs: s.layout_version,
-                })
+        while let Some(s) = commands.receive().map_err(receive)? {
+            if s.layout_version != LAYOUT_VERSION {
+                return Err(mismatch(s.layout_version));
             }
-            Ok(Some(s)) => return Ok(*s.payload()),
-            Ok(None) => {}
-            Err(e) => return Err(WaitError::Receive(format!("{e:?}"))),
+            commanded = true;
+        }
+        while let Some(s) = status.receive().map_err(receive)? {
+            if s.layout_version != LAYOUT_VERSION {
+                return Err(mismatch(s.layout_version));
+            }
+            newest = Some(*s.payload());
+        }
+        if let Some(st) = newest {
+            if commanded || st.state == crate::ControllerState::Waiting as u32 {
+                return Ok(st);
+            }
         }
         if monotonic_ns().saturating_sub(t0) > timeout.as_nanos() as u64 {
-            return Err(WaitError::NoController {
-                instance: instance.to_string(),
-                waited: timeout,
+            let (instance, waited) = (instance.to_string(), timeout);
+            return Err(match (commanded, newest) {
+                (true, None) => WaitError::NoStatus { instance, waited },
+                _ => WaitError::NoController { instance, waited },
             });
         }
         std::thread::sleep(Duration::from_micros(100));

@@ -536,3 +536,61 @@ fn no_doc_names_a_stale_layout_version() {
         stale.join("\n")
     );
 }
+
+#[test]
+fn the_model_hash_covers_every_byte_but_the_version_and_itself() {
+    // FNV-1a over the byte ranges the document names, read from the payload
+    // as it lies in memory.
+    let info = model_of_every_field();
+    let bytes = info.as_bytes().to_vec();
+    let fnv = |ranges: &[std::ops::Range<usize>]| {
+        let mut h: u64 = 0xcbf29ce484222325;
+        for r in ranges {
+            for &b in &bytes[r.clone()] {
+                h ^= u64::from(b);
+                h = h.wrapping_mul(0x100000001b3);
+            }
+        }
+        h
+    };
+    let hash_at = offset_of!(ModelInfo, hash);
+    assert_eq!(offset_of!(ModelInfo, joint_count), 4);
+    let doc = doc();
+    assert!(doc.contains("bytes 4 to 40") && doc.contains("48 to the end"));
+    assert_eq!(
+        fnv(&[4..hash_at, hash_at + 8..size_of::<ModelInfo>()]),
+        info.compute_hash()
+    );
+    // Every byte in those ranges counts: a change anywhere changes the hash.
+    let mut other = info;
+    other.reserved = 1;
+    assert_ne!(other.compute_hash(), info.compute_hash());
+}
+
+/// A model payload with every field set to something not 0, built from the
+/// wire type alone.
+fn model_of_every_field() -> ModelInfo {
+    let mut m = ModelInfo {
+        layout_version: LAYOUT_VERSION,
+        joint_count: 3,
+        ..ModelInfo::default()
+    };
+    m.name[..4].copy_from_slice(b"test");
+    m.reach = 2.5;
+    for (i, x) in m.base.iter_mut().chain(m.tool.iter_mut()).enumerate() {
+        *x = i as f64 * 0.25;
+    }
+    for i in 0..3 {
+        m.joint_names[i][0] = b'a' + i as u8;
+        m.kinds[i] = (i % 2) as u32;
+        m.origins[i][11] = 1.0 + i as f64;
+        m.axes[i][2] = 1.0;
+        m.lower[i] = -1.0;
+        m.upper[i] = 1.0;
+        m.max_velocity[i] = 2.0;
+        m.command_max_jerk[i] = 30.0;
+    }
+    m.jerk_limited = 1;
+    m.hash = m.compute_hash();
+    m
+}

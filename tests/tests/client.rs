@@ -2,7 +2,8 @@
 //! on the seed arm: table1, latency, random, faults, track, soak and
 //! monitor, each run to its verdict and its report read back. The client
 //! among other processes is in `client_processes.rs`, the other arms in
-//! `client_arms.rs`.
+//! `client_arms.rs`. The client library meets a controller waiting for its
+//! driver here too.
 
 use rtik_tests::scenario::{
     assert_limits_kept, assert_passed, assert_passed_or_stalled, client, out_dir, summary,
@@ -294,4 +295,60 @@ fn monitor_shows_the_status_live() {
             && text.contains("lateness"),
         "{text}"
     );
+}
+
+#[test]
+fn a_client_connects_to_a_controller_waiting_for_its_driver_and_hears_it_alive() {
+    use rtik_client::{ClientError, Connection};
+    use rtik_shared_types::{ControllerState, RejectReason};
+    use std::time::{Duration, Instant};
+    // Under feedback `state` and no driver, no command ever goes out: the
+    // client connects on the Status, which says `waiting`.
+    for clock in ["own", "robot"] {
+        let _turn = rtik_tests::serial();
+        let name = instance(&format!("wait-{clock}"));
+        let _c = Controller::start(
+            &name,
+            &["--feedback", "state", "--clock", clock, "--duration", "600"],
+        );
+        let heartbeat = Duration::from_millis(500);
+        let mut conn = {
+            let t0 = Instant::now();
+            loop {
+                match Connection::open(&name, heartbeat) {
+                    Ok(conn) => break conn,
+                    Err(ClientError::Wait(rtik_shared_types::WaitError::NoController {
+                        ..
+                    })) if t0.elapsed() < rtik_tests::PATIENCE => continue,
+                    Err(e) => panic!("clock {clock}: {e}"),
+                }
+            }
+        };
+        let st = conn.poll_status().expect("connected on a Status");
+        assert_eq!(st.state, ControllerState::Waiting as u32, "clock {clock}");
+        // Three heartbeats without a command: still heard (its Status).
+        let t0 = Instant::now();
+        while t0.elapsed() < 3 * heartbeat {
+            match conn.poll_command() {
+                Ok(None) => std::thread::sleep(Duration::from_millis(5)),
+                other => panic!("clock {clock}: {other:?}"),
+            }
+        }
+        // A motion now is refused, and the Status says why.
+        let seq = conn.send_position([20.0, 20.0, 20.0]).unwrap();
+        let t0 = Instant::now();
+        let refused = loop {
+            let st = conn.poll_status().unwrap();
+            if st.rejected_sequence == seq {
+                break st;
+            }
+            assert!(t0.elapsed() < rtik_tests::PATIENCE, "clock {clock}: {st:?}");
+            std::thread::sleep(Duration::from_millis(5));
+        };
+        assert_eq!(
+            refused.last_reject_reason,
+            RejectReason::NoState as u32,
+            "clock {clock}"
+        );
+    }
 }

@@ -286,9 +286,9 @@ keys! {
     joint_jerk_deg_s3: Value<f64> = core().joint_jerk.to_degrees(),
         arg(),
         check(|c| joint_limit(c.joint_jerk_deg_s3, rtik_kinematics::LIMIT_RANGE_JERK, "deg/s^3"));
-    /// Fraction of the joint velocity limits the controller commands; above
-    /// 1 (at most 10) only while no robot is attached: a dry run of the
-    /// model goes faster than the arm may.
+    /// Multiplies the joint velocity, acceleration and jerk limits the
+    /// controller commands; above 1 (at most 10) only while no robot is
+    /// attached: a dry run of the model goes faster than the arm may.
     velocity_scale: Value<f64> = core().velocity_scale,
         arg(),
         check(|c| {

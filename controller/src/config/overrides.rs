@@ -350,6 +350,7 @@ pub(super) mod tests {
             "[default: rtik]",
             "[default: 0.000001]",
             "--no-lock-memory",
+            "Multiplies the joint velocity, acceleration and jerk limits",
         ] {
             assert!(help.contains(part), "{part} missing from\n{help}");
         }
