@@ -124,7 +124,7 @@ fn main() -> ExitCode {
         Cmd::Robot(a) => robot::run(&a)
             .map_err(|e| e.to_string())
             .and_then(|r| finish(r, &a.common)),
-        Cmd::Table1(a) => report(&a.common, table1::NAME, table1::run, &a),
+        Cmd::Table1(a) => report(&a.common, table1::NAME, table1::run, &a.params()),
         Cmd::Latency(a) => report(&a.common, latency::NAME, latency::run, &a),
         Cmd::Random(a) => report(&a.common, random::NAME, random::run, &a),
         Cmd::Track(a) => report(&a.common, track::NAME, track::run, &a),

@@ -70,9 +70,10 @@ pub fn run(args: &Args) -> Result<Report, RunError> {
     };
     pin(c.cpu);
     println!();
+    let cores = c.cores();
     let t1 = table1::run(
         &mut conn,
-        &table1::Args { common: c.clone() },
+        &table1::Params { cores },
         &base.join(table1::NAME),
     )?;
     let t1_pass = finish(t1)?;

@@ -9,9 +9,9 @@
 //! use rtik_lab::report::Report;
 //! use rtik_lab::scenario::{faults, jog, latency, random, soak, table1, track, twist, Run};
 //!
-//! let run: fn(&mut Connection, &table1::Args, &Path) -> Result<Report, ScenarioError> =
+//! let run: fn(&mut Connection, &table1::Params, &Path) -> Result<Report, ScenarioError> =
 //!     table1::run;
-//! let _: Run<table1::Args> = run;
+//! let _: Run<table1::Params> = run;
 //! let _: Run<latency::Args> = latency::run;
 //! let _: Run<random::Args> = random::run;
 //! let _: Run<track::Args> = track::run;
@@ -118,6 +118,25 @@ impl Common {
     pub fn heartbeat(&self) -> std::time::Duration {
         std::time::Duration::from_millis(self.heartbeat_ms)
     }
+
+    /// `--cpu` and `--controller-cpu`.
+    pub fn cores(&self) -> Cores {
+        Cores {
+            client: self.cpu,
+            controller: self.controller_cpu,
+        }
+    }
+}
+
+/// The two cores a scenario runs on: the client's receive loop and the
+/// controller's. Scenarios read the CPU steal on both from them, and the
+/// ping-pong baseline runs its echo side on the controller's.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Cores {
+    /// The client's receive loop (`--cpu`).
+    pub client: usize,
+    /// The controller's (`--controller-cpu`).
+    pub controller: usize,
 }
 
 /// Pins the calling thread (the receive loop) to `cpu`.

@@ -223,7 +223,8 @@ fn run_clock(
             ..c.clone()
         };
         let r = if super::table1::is_seed_arm(&model) {
-            table1::run(conn, &table1::Args { common: sub }, &dir.join(table1::NAME))?
+            let p = table1::Params { cores: c.cores() };
+            table1::run(conn, &p, &dir.join(table1::NAME))?
         } else {
             let a = random::Args {
                 common: sub,

@@ -7,7 +7,7 @@ use rtik_kinematics::{Method, Model, SolveOptions};
 use rtik_shared_types::{monotonic_ns, ControllerState, Target};
 use serde_json::json;
 
-use super::{wait_finished, Common};
+use super::{wait_finished, Common, Cores};
 use crate::measure::{latency_histogram, ms, record};
 use crate::plot::Pose;
 use crate::report::Report;
@@ -25,10 +25,26 @@ pub struct Args {
     pub common: Common,
 }
 
+impl Args {
+    /// What [`run`] takes from these flags.
+    pub fn params(&self) -> Params {
+        Params {
+            cores: self.common.cores(),
+        }
+    }
+}
+
+/// What a run of `table1` takes: the runs themselves are fixed (the
+/// paper's), so only where it runs.
+#[derive(Clone, Copy, Debug)]
+pub struct Params {
+    pub cores: Cores,
+}
+
 /// The 13 runs in order, each from where the previous one left the arm (a
 /// fresh controller starts at home); the `seed` method's offline result from
 /// home beside it.
-pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, ScenarioError> {
+pub fn run(conn: &mut Connection, params: &Params, out: &Path) -> Result<Report, ScenarioError> {
     if !is_seed_arm(conn.model()) {
         return Err(ScenarioError::Unsupported(format!(
             "table1 is the seed paper's experiment on its 8-joint arm; the controller on `{}` runs `{}` ({} joints): start one on the seed arm (the default model), or use `random` or `track`",
@@ -39,7 +55,7 @@ pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, Sce
     }
     let mut r = Report::new(out, NAME, &conn.instance);
     let mut stalls = StallLog::new(super::period_ns(conn));
-    let steal = Steal::start(args.common.controller_cpu, args.common.cpu);
+    let steal = Steal::start(params.cores.controller, params.cores.client);
     let mut settles: Vec<(u64, u64, f64)> = Vec::new();
     // Every command against the limits the controller announced.
     let mut limits = super::limit_check(conn);
