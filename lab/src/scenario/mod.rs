@@ -13,7 +13,7 @@
 //!     table1::run;
 //! let _: Run<table1::Params> = run;
 //! let _: Run<latency::Args> = latency::run;
-//! let _: Run<random::Args> = random::run;
+//! let _: Run<random::Params> = random::run;
 //! let _: Run<track::Args> = track::run;
 //! let _: Run<soak::Args> = soak::run;
 //! let _: Run<faults::Args> = faults::run;

@@ -7,7 +7,7 @@ use rtik_kinematics::Goal;
 use rtik_shared_types::{monotonic_ns, ControllerState, Target};
 use serde_json::json;
 
-use super::Common;
+use super::{Common, Cores};
 use crate::measure::{latency_histogram, ms, record};
 use crate::report::Report;
 use crate::scenario::ScenarioError;
@@ -36,20 +36,71 @@ pub struct Args {
     pub task: String,
 }
 
+impl Args {
+    /// What [`run`] takes from these flags.
+    pub fn params(&self) -> Params {
+        Params {
+            n: self.n,
+            seed: self.seed,
+            min_success: self.min_success,
+            // clap lets only `position` and `pose` through.
+            task: if self.task == "pose" {
+                Task::Pose
+            } else {
+                Task::Position
+            },
+            cores: self.common.cores(),
+        }
+    }
+}
+
+/// What a run of `random` takes.
+#[derive(Clone, Copy, Debug)]
+pub struct Params {
+    /// Targets to send.
+    pub n: usize,
+    /// The seed of the random configurations.
+    pub seed: u64,
+    /// Fail below this success rate.
+    pub min_success: f64,
+    pub task: Task,
+    pub cores: Cores,
+}
+
+/// What each target asks of the tip.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Task {
+    /// Its position only.
+    Position,
+    /// Its position and orientation.
+    Pose,
+}
+
+impl Task {
+    /// Its `--task` value, as the report names it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Task::Position => "position",
+            Task::Pose => "pose",
+        }
+    }
+}
+
 /// FK of configurations uniform within the controller's model's limits
 /// (its tip position, or its whole pose), sent one after another: success
 /// rate and settle time.
-pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, ScenarioError> {
-    let &Args {
+pub fn run(conn: &mut Connection, params: &Params, out: &Path) -> Result<Report, ScenarioError> {
+    let &Params {
         n,
         seed,
         min_success,
-        ..
-    } = args;
-    let pose = args.task == "pose";
+        task,
+        cores,
+    } = params;
+    let pose = task == Task::Pose;
     let mut r = Report::new(out, NAME, &conn.instance);
     let mut stalls = StallLog::new(super::period_ns(conn));
-    let steal = Steal::start(args.common.controller_cpu, args.common.cpu);
+    let steal = Steal::start(cores.controller, cores.client);
     let mut settles: Vec<(u64, u64, f64)> = Vec::new();
     // Random targets from the controller's own model.
     let model = conn.model().clone();
@@ -98,7 +149,7 @@ pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, Sce
         }
     }
     let rate = converged as f64 / n.max(1) as f64;
-    r.line(format!("random on instance `{}`: {n} reachable {} targets (seed {seed}), {converged} converged ({:.2}%)", conn.instance, args.task, rate * 100.0));
+    r.line(format!("random on instance `{}`: {n} reachable {} targets (seed {seed}), {converged} converged ({:.2}%)", conn.instance, task.name(), rate * 100.0));
     r.line(format!(
         "  settle time p50 {:.1} ms, p99 {:.1} ms, max {:.1} ms",
         ms(settle.value_at_quantile(0.5)),
@@ -120,7 +171,7 @@ pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, Sce
     }
     r.value("n", json!(n));
     r.value("seed", json!(seed));
-    r.value("task", json!(args.task));
+    r.value("task", json!(task.name()));
     r.value("success_rate", json!(rate));
     r.value("not_converged", json!(other));
     r.histogram_plotted(

@@ -218,22 +218,18 @@ fn run_clock(
     };
     // (a) the goals.
     if !args.skip_goals {
-        let sub = Common {
-            out: None,
-            ..c.clone()
-        };
         let r = if super::table1::is_seed_arm(&model) {
             let p = table1::Params { cores: c.cores() };
             table1::run(conn, &p, &dir.join(table1::NAME))?
         } else {
-            let a = random::Args {
-                common: sub,
+            let p = random::Params {
                 n: 13,
                 seed: 1,
                 min_success: 1.0,
-                task: "position".into(),
+                task: random::Task::Position,
+                cores: c.cores(),
             };
-            random::run(conn, &a, &dir.join(random::NAME))?
+            random::run(conn, &p, &dir.join(random::NAME))?
         };
         let name = format!("{tag}/{}", r.scenario);
         let (v, why) = write_part(r)?;
