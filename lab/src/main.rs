@@ -125,7 +125,7 @@ fn main() -> ExitCode {
             .map_err(|e| e.to_string())
             .and_then(|r| finish(r, &a.common)),
         Cmd::Table1(a) => report(&a.common, table1::NAME, table1::run, &a.params()),
-        Cmd::Latency(a) => report(&a.common, latency::NAME, latency::run, &a),
+        Cmd::Latency(a) => report(&a.common, latency::NAME, latency::run, &a.params()),
         Cmd::Random(a) => report(&a.common, random::NAME, random::run, &a.params()),
         Cmd::Track(a) => report(&a.common, track::NAME, track::run, &a),
         Cmd::Soak(a) => report(&a.common, soak::NAME, soak::run, &a),

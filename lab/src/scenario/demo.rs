@@ -78,12 +78,13 @@ pub fn run(args: &Args) -> Result<Report, RunError> {
     )?;
     let t1_pass = finish(t1)?;
     println!();
-    let lat_args = latency::Args {
-        common: c.clone(),
+    let lat_params = latency::Params {
         duration: 5.0,
         via: None,
+        cores,
+        heartbeat: c.heartbeat(),
     };
-    let lat = latency::run(&mut conn, &lat_args, &base.join(latency::NAME))?;
+    let lat = latency::run(&mut conn, &lat_params, &base.join(latency::NAME))?;
     let lat_pass = finish(lat)?;
     println!();
     let trk_args = track::Args {

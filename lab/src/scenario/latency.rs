@@ -6,7 +6,7 @@ use std::time::Duration;
 use rtik_shared_types::{monotonic_ns, ControllerState, Percentiles, Target, TickGaps};
 use serde_json::json;
 
-use super::{pingpong, Common};
+use super::{pingpong, Common, Cores};
 use crate::measure::{check_stream, latency_histogram, percentile_row, record, us};
 use crate::report::Report;
 use crate::scenario::ScenarioError;
@@ -34,6 +34,31 @@ pub struct Args {
     /// shared-memory path.
     #[arg(long)]
     pub via: Option<String>,
+}
+
+impl Args {
+    /// What [`run`] takes from these flags.
+    pub fn params(&self) -> Params {
+        Params {
+            duration: self.duration,
+            via: self.via.clone(),
+            cores: self.common.cores(),
+            heartbeat: self.common.heartbeat(),
+        }
+    }
+}
+
+/// What a run of `latency` takes.
+#[derive(Clone, Debug)]
+pub struct Params {
+    /// Seconds to measure (each path).
+    pub duration: f64,
+    /// A bridge's mirror of the instance to measure through as well.
+    pub via: Option<String>,
+    /// The ping-pong baseline's echo side runs on the controller's core.
+    pub cores: Cores,
+    /// The heartbeat timeout of the connection to `via`.
+    pub heartbeat: Duration,
 }
 
 /// A target's progress: (sequence, intended send time, reacted, settled).
@@ -127,20 +152,21 @@ fn measure(conn: &mut Connection, duration: Duration) -> Result<PathFigures, Sce
 /// side on the controller's core. With `--via`, the same again through a
 /// bridge's mirror of the instance (`rtik-bridge mirror`), reported beside
 /// the shared-memory path.
-pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, ScenarioError> {
-    let duration = Duration::from_secs_f64(args.duration);
+pub fn run(conn: &mut Connection, params: &Params, out: &Path) -> Result<Report, ScenarioError> {
+    let duration = Duration::from_secs_f64(params.duration);
+    let cores = params.cores;
     let mut r = Report::new(out, NAME, &conn.instance);
     let baseline = pingpong::measure(
         &format!("{}-pingpong-{}", conn.instance, std::process::id()),
-        args.common.controller_cpu,
+        cores.controller,
         20_000,
     )
     .map_err(ScenarioError::Output)?;
-    let steal = Steal::start(args.common.controller_cpu, args.common.cpu);
+    let steal = Steal::start(cores.controller, cores.client);
     let local = measure(conn, duration)?;
-    let bridged = match &args.via {
+    let bridged = match &params.via {
         Some(via) => {
-            let mut b = Connection::open(via, args.common.heartbeat())?;
+            let mut b = Connection::open(via, params.heartbeat)?;
             if b.model_hash() != conn.model_hash() {
                 return Err(ScenarioError::Input(format!(
                     "instance `{via}` has another model than `{}`: --via names the bridge's mirror of this instance",

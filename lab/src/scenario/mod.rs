@@ -12,7 +12,7 @@
 //! let run: fn(&mut Connection, &table1::Params, &Path) -> Result<Report, ScenarioError> =
 //!     table1::run;
 //! let _: Run<table1::Params> = run;
-//! let _: Run<latency::Args> = latency::run;
+//! let _: Run<latency::Params> = latency::run;
 //! let _: Run<random::Params> = random::run;
 //! let _: Run<track::Args> = track::run;
 //! let _: Run<soak::Args> = soak::run;
