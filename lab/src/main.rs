@@ -127,7 +127,7 @@ fn main() -> ExitCode {
         Cmd::Table1(a) => report(&a.common, table1::NAME, table1::run, &a.params()),
         Cmd::Latency(a) => report(&a.common, latency::NAME, latency::run, &a.params()),
         Cmd::Random(a) => report(&a.common, random::NAME, random::run, &a.params()),
-        Cmd::Track(a) => report(&a.common, track::NAME, track::run, &a),
+        Cmd::Track(a) => report(&a.common, track::NAME, track::run, &a.params()),
         Cmd::Soak(a) => report(&a.common, soak::NAME, soak::run, &a),
         Cmd::Faults(a) => report(&a.common, faults::NAME, faults::run, &a),
         Cmd::Twist(a) => report(&a.common, twist::NAME, twist::run, &a),

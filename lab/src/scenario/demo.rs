@@ -87,15 +87,15 @@ pub fn run(args: &Args) -> Result<Report, RunError> {
     let lat = latency::run(&mut conn, &lat_params, &base.join(latency::NAME))?;
     let lat_pass = finish(lat)?;
     println!();
-    let trk_args = track::Args {
-        common: c.clone(),
+    let trk_params = track::Params {
         shape: track::Shape::Circle,
         speed: Some(20.0),
         rate: 100.0,
         duration: 3.0,
         max_error: Some(1.0),
+        cores,
     };
-    let trk = track::run(&mut conn, &trk_args, &base.join(track::NAME))?;
+    let trk = track::run(&mut conn, &trk_params, &base.join(track::NAME))?;
     let trk_pass = finish(trk)?;
     drop(conn);
     drop(started);

@@ -14,7 +14,7 @@
 //! let _: Run<table1::Params> = run;
 //! let _: Run<latency::Params> = latency::run;
 //! let _: Run<random::Params> = random::run;
-//! let _: Run<track::Args> = track::run;
+//! let _: Run<track::Params> = track::run;
 //! let _: Run<soak::Args> = soak::run;
 //! let _: Run<faults::Args> = faults::run;
 //! let _: Run<twist::Args> = twist::run;

@@ -245,18 +245,15 @@ fn run_clock(
     let ready: Vec<f64> = conn.model().ready().as_slice()[..conn.model().dof()].to_vec();
     conn.go_to_joints(&ready, 30_000_000_000, |_| {})?;
     hold(conn, SETTLE_COMMANDS)?;
-    let targs = track::Args {
-        common: Common {
-            out: None,
-            ..c.clone()
-        },
+    let circle = track::Params {
         shape: track::Shape::Circle,
         speed: args.speed,
         rate: 100.0,
         duration: args.duration,
         max_error: None,
+        cores: c.cores(),
     };
-    let tr = track::run(conn, &targs, &dir.join(track::NAME))?;
+    let tr = track::run(conn, &circle, &dir.join(track::NAME))?;
     let start_ns = tr
         .value_of("stream_start_ns")
         .and_then(Value::as_u64)

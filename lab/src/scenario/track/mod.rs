@@ -3,11 +3,13 @@
 //! newest sample; each joint's position, velocity, acceleration and jerk
 //! against its limits; every command checked against them.
 //!
-//! This module holds the flags, their parser and the run itself (stream,
-//! collect, judge, write); the shapes and the continuous reference path
-//! they are streamed from live in `reference` ([`Shape`], [`Reference`]),
-//! the analysis of what came back in `analysis` ([`fit_lag`], [`Seen`],
-//! [`joint_series`], [`broken_at_gaps`]) and the joint plots in `plots`.
+//! This module holds the flags, the [`Params`] they make (what [`run`]
+//! takes, and what `demo` and `robot` build for their circles), their
+//! parser and the run itself (stream, collect, judge, write); the shapes
+//! and the continuous reference path they are streamed from live in
+//! `reference` ([`Shape`], [`Reference`]), the analysis of what came back
+//! in `analysis` ([`fit_lag`], [`Seen`], [`joint_series`],
+//! [`broken_at_gaps`]) and the joint plots in `plots`.
 
 mod analysis;
 mod plots;
@@ -24,7 +26,7 @@ use nalgebra::Vector3;
 use rtik_shared_types::{monotonic_ns, ControllerState, JointCommand, Target, TickGaps};
 use serde_json::json;
 
-use super::Common;
+use super::{Common, Cores};
 use crate::measure::{check_stream, latency_histogram, non_finite, record};
 use crate::plot::{Curve, Level, Shaded};
 use crate::report::Report;
@@ -62,6 +64,37 @@ pub struct Args {
     pub max_error: Option<f64>,
 }
 
+impl Args {
+    /// What [`run`] takes from these flags.
+    pub fn params(&self) -> Params {
+        Params {
+            shape: self.shape,
+            speed: self.speed,
+            rate: self.rate,
+            duration: self.duration,
+            max_error: self.max_error,
+            cores: self.common.cores(),
+        }
+    }
+}
+
+/// What a run of `track` takes.
+#[derive(Clone, Copy, Debug)]
+pub struct Params {
+    pub shape: Shape,
+    /// Length units per second along the shape; `None`: 20 on the seed
+    /// arm, scaled to the model's reach on others.
+    pub speed: Option<f64>,
+    /// Targets per second.
+    pub rate: f64,
+    /// Seconds.
+    pub duration: f64,
+    /// The bound on the tracking error's p99, length units; `None`: 1 on
+    /// the seed arm, scaled to the model's reach on others.
+    pub max_error: Option<f64>,
+    pub cores: Cores,
+}
+
 /// A number above zero (`--speed`, `--rate`, `--duration`).
 fn positive(s: &str) -> Result<f64, String> {
     match s.parse::<f64>() {
@@ -77,18 +110,20 @@ fn positive(s: &str) -> Result<f64, String> {
 /// fits best removed, the error to the sample each command serves, the
 /// largest joint step between consecutive ticks, every command against the
 /// announced limits, and plots of the errors and of each joint's motion.
-pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, ScenarioError> {
-    let &Args { shape, rate, .. } = args;
+pub fn run(conn: &mut Connection, params: &Params, out: &Path) -> Result<Report, ScenarioError> {
+    let &Params {
+        shape, rate, cores, ..
+    } = params;
     // The seed arm's shapes, scaled to the controller's model.
     let scale = super::workspace_scale(conn.model());
-    let speed = args.speed.unwrap_or(20.0 * scale);
-    let max_error = args.max_error.unwrap_or(scale);
+    let speed = params.speed.unwrap_or(20.0 * scale);
+    let max_error = params.max_error.unwrap_or(scale);
     let reference = Reference {
         shape,
         speed,
         scale,
     };
-    let duration = Duration::from_secs_f64(args.duration);
+    let duration = Duration::from_secs_f64(params.duration);
     let mut r = Report::new(out, NAME, &conn.instance);
     let mut error_h = latency_histogram();
     let mut sample_h = latency_histogram();
@@ -105,11 +140,11 @@ pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, Sce
         c.command.target_sequence == first && c.state == ControllerState::Converged
     })?;
     let mut stalls = StallLog::new(period_ns);
-    let steal = Steal::start(args.common.controller_cpu, args.common.cpu);
+    let steal = Steal::start(cores.controller, cores.client);
     let model = conn.model().clone();
     let n = model.dof();
-    let mut seen: Vec<Seen> = Vec::with_capacity(series_capacity(args.duration));
-    let mut qs: Vec<f64> = Vec::with_capacity(series_capacity(args.duration) * n);
+    let mut seen: Vec<Seen> = Vec::with_capacity(series_capacity(params.duration));
+    let mut qs: Vec<f64> = Vec::with_capacity(series_capacity(params.duration) * n);
     let start = monotonic_ns();
     let end = start + duration.as_nanos() as u64;
     let mut next_send = start;
