@@ -121,7 +121,7 @@ fn main() -> ExitCode {
         Cmd::Demo(a) => demo::run(&a)
             .map_err(|e| e.to_string())
             .and_then(|r| finish(r, &a.common)),
-        Cmd::Robot(a) => robot::run(&a)
+        Cmd::Robot(a) => robot::run(&a.params())
             .map_err(|e| e.to_string())
             .and_then(|r| finish(r, &a.common)),
         Cmd::Table1(a) => report(&a.common, table1::NAME, table1::run, &a.params()),

@@ -106,12 +106,11 @@ pub fn run(args: &Args) -> Result<Report, RunError> {
     let sim_dir = sim_dir(None);
     let robot_pass = match sim_python(&sim_dir) {
         Ok(_) => {
-            let a = robot::Args {
-                common: Common {
-                    instance: format!("{}-robot", c.instance),
-                    out: Some(base.join(robot::NAME)),
-                    ..c.clone()
-                },
+            let p = robot::Params {
+                instance: format!("{}-robot", c.instance),
+                out: base.join(robot::NAME),
+                cores,
+                heartbeat: c.heartbeat(),
                 sim: true,
                 clock: None,
                 model: "seed".into(),
@@ -124,7 +123,7 @@ pub fn run(args: &Args) -> Result<Report, RunError> {
                 max_joint_error: robot::JOINT_ERROR_BOUND,
                 max_tip_error: None,
             };
-            Some(finish(robot::run(&a)?)?)
+            Some(finish(robot::run(&p)?)?)
         }
         Err(why) => {
             println!(

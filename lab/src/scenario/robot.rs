@@ -13,13 +13,14 @@
 //! controller itself, once per clock mode (`--clock own|robot|both`).
 
 use std::path::{Path, PathBuf};
+use std::time::Duration;
 
 use rtik_shared_types::{Clock, ControllerState, Feedback, Percentiles, Status};
 use serde_json::{json, Value};
 
 use super::processes::{io_err, start_robot, usage, RobotProcesses, RunError, STARTUP};
 use super::robot_analysis::{joint_errors, sequence_gaps, state_stalls, tip_errors, Setpoints};
-use super::{pin, random, table1, track, Common};
+use super::{pin, random, table1, track, Common, Cores};
 use crate::measure::{latency_histogram, record};
 use crate::report::{Report, Verdict};
 use crate::scenario::ScenarioError;
@@ -121,6 +122,73 @@ pub struct Args {
     pub max_tip_error: Option<f64>,
 }
 
+impl Args {
+    /// What [`run`] takes from these flags.
+    pub fn params(&self) -> Params {
+        let c = &self.common;
+        Params {
+            instance: c.instance.clone(),
+            out: c.out_dir(NAME),
+            cores: c.cores(),
+            heartbeat: c.heartbeat(),
+            sim: self.sim,
+            clock: self.clock,
+            model: self.model.clone(),
+            tip_link: self.tip_link.clone(),
+            sim_dir: self.sim_dir.clone(),
+            sim_cpu: self.sim_cpu,
+            duration: self.duration,
+            speed: self.speed,
+            skip_goals: self.skip_goals,
+            max_joint_error: self.max_joint_error,
+            max_tip_error: self.max_tip_error,
+        }
+    }
+}
+
+/// What a run of `robot` takes: where it runs and reports (it opens its
+/// own connections), and what the flags of [`Args`] say.
+#[derive(Clone, Debug)]
+pub struct Params {
+    /// The controller's instance; with `sim`, the stem of one per clock
+    /// mode (`<instance>-<clock>`).
+    pub instance: String,
+    /// The report folder.
+    pub out: PathBuf,
+    /// The client's receive loop and the controller's core (and the
+    /// simulator's, unless `sim_cpu`).
+    pub cores: Cores,
+    /// The heartbeat timeout of the connection to a controller this run
+    /// did not start.
+    pub heartbeat: Duration,
+    /// Start the simulator and a controller per clock mode.
+    pub sim: bool,
+    /// The clock modes to run; `None`: both with `sim`, else the
+    /// controller's own.
+    pub clock: Option<Clocks>,
+    /// With `sim`: the arm, `seed` or a URDF file.
+    pub model: String,
+    /// With `sim` and a URDF: its tip link.
+    pub tip_link: Option<String>,
+    /// With `sim`: the folder of rtik_sim.py and its .venv; `None`: the
+    /// workspace's sim/, else ./sim.
+    pub sim_dir: Option<PathBuf>,
+    /// With `sim`: the simulator's core; `None`: the client's.
+    pub sim_cpu: Option<usize>,
+    /// Seconds of the circle.
+    pub duration: f64,
+    /// The circle's speed; `None`: track's.
+    pub speed: Option<f64>,
+    /// Leave out part (a), the goals.
+    pub skip_goals: bool,
+    /// The bound on the measured joints' error against the commanded
+    /// ones, rad.
+    pub max_joint_error: f64,
+    /// The bound on the measured tip's error against the circle's
+    /// reference; `None`: [`TIP_ERROR_BOUND`] scaled by reach.
+    pub max_tip_error: Option<f64>,
+}
+
 /// Waits until the arm is at rest on the last motion's end (converged,
 /// unreachable or holding, every qdot 0), then `n` commands more (the
 /// measured arm settling on it).
@@ -177,18 +245,18 @@ fn us(ns: u64) -> f64 {
 /// parts' verdicts, each with a name and why.
 fn run_clock(
     conn: &mut Connection,
-    args: &Args,
+    params: &Params,
     clock: Clock,
     dir: &Path,
     sum: &mut Report,
 ) -> Result<Vec<(String, Verdict, String)>, RunError> {
-    let c = &args.common;
+    let cores = params.cores;
     let tag = clock.name();
     let period_ns = super::period_ns(conn);
     let model = conn.model().clone();
     let n = model.dof();
     let scale = super::workspace_scale(&model);
-    let tip_bound = args.max_tip_error.unwrap_or(TIP_ERROR_BOUND * scale);
+    let tip_bound = params.max_tip_error.unwrap_or(TIP_ERROR_BOUND * scale);
     let mut parts = Vec::new();
     let status0 = conn.poll_status().unwrap_or_default();
     conn.capture()?;
@@ -217,9 +285,9 @@ fn run_clock(
             .fold(0.0, f64::max)
     };
     // (a) the goals.
-    if !args.skip_goals {
+    if !params.skip_goals {
         let r = if super::table1::is_seed_arm(&model) {
-            let p = table1::Params { cores: c.cores() };
+            let p = table1::Params { cores };
             table1::run(conn, &p, &dir.join(table1::NAME))?
         } else {
             let p = random::Params {
@@ -227,7 +295,7 @@ fn run_clock(
                 seed: 1,
                 min_success: 1.0,
                 task: random::Task::Position,
-                cores: c.cores(),
+                cores,
             };
             random::run(conn, &p, &dir.join(random::NAME))?
         };
@@ -247,11 +315,11 @@ fn run_clock(
     hold(conn, SETTLE_COMMANDS)?;
     let circle = track::Params {
         shape: track::Shape::Circle,
-        speed: args.speed,
+        speed: params.speed,
         rate: 100.0,
-        duration: args.duration,
+        duration: params.duration,
         max_error: None,
-        cores: c.cores(),
+        cores,
     };
     let tr = track::run(conn, &circle, &dir.join(track::NAME))?;
     let start_ns = tr
@@ -261,7 +329,7 @@ fn run_clock(
     let commanded_tip = tr.value_of("tracking_error").cloned();
     let (v, why) = write_part(tr)?;
     parts.push((format!("{tag}/{}", track::NAME), v, why));
-    let end_ns = start_ns + (args.duration * 1e9) as u64;
+    let end_ns = start_ns + (params.duration * 1e9) as u64;
     hold(conn, SETTLE_COMMANDS)?;
     let rec = take(conn, &mut stalls, &mut all);
     settled.push(("circle", settled_error(&rec)));
@@ -277,7 +345,7 @@ fn run_clock(
     }
     let reference = track::Reference {
         shape: track::Shape::Circle,
-        speed: args.speed.unwrap_or(20.0 * scale),
+        speed: params.speed.unwrap_or(20.0 * scale),
         scale,
     };
     let tips = tip_errors(&model, &reference, &all.states, start_ns, end_ns);
@@ -295,7 +363,7 @@ fn run_clock(
     let jf = split(&joint_samples, stalls.stalls(), catch_up);
     let name = format!("joint error {tag}");
     sum.figure(&name, "rad", &jf, None);
-    sum.judge(&name, judge_all_first(&jf, args.max_joint_error));
+    sum.judge(&name, judge_all_first(&jf, params.max_joint_error));
     sum.line(format!(
         "  measured tip (FK of the measured joints) against the circle's reference at the state's stamp, bound {tip_bound}:"
     ));
@@ -372,7 +440,7 @@ fn run_clock(
             "measured_tip_error_lag_removed_max": comp_max,
             "commanded_tip_error": commanded_tip,
             "tip_error_bound": tip_bound,
-            "joint_error_bound": args.max_joint_error,
+            "joint_error_bound": params.max_joint_error,
             "faults": faults,
             "fault_commands": fault_state,
             "states_missed": status.states_missed,
@@ -443,21 +511,21 @@ fn sim_report(sum: &mut Report, tag: &str, path: &Path) {
 /// Runs the scenario: with `--sim` once per clock mode asked, starting a
 /// controller and the simulator each time; without, against the
 /// controller and driver serving `--instance`.
-pub fn run(args: &Args) -> Result<Report, RunError> {
-    let c = &args.common;
-    let base = c.out_dir(NAME);
-    let mut sum = Report::new(&base, NAME, &c.instance);
+pub fn run(params: &Params) -> Result<Report, RunError> {
+    let cores = params.cores;
+    let base = &params.out;
+    let mut sum = Report::new(base, NAME, &params.instance);
     let mut parts = Vec::new();
-    if args.sim {
-        for clock in args.clock.unwrap_or(Clocks::Both).list() {
-            let instance = format!("{}-{}", c.instance, clock.name());
+    if params.sim {
+        for clock in params.clock.unwrap_or(Clocks::Both).list() {
+            let instance = format!("{}-{}", params.instance, clock.name());
             let dir = base.join(clock.name());
             let procs = RobotProcesses {
-                sim_dir: args.sim_dir.clone(),
-                model: args.model.clone(),
-                tip_link: args.tip_link.clone(),
-                controller_cpu: c.controller_cpu,
-                sim_cpu: args.sim_cpu.unwrap_or(c.cpu),
+                sim_dir: params.sim_dir.clone(),
+                model: params.model.clone(),
+                tip_link: params.tip_link.clone(),
+                controller_cpu: cores.controller,
+                sim_cpu: params.sim_cpu.unwrap_or(cores.client),
             };
             let (ctl, sim) = start_robot(&procs, clock, &instance, &dir)?;
             let mut conn = Connection::open(&instance, STARTUP).map_err(|e| {
@@ -466,9 +534,9 @@ pub fn run(args: &Args) -> Result<Report, RunError> {
                     dir.display()
                 ))
             })?;
-            pin(c.cpu);
+            pin(cores.client);
             check_controller(&mut conn, Some(clock))?;
-            match run_clock(&mut conn, args, clock, &dir, &mut sum) {
+            match run_clock(&mut conn, params, clock, &dir, &mut sum) {
                 Ok(p) => parts.extend(p),
                 // The watchdog tripped mid-run: this clock's run fails
                 // with the reason (the controller holds until a reset),
@@ -488,25 +556,25 @@ pub fn run(args: &Args) -> Result<Report, RunError> {
             println!();
         }
     } else {
-        if args.clock == Some(Clocks::Both) {
+        if params.clock == Some(Clocks::Both) {
             return Err(usage(
                 "--clock both needs --sim: the scenario runs the controller once per clock mode"
                     .into(),
             ));
         }
-        let mut conn = Connection::open(&c.instance, c.heartbeat()).map_err(|e| match e {
+        let mut conn = Connection::open(&params.instance, params.heartbeat).map_err(|e| match e {
             ClientError::Wait(rtik_shared_types::WaitError::NoController { .. }) => usage(format!(
                 "{e}; a controller run with --feedback state publishes no command until the robot driver's first joint state: start the driver (sim/.venv/bin/python sim/rtik_sim.py --instance {}), or give robot --sim to start both",
-                c.instance
+                params.instance
             )),
             e => e.into(),
         })?;
-        pin(c.cpu);
-        let want = args.clock.map(|k| k.list()[0]);
+        pin(cores.client);
+        let want = params.clock.map(|k| k.list()[0]);
         let st = check_controller(&mut conn, want)?;
         let clock = Clock::try_from(st.clock).map_err(ScenarioError::from)?;
         let dir = base.join(clock.name());
-        parts.extend(run_clock(&mut conn, args, clock, &dir, &mut sum)?);
+        parts.extend(run_clock(&mut conn, params, clock, &dir, &mut sum)?);
         sum.line("  simulator: n/a (not started by this scenario: its step timing and torque saturation are in the driver's own report)");
     }
     for (name, v, why) in &parts {
