@@ -11,7 +11,7 @@ use rtik_shared_types::{
 };
 use serde_json::{json, Value};
 
-use super::streams::{self, StreamArgs, Watch, BOUND_PERIODS};
+use super::streams::{self, StreamParams, Watch, BOUND_PERIODS};
 use crate::report::Report;
 use crate::scenario::ScenarioError;
 use rtik_client::Connection;
@@ -181,7 +181,7 @@ fn jog_above_the_limit(
     let mut jog = vec![0.0; n];
     jog[joint] = dir * JOG_OVER_LIMIT * v_limit;
     let rejected0 = conn.poll_status().map(|s| s.targets_rejected).unwrap_or(0);
-    let args = StreamArgs {
+    let stream = StreamParams {
         rate: 100.0,
         duration,
         timeout_ms: 100,
@@ -189,14 +189,14 @@ fn jog_above_the_limit(
         ramp_ms: Some(0.0),
     };
     let before = w.check.violations();
-    let rec = streams::record(conn, &args, w, |c| c.send_jog(&jog, 100_000_000))?;
+    let rec = streams::record(conn, &stream, w, |c| c.send_jog(&jog, 100_000_000))?;
     let (st, _) = status(conn, w, |s| s.time_ns > 0)?;
     let rejected = st.targets_rejected.saturating_sub(rejected0);
     let served = rec.commands.iter().filter(|c| rec.serves(c)).count();
     let v = streams::judge_velocity(&rec, 0, |_, _| 0.0);
     let limited = v.slowed.get("limit").copied().unwrap_or(0);
     let other = v.judged.len() as u64 + v.slowed.values().sum::<u64>() - limited;
-    let stop = streams::analyse_stop(&rec, &limits, period_ns, args.timeout_ns());
+    let stop = streams::analyse_stop(&rec, &limits, period_ns, stream.timeout_ns());
     let peak = stop.peak_velocity[joint];
     let violations = w.check.violations() - before;
     // The limit velocity is reached when the stream lasts long enough.

@@ -53,6 +53,7 @@ pub fn jog_error(jog: &[f64], c: &JointCommand) -> f64 {
 /// commands not slowed) against the jog, the stop after the stream, and
 /// every command within the announced limits.
 pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, ScenarioError> {
+    let stream = args.stream.params();
     let model = conn.model().clone();
     let limits = conn.limits().clone();
     let n = model.dof();
@@ -98,13 +99,13 @@ pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, Sce
     let timeouts0 = conn.poll_status().map(|s| s.stream_timeouts);
     r.line(format!(
         "jog on instance `{}` ({}): joint velocities {:?} /s, at {} Hz for {} s, timeout {} ms, from the ready posture",
-        conn.instance, model.name, jog, args.stream.rate, args.stream.duration,
-        args.stream.timeout_ns() / 1_000_000
+        conn.instance, model.name, jog, stream.rate, stream.duration,
+        stream.timeout_ns() / 1_000_000
     ));
     // A jog that would carry a joint to its limit within the run is slowed
     // there (and those commands are not judged): say so beforehand.
     for (i, v) in jog.iter().enumerate() {
-        let travel = v * args.stream.duration;
+        let travel = v * stream.duration;
         let end = ready[i] + travel;
         if end > limits.upper[i] || end < limits.lower[i] {
             r.line(format!(
@@ -118,15 +119,15 @@ pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, Sce
         w.report(&mut r, &limits);
         return Ok(r);
     }
-    let timeout = args.stream.timeout_field_ns();
-    let rec = streams::record(conn, &args.stream, &mut w, |c| c.send_jog(&jog, timeout))?;
+    let timeout = stream.timeout_field_ns();
+    let rec = streams::record(conn, &stream, &mut w, |c| c.send_jog(&jog, timeout))?;
     r.value("jog", json!(jog));
     streams::judge(
         conn,
         &mut r,
         &w,
         &steal,
-        &args.stream,
+        &stream,
         &rec,
         period_ns,
         timeouts0,

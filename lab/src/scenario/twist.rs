@@ -97,6 +97,7 @@ pub fn twist_error(
 /// slowed) against the one asked, the stop after the stream, and every
 /// command within the announced limits.
 pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, ScenarioError> {
+    let stream = args.stream.params();
     let model = conn.model().clone();
     let limits = conn.limits().clone();
     let task = if args.task == "pose" {
@@ -140,15 +141,15 @@ pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, Sce
     r.line(format!(
         "twist on instance `{}` ({}): {} task, {} frame, linear {:?} units/s, angular {:?} rad/s, at {} Hz for {} s, timeout {} ms, from the ready posture",
         conn.instance, model.name, args.task, args.frame, linear, angular,
-        args.stream.rate, args.stream.duration, args.stream.timeout_ns() / 1_000_000
+        stream.rate, stream.duration, stream.timeout_ns() / 1_000_000
     ));
     if !streams::go_ready(conn, &mut w)? {
         r.fail("the joints goal to the ready posture did not converge");
         w.report(&mut r, &limits);
         return Ok(r);
     }
-    let timeout = args.stream.timeout_field_ns();
-    let rec = streams::record(conn, &args.stream, &mut w, |c| {
+    let timeout = stream.timeout_field_ns();
+    let rec = streams::record(conn, &stream, &mut w, |c| {
         c.send_twist(task, frame, twist, timeout)
     })?;
     r.value("task", json!(args.task));
@@ -159,7 +160,7 @@ pub fn run(conn: &mut Connection, args: &Args, out: &Path) -> Result<Report, Sce
         &mut r,
         &w,
         &steal,
-        &args.stream,
+        &stream,
         &rec,
         period_ns,
         timeouts0,

@@ -11,8 +11,9 @@
 //!   later than the stream's timeout plus the time the announced limits
 //!   need to brake from the fastest each joint went, plus a few periods.
 //!
-//! This module holds the flags, the parsers of their values, the watch kept
-//! on every command and the move to the ready posture; [`record`] streams
+//! This module holds the flags and the [`StreamParams`] they make (what
+//! `faults` builds for its own jog), the parsers of the flags' values, the
+//! watch kept on every command and the move to the ready posture; [`record`] streams
 //! and keeps what came back (`recording`), [`analyse_stop`] times the stop
 //! against the braking bound (`stop`), [`judge_velocity`] judges the motion
 //! (`velocity`) and [`report`] writes the figures and verdicts
@@ -82,6 +83,35 @@ pub struct StreamArgs {
 }
 
 impl StreamArgs {
+    /// What a stream takes from these flags.
+    pub fn params(&self) -> StreamParams {
+        StreamParams {
+            rate: self.rate,
+            duration: self.duration,
+            timeout_ms: self.timeout_ms,
+            tolerance: self.tolerance,
+            ramp_ms: self.ramp_ms,
+        }
+    }
+}
+
+/// How a twist or jog stream is sent ([`record`]) and judged ([`judge`]).
+#[derive(Clone, Copy, Debug)]
+pub struct StreamParams {
+    /// Samples per second.
+    pub rate: f64,
+    /// Seconds of streaming.
+    pub duration: f64,
+    /// Each sample's timeout, ms; 0: the controller's default.
+    pub timeout_ms: u64,
+    /// The bound on the median relative velocity error.
+    pub tolerance: f64,
+    /// The ramp-up left out before the velocity is judged, ms from the
+    /// stream's first command; `None`: from the limits ([`ramp_ns`]).
+    pub ramp_ms: Option<f64>,
+}
+
+impl StreamParams {
     /// The timeout each sample carries (0: the default).
     pub fn timeout_field_ns(&self) -> u64 {
         self.timeout_ms * 1_000_000

@@ -4,7 +4,7 @@
 
 use rtik_shared_types::{monotonic_ns, JointCommand, Mode, Slowing};
 
-use super::{at_rest, StreamArgs, Watch, GIVE_UP_NS, REST_CONFIRM};
+use super::{at_rest, StreamParams, Watch, GIVE_UP_NS, REST_CONFIRM};
 use crate::scenario::ScenarioError;
 use rtik_client::{ClientError, Connection};
 
@@ -49,23 +49,23 @@ pub(super) fn streaming(c: &JointCommand) -> bool {
 }
 
 /// Streams samples (`send` sends one, returning its sequence) at
-/// `args.rate` for `args.duration`, then stops and receives until the arm
-/// is at rest on the last sample's stream and stays so for
+/// `stream.rate` for `stream.duration`, then stops and receives until the
+/// arm is at rest on the last sample's stream and stays so for
 /// [`REST_CONFIRM`] commands, or [`GIVE_UP_NS`] of trajectory time past
 /// the timeout have gone by.
 pub fn record(
     conn: &mut Connection,
-    args: &StreamArgs,
+    stream: &StreamParams,
     w: &mut Watch,
     mut send: impl FnMut(&mut Connection) -> Result<u64, ClientError>,
 ) -> Result<StreamRun, ScenarioError> {
-    let interval = (1e9 / args.rate) as u64;
+    let interval = (1e9 / stream.rate) as u64;
     let mut rec = StreamRun {
-        commands: Vec::with_capacity(((args.duration + 2.0) * 1100.0) as usize),
+        commands: Vec::with_capacity(((stream.duration + 2.0) * 1100.0) as usize),
         ..StreamRun::default()
     };
     let start = monotonic_ns();
-    let end = start + (args.duration * 1e9) as u64;
+    let end = start + (stream.duration * 1e9) as u64;
     let mut next_send = start;
     while monotonic_ns() < end {
         let now = monotonic_ns();
@@ -87,7 +87,7 @@ pub fn record(
         }
     }
     // Stopped sending: on to rest, on the trajectory clock.
-    let give_up_after = args.timeout_ns() + GIVE_UP_NS;
+    let give_up_after = stream.timeout_ns() + GIVE_UP_NS;
     let mut since = rec.commands.last().map(|c| c.trajectory_time_ns);
     let mut rest_seen = None::<usize>;
     loop {

@@ -7,7 +7,7 @@ use std::collections::BTreeMap;
 use rtik_shared_types::{JointCommand, Slowing};
 
 use super::run::streaming;
-use super::{stopping_time, StreamArgs, StreamRun, BOUND_PERIODS};
+use super::{stopping_time, StreamParams, StreamRun, BOUND_PERIODS};
 use crate::quantiles::Quantiles;
 use rtik_client::limits::CommandLimits;
 
@@ -98,12 +98,12 @@ pub fn judge_velocity(
 /// joint had, from rest (the output accelerates, then closes the lag it
 /// built up), plus [`BOUND_PERIODS`] periods.
 pub fn ramp_ns(
-    args: &StreamArgs,
+    stream: &StreamParams,
     limits: &CommandLimits,
     peak_velocity: &[f64],
     period_ns: u64,
 ) -> u64 {
-    if let Some(ms) = args.ramp_ms {
+    if let Some(ms) = stream.ramp_ms {
         return (ms.max(0.0) * 1e6) as u64;
     }
     let n = peak_velocity.len();

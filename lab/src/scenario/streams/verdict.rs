@@ -7,7 +7,7 @@ use rtik_client::Connection;
 use rtik_shared_types::JointCommand;
 
 use super::{
-    analyse_stop, judge_velocity, ramp_ns, Stop, StreamArgs, StreamRun, Velocity, Watch,
+    analyse_stop, judge_velocity, ramp_ns, Stop, StreamParams, StreamRun, Velocity, Watch,
     BOUND_PERIODS, GIVE_UP_NS,
 };
 use crate::report::Report;
@@ -151,7 +151,7 @@ pub fn judge(
     r: &mut Report,
     w: &Watch,
     steal: &Steal,
-    stream: &StreamArgs,
+    stream: &StreamParams,
     rec: &StreamRun,
     period_ns: u64,
     timeouts0: Option<u64>,
