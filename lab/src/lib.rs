@@ -2,7 +2,8 @@
 //! controller through the `rtik-client` library and writes reports people
 //! can read and plot (HdrHistogram `.hgrm`, `summary.json`, SVG).
 //!
-//! - [`scenario`]: one module per scenario, each an `Args` and a `run`;
+//! - [`scenario`]: one module per scenario, each an `Args` (its flags) and
+//!   a `run` (from a plain `Params` where another scenario runs it);
 //!   [`scenario::ScenarioError`] is what stops one.
 //! - [`measure`]: histograms, percentile rows, tick gaps, shared verdicts.
 //! - [`stall`]: telling a stalled machine from a fault of the software.

@@ -1,12 +1,17 @@
 //! The scenarios, one module each, all of one shape: an `Args` (the
-//! scenario's own flags with [`Common`] flattened in) and a `run`:
+//! scenario's own flags with [`Common`] flattened in) and a `run`. The
+//! scenarios another one runs ([`table1`], [`latency`], [`random`],
+//! [`track`], [`robot`]) run from plain parameters: their `run` takes a
+//! `Params`, no clap in it and what it needs of [`Common`] given as
+//! values (its [`Cores`], say); the command line makes it with
+//! `Args::params`, a scenario that runs another builds it. The rest take
+//! their `Args`:
 //!
 //! ```
 //! use std::path::Path;
 //! use rtik_client::Connection;
-//! use rtik_lab::scenario::ScenarioError;
-
 //! use rtik_lab::report::Report;
+//! use rtik_lab::scenario::ScenarioError;
 //! use rtik_lab::scenario::{faults, jog, latency, random, soak, table1, track, twist, Run};
 //!
 //! let run: fn(&mut Connection, &table1::Params, &Path) -> Result<Report, ScenarioError> =
@@ -23,9 +28,11 @@
 //!
 //! which drives the scenario over `conn`, fills a [`Report`](crate::report::Report)
 //! for the folder `out` and ends with its verdict; the caller writes it.
-//! Two differ, because of what they are: [`monitor`] writes no report
-//! (`run(conn, args)`), and [`demo`] opens its own connection (starting a
-//! controller if none serves the instance) and runs three others
+//! Three differ, because of what they are: [`monitor`] writes no report
+//! (`run(conn, args)`); [`robot`] opens its own connections (with
+//! `--sim`, to the controller and simulator it starts per clock mode;
+//! `run(params)`); and [`demo`] opens its own connection (starting a
+//! controller if none serves the instance) and runs four others
 //! (`run(args)`).
 
 pub mod demo;
@@ -78,9 +85,9 @@ impl From<rtik_shared_types::UnknownValue> for ScenarioError {
     }
 }
 
-/// The shape of a scenario's `run` (all but [`monitor`] and [`demo`]):
-/// drive the scenario over the connection with these flags, fill the
-/// report for this folder.
+/// The shape of a scenario's `run` (all but [`monitor`], [`robot`] and
+/// [`demo`]): drive the scenario over the connection with these
+/// parameters (a `Params`, or the flags), fill the report for this folder.
 pub type Run<A> = fn(&mut Connection, &A, &Path) -> Result<Report, ScenarioError>;
 
 /// The flags every scenario takes.
