@@ -70,30 +70,32 @@ pub fn run(args: &Args) -> Result<Report, RunError> {
     };
     pin(c.cpu);
     println!();
+    let cores = c.cores();
     let t1 = table1::run(
         &mut conn,
-        &table1::Args { common: c.clone() },
+        &table1::Params { cores },
         &base.join(table1::NAME),
     )?;
     let t1_pass = finish(t1)?;
     println!();
-    let lat_args = latency::Args {
-        common: c.clone(),
+    let lat_params = latency::Params {
         duration: 5.0,
         via: None,
+        cores,
+        heartbeat: c.heartbeat(),
     };
-    let lat = latency::run(&mut conn, &lat_args, &base.join(latency::NAME))?;
+    let lat = latency::run(&mut conn, &lat_params, &base.join(latency::NAME))?;
     let lat_pass = finish(lat)?;
     println!();
-    let trk_args = track::Args {
-        common: c.clone(),
+    let trk_params = track::Params {
         shape: track::Shape::Circle,
         speed: Some(20.0),
         rate: 100.0,
         duration: 3.0,
         max_error: Some(1.0),
+        cores,
     };
-    let trk = track::run(&mut conn, &trk_args, &base.join(track::NAME))?;
+    let trk = track::run(&mut conn, &trk_params, &base.join(track::NAME))?;
     let trk_pass = finish(trk)?;
     drop(conn);
     drop(started);
@@ -104,12 +106,11 @@ pub fn run(args: &Args) -> Result<Report, RunError> {
     let sim_dir = sim_dir(None);
     let robot_pass = match sim_python(&sim_dir) {
         Ok(_) => {
-            let a = robot::Args {
-                common: Common {
-                    instance: format!("{}-robot", c.instance),
-                    out: Some(base.join(robot::NAME)),
-                    ..c.clone()
-                },
+            let p = robot::Params {
+                instance: format!("{}-robot", c.instance),
+                out: base.join(robot::NAME),
+                cores,
+                heartbeat: c.heartbeat(),
                 sim: true,
                 clock: None,
                 model: "seed".into(),
@@ -122,7 +123,7 @@ pub fn run(args: &Args) -> Result<Report, RunError> {
                 max_joint_error: robot::JOINT_ERROR_BOUND,
                 max_tip_error: None,
             };
-            Some(finish(robot::run(&a)?)?)
+            Some(finish(robot::run(&p)?)?)
         }
         Err(why) => {
             println!(

@@ -1,20 +1,25 @@
 //! The scenarios, one module each, all of one shape: an `Args` (the
-//! scenario's own flags with [`Common`] flattened in) and a `run`:
+//! scenario's own flags with [`Common`] flattened in) and a `run`. The
+//! scenarios another one runs ([`table1`], [`latency`], [`random`],
+//! [`track`], [`robot`]) run from plain parameters: their `run` takes a
+//! `Params`, no clap in it and what it needs of [`Common`] given as
+//! values (its [`Cores`], say); the command line makes it with
+//! `Args::params`, a scenario that runs another builds it. The rest take
+//! their `Args`:
 //!
 //! ```
 //! use std::path::Path;
 //! use rtik_client::Connection;
-//! use rtik_lab::scenario::ScenarioError;
-
 //! use rtik_lab::report::Report;
+//! use rtik_lab::scenario::ScenarioError;
 //! use rtik_lab::scenario::{faults, jog, latency, random, soak, table1, track, twist, Run};
 //!
-//! let run: fn(&mut Connection, &table1::Args, &Path) -> Result<Report, ScenarioError> =
+//! let run: fn(&mut Connection, &table1::Params, &Path) -> Result<Report, ScenarioError> =
 //!     table1::run;
-//! let _: Run<table1::Args> = run;
-//! let _: Run<latency::Args> = latency::run;
-//! let _: Run<random::Args> = random::run;
-//! let _: Run<track::Args> = track::run;
+//! let _: Run<table1::Params> = run;
+//! let _: Run<latency::Params> = latency::run;
+//! let _: Run<random::Params> = random::run;
+//! let _: Run<track::Params> = track::run;
 //! let _: Run<soak::Args> = soak::run;
 //! let _: Run<faults::Args> = faults::run;
 //! let _: Run<twist::Args> = twist::run;
@@ -23,9 +28,11 @@
 //!
 //! which drives the scenario over `conn`, fills a [`Report`](crate::report::Report)
 //! for the folder `out` and ends with its verdict; the caller writes it.
-//! Two differ, because of what they are: [`monitor`] writes no report
-//! (`run(conn, args)`), and [`demo`] opens its own connection (starting a
-//! controller if none serves the instance) and runs three others
+//! Three differ, because of what they are: [`monitor`] writes no report
+//! (`run(conn, args)`); [`robot`] opens its own connections (with
+//! `--sim`, to the controller and simulator it starts per clock mode;
+//! `run(params)`); and [`demo`] opens its own connection (starting a
+//! controller if none serves the instance) and runs four others
 //! (`run(args)`).
 
 pub mod demo;
@@ -78,9 +85,9 @@ impl From<rtik_shared_types::UnknownValue> for ScenarioError {
     }
 }
 
-/// The shape of a scenario's `run` (all but [`monitor`] and [`demo`]):
-/// drive the scenario over the connection with these flags, fill the
-/// report for this folder.
+/// The shape of a scenario's `run` (all but [`monitor`], [`robot`] and
+/// [`demo`]): drive the scenario over the connection with these
+/// parameters (a `Params`, or the flags), fill the report for this folder.
 pub type Run<A> = fn(&mut Connection, &A, &Path) -> Result<Report, ScenarioError>;
 
 /// The flags every scenario takes.
@@ -118,6 +125,25 @@ impl Common {
     pub fn heartbeat(&self) -> std::time::Duration {
         std::time::Duration::from_millis(self.heartbeat_ms)
     }
+
+    /// `--cpu` and `--controller-cpu`.
+    pub fn cores(&self) -> Cores {
+        Cores {
+            client: self.cpu,
+            controller: self.controller_cpu,
+        }
+    }
+}
+
+/// The two cores a scenario runs on: the client's receive loop and the
+/// controller's. Scenarios read the CPU steal on both from them, and the
+/// ping-pong baseline runs its echo side on the controller's.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Cores {
+    /// The client's receive loop (`--cpu`).
+    pub client: usize,
+    /// The controller's (`--controller-cpu`).
+    pub controller: usize,
 }
 
 /// Pins the calling thread (the receive loop) to `cpu`.
