@@ -126,7 +126,8 @@ def test_services_and_qos_are_the_documented_rows():
     q = wire.JOINT_STATE_READY_QOS
     assert events["joint_state_ready"] == [str(q.max_notifiers), str(q.max_listeners),
                                            str(q.max_nodes), "0 (any)"]
-    assert f"up to {wire.MAX_OBSERVERS} at" in DOC
+    assert f"table's: {wire.MAX_OBSERVERS} subscribers" in DOC
+    assert f"and {wire.MAX_NODES} nodes (processes) per service" in DOC
     assert wire.service_name("I", wire.JOINT_STATE_READY) == "I/joint_state_ready"
     assert [wire.service_name("rtik", s) for s in wire.SERVICES] == [
         "rtik/target", "rtik/halt", "rtik/command", "rtik/status", "rtik/model",
