@@ -30,6 +30,7 @@ mod path;
 mod schedule;
 mod smoother;
 mod stats;
+mod time;
 mod velocity;
 
 pub use self::core::{
@@ -40,4 +41,5 @@ pub use path::{Path, PathBounds, Progress};
 pub use schedule::{RobotClock, Schedule, WakeUp, ROBOT_CLOCK_BURST};
 pub use smoother::{JointSmoother, LimitError, MotionLimits, MAX_JERK_PER_ACCELERATION};
 pub use stats::{LatencyStats, TimeHistograms};
+pub use time::Nanos;
 pub use velocity::{joint_rate, limit_velocity, task_sigma, twist_velocity, TwistSettings};
