@@ -5,8 +5,10 @@
 use hdrhistogram::Histogram;
 use rtik_shared_types::Percentiles;
 
-/// Largest value recorded, ns (longer values are clamped to it).
-pub const MAX_RECORDED_NS: u64 = 10_000_000_000;
+use crate::Nanos;
+
+/// Largest value recorded (longer values are clamped to it).
+pub const MAX_RECORDED: Nanos = Nanos::from_secs(10);
 
 /// One quantity, since start and since the last interval reset.
 pub struct TimeHistograms {
@@ -20,7 +22,7 @@ impl TimeHistograms {
             // Two significant digits (1% resolution) keep the counts array
             // small, so the percentiles of a status message cost a few us
             // on the loop thread.
-            let mut h = Histogram::<u64>::new_with_bounds(1, MAX_RECORDED_NS, 2)
+            let mut h = Histogram::<u64>::new_with_bounds(1, MAX_RECORDED.as_nanos(), 2)
                 .expect("valid histogram bounds");
             h.auto(false);
             h
@@ -32,8 +34,8 @@ impl TimeHistograms {
     }
 
     #[inline]
-    pub fn record(&mut self, ns: u64) {
-        let v = ns.clamp(1, MAX_RECORDED_NS);
+    pub fn record(&mut self, t: Nanos) {
+        let v = t.as_nanos().clamp(1, MAX_RECORDED.as_nanos());
         // In bounds by construction: these cannot fail.
         let _ = self.total.record(v);
         let _ = self.interval.record(v);
@@ -50,6 +52,7 @@ impl TimeHistograms {
         p
     }
 
+    /// Everything recorded since start, in nanoseconds.
     pub fn histogram(&self) -> &Histogram<u64> {
         &self.total
     }
@@ -91,7 +94,7 @@ mod tests {
     fn percentiles_and_intervals() {
         let mut r = TimeHistograms::new();
         for v in 1..=1000u64 {
-            r.record(v * 1000);
+            r.record(Nanos::from_micros(v));
         }
         let p = r.take_interval();
         assert!((p.p50_ns as f64 - 500_000.0).abs() < 5_000.0, "{p:?}");
@@ -102,7 +105,10 @@ mod tests {
             "interval restarts"
         );
         assert_eq!(r.total().max_ns, p.max_ns, "total keeps everything");
-        r.record(u64::MAX);
-        assert!(r.total().max_ns >= MAX_RECORDED_NS, "clamped, not lost");
+        r.record(Nanos::MAX);
+        assert!(
+            r.total().max_ns >= MAX_RECORDED.as_nanos(),
+            "clamped, not lost"
+        );
     }
 }

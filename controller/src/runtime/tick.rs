@@ -29,7 +29,9 @@
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
-use rtik_control::{ControlCore, LatencyStats, RobotClock, Schedule, ShellFigures, Tick, WakeUp};
+use rtik_control::{
+    ControlCore, LatencyStats, Nanos, RobotClock, Schedule, ShellFigures, Tick, WakeUp,
+};
 use rtik_shared_types::{
     monotonic_ns, Clock, ControllerPorts, ControllerState, Intake, JointState, RejectReason,
     JOINT_STATE_QOS,
@@ -156,7 +158,10 @@ impl LoopThread {
             _node: node,
             core,
             stats: LatencyStats::default(),
-            schedule: Schedule::new(settings.start_ns, settings.period_ns),
+            schedule: Schedule::new(
+                Nanos::from_nanos(settings.start_ns),
+                Nanos::from_nanos(settings.period_ns),
+            ),
             next_status_ns: settings.start_ns,
             settings,
             pid: std::process::id(),
@@ -167,7 +172,7 @@ impl LoopThread {
             stalls_told: 0,
             refusals_told: 0,
             intake: Intake::default(),
-            robot_clock: RobotClock::new(settings.period_ns),
+            robot_clock: RobotClock::new(Nanos::from_nanos(settings.period_ns)),
             states: [JointState::default(); JOINT_STATE_QOS.subscriber_buffer],
             held_states: 0,
         }
@@ -181,14 +186,14 @@ impl LoopThread {
         }
         loop {
             let wake_up = self.schedule.next();
-            self.wait(wake_up.deadline_ns);
+            self.wait(wake_up.deadline.as_nanos());
             let done = self.process(wake_up, monotonic_ns(), events);
             let stopping = done.stopping;
             self.postprocess(&done, events);
             if stopping {
                 break;
             }
-            if self.schedule.finish(monotonic_ns()) {
+            if self.schedule.finish(Nanos::from_nanos(monotonic_ns())) {
                 let _ = events.push(Event::Overrun);
             }
         }
@@ -222,7 +227,12 @@ impl LoopThread {
             let woke_ns = monotonic_ns();
             let newest = self.hold_joint_states();
             let silent = woke_ns >= until;
-            if !self.robot_clock.admit(woke_ns, newest, silent) && !rt::stop_requested() {
+            if !self.robot_clock.admit(
+                Nanos::from_nanos(woke_ns),
+                newest.map(Nanos::from_nanos),
+                silent,
+            ) && !rt::stop_requested()
+            {
                 continue;
             }
             self.offer_held_states(woke_ns);
@@ -237,7 +247,7 @@ impl LoopThread {
             last_tick_ns = woke_ns;
             let wake_up = WakeUp {
                 tick: self.robot_ticks,
-                deadline_ns,
+                deadline: Nanos::from_nanos(deadline_ns),
             };
             let done = self.process(wake_up, woke_ns, events);
             let stopping = done.stopping;
@@ -357,7 +367,7 @@ impl LoopThread {
     ) -> Processed {
         self.stats
             .lateness
-            .record(woke_ns.saturating_sub(wake_up.deadline_ns));
+            .record(Nanos::from_nanos(woke_ns).saturating_sub(wake_up.deadline));
         // Every sample, in each sender's order: a halt or an override is
         // never skipped (a motion replaced by a newer one counts as
         // superseded), and the copies on `I/halt` stand in for any halt or
@@ -371,7 +381,7 @@ impl LoopThread {
             if let Err(reason) = core.offer(t, woke_ns) {
                 rejected = true;
                 let _ = events.push(Event::Rejected {
-                    deadline_ns: wake_up.deadline_ns,
+                    deadline_ns: wake_up.deadline.as_nanos(),
                     sequence: t.sequence,
                     client_id: t.client_id,
                     reason,
@@ -394,7 +404,7 @@ impl LoopThread {
             rt::stop_requested() || self.settings.stop_at_ns.is_some_and(|t| woke_ns >= t);
         let out = self.core.tick(&Tick {
             tick: wake_up.tick,
-            deadline_ns: wake_up.deadline_ns,
+            deadline_ns: wake_up.deadline.as_nanos(),
             wake_ns: woke_ns,
             stop: stopping,
         });
@@ -412,7 +422,7 @@ impl LoopThread {
         }
         self.stats
             .compute
-            .record(monotonic_ns().saturating_sub(woke_ns));
+            .record(Nanos::from_nanos(monotonic_ns().saturating_sub(woke_ns)));
         Processed {
             wake_up,
             changed: out.changed,
@@ -426,7 +436,7 @@ impl LoopThread {
         if done.changed || done.stopping {
             let command = self.core.command();
             let _ = events.push(Event::State {
-                deadline_ns: done.wake_up.deadline_ns,
+                deadline_ns: done.wake_up.deadline.as_nanos(),
                 state: self.core.state(),
                 target: command.target_sequence,
                 position_error: command.position_error,
@@ -437,7 +447,7 @@ impl LoopThread {
         if stalls > self.stalls_told {
             self.stalls_told = stalls;
             let _ = events.push(Event::Stall {
-                deadline_ns: done.wake_up.deadline_ns,
+                deadline_ns: done.wake_up.deadline.as_nanos(),
                 gap_ns: self.core.last_stall_ns(),
                 feedback: self.core.config().feedback.mode == rtik_shared_types::Feedback::State,
             });
@@ -448,7 +458,7 @@ impl LoopThread {
             if self.refusals_told & bit == 0 {
                 self.refusals_told |= bit;
                 let _ = events.push(Event::StateRefused {
-                    deadline_ns: done.wake_up.deadline_ns,
+                    deadline_ns: done.wake_up.deadline.as_nanos(),
                     refusal,
                 });
             }
@@ -459,7 +469,7 @@ impl LoopThread {
             if let Some(reason) = self.core.fault_reason() {
                 let refused = self.core.refusal_since_valid();
                 let _ = events.push(Event::Fault {
-                    deadline_ns: done.wake_up.deadline_ns,
+                    deadline_ns: done.wake_up.deadline.as_nanos(),
                     reason,
                     resynced: self.core.state() != ControllerState::Fault,
                     refused,
