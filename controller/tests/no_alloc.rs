@@ -166,7 +166,7 @@ fn an_iceoryx2_log_line_is_queued_without_allocating() {
 /// core exists, neither `offer` nor `tick` allocates.
 #[test]
 fn a_tick_of_the_control_core_in_every_mode_does_not_allocate() {
-    use rtik_control::{ControlCore, CoreConfig, Tick};
+    use rtik_control::{ControlCore, CoreConfig, Nanos, Tick};
     use rtik_shared_types::{Frame, Kind, Target, Task};
     let arm = Model::seed_arm();
     let mut core = ControlCore::new(arm.clone(), CoreConfig::default(), JointVector::zeros());
@@ -214,8 +214,9 @@ fn a_tick_of_the_control_core_in_every_mode_does_not_allocate() {
     let mut next = 0;
     let n = allocations_during(|| {
         for k in 0..5000u64 {
+            let now = Nanos::from_millis(1) * k;
             while next < script.len() && script[next].0 == k {
-                let _ = core.offer(&script[next].1, k * 1_000_000);
+                let _ = core.offer(&script[next].1, now);
                 next += 1;
             }
             if k % 7 == 0 {
@@ -226,9 +227,9 @@ fn a_tick_of_the_control_core_in_every_mode_does_not_allocate() {
                     ..Default::default()
                 };
                 st.position[..8].copy_from_slice(&core.q().as_slice()[..8]);
-                core.offer_state(&st, k * 1_000_000);
+                core.offer_state(&st, now);
             }
-            core.tick(&Tick::at(k, k * 1_000_000));
+            core.tick(&Tick::at(k, now));
         }
     });
     assert_eq!(n, 0);
@@ -244,7 +245,7 @@ fn a_tick_of_the_control_core_in_every_mode_does_not_allocate() {
 /// again: neither `offer`, `offer_state` nor `tick` allocates.
 #[test]
 fn a_tick_with_joint_state_feedback_and_its_faults_does_not_allocate() {
-    use rtik_control::{ControlCore, CoreConfig, Tick};
+    use rtik_control::{ControlCore, CoreConfig, Nanos, Tick};
     use rtik_shared_types::{ControllerState, Feedback, JointState, Kind, Target};
     let arm = Model::seed_arm();
     let mut cfg = CoreConfig::default();
@@ -257,7 +258,7 @@ fn a_tick_with_joint_state_feedback_and_its_faults_does_not_allocate() {
     let mut sequence = 0;
     let n = allocations_during(|| {
         for k in 0..4000u64 {
-            let now = k * 1_000_000;
+            let now = Nanos::from_millis(1) * k;
             match k {
                 10 | 1000 => {
                     let _ = core.offer(&goal, now);
@@ -280,7 +281,7 @@ fn a_tick_with_joint_state_feedback_and_its_faults_does_not_allocate() {
                 let mut st = JointState {
                     joint_count: 8,
                     sequence,
-                    stamp_ns: now,
+                    stamp_ns: now.as_nanos(),
                     valid: 1,
                     ..Default::default()
                 };

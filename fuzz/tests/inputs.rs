@@ -13,7 +13,7 @@
 use std::path::{Path, PathBuf};
 
 use proptest::prelude::*;
-use rtik_control::{ControlCore, CoreConfig, FeedbackConfig, Tick};
+use rtik_control::{ControlCore, CoreConfig, FeedbackConfig, Nanos, Tick};
 use rtik_kinematics::{Model, UrdfChain};
 use rtik_shared_types::{
     ControllerState, Feedback, JointCommand, JointState, ModelInfo, Status, Target, WireBytes,
@@ -200,7 +200,7 @@ proptest! {
                 let mut core = ControlCore::new(model, cfg.core_config(), start);
                 if core.smoother().limits().check(core.model().dof()).is_ok() {
                     for k in 0..20 {
-                        core.tick(&Tick::at(k, k * cfg.period_ns()));
+                        core.tick(&Tick::at(k, cfg.period() * k));
                     }
                 }
             }
@@ -271,8 +271,8 @@ fn live_core() -> ControlCore {
         ..JointState::default()
     };
     s.position[..8].copy_from_slice(&start.as_slice()[..8]);
-    core.offer_state(&s, 1_000_000);
-    core.tick(&Tick::at(0, 1_000_000));
+    core.offer_state(&s, Nanos::from_millis(1));
+    core.tick(&Tick::at(0, Nanos::from_millis(1)));
     core
 }
 
@@ -315,9 +315,9 @@ proptest! {
         let t = Target::from_bytes(&b).expect("the size of a Target");
         let _ = t.check();
         let mut core = live_core();
-        let _ = core.offer(&t, 2_000_000);
+        let _ = core.offer(&t, Nanos::from_millis(2));
         for k in 1..60 {
-            core.tick(&Tick::at(k, (k + 1) * 1_000_000));
+            core.tick(&Tick::at(k, Nanos::from_millis(k + 1)));
             commands_sound(&core);
         }
     }
@@ -328,9 +328,9 @@ proptest! {
     ) {
         let s = JointState::from_bytes(&b).expect("the size of a JointState");
         let mut core = live_core();
-        core.offer_state(&s, 2_000_000);
+        core.offer_state(&s, Nanos::from_millis(2));
         for k in 1..60 {
-            core.tick(&Tick::at(k, (k + 1) * 1_000_000));
+            core.tick(&Tick::at(k, Nanos::from_millis(k + 1)));
             commands_sound(&core);
         }
         prop_assert!(core.state() != ControllerState::Waiting);

@@ -8,7 +8,7 @@
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
-use rtik_control::{ControlCore, Tick};
+use rtik_control::{ControlCore, Nanos, Tick};
 use rtik_controller::config::{RunConfig, StartPosture};
 use rtik_kinematics::Model;
 use rtik_shared_types::{ControllerState, WireBytes};
@@ -114,7 +114,7 @@ fn a_recording_replayed_through_the_core_gives_every_command_again_bit_for_bit()
             let t = targets
                 .next()
                 .expect("a recorded target for every one taken");
-            if core.offer(&t, want.wake_ns).is_err() {
+            if core.offer(&t, Nanos::from_nanos(want.wake_ns)).is_err() {
                 rejected += 1;
             }
             taken += 1;
@@ -122,11 +122,11 @@ fn a_recording_replayed_through_the_core_gives_every_command_again_bit_for_bit()
         assert_eq!(want.states_taken, 0, "no joint states in this run");
         core.tick(&Tick {
             tick: want.tick,
-            deadline_ns: want.deadline_ns,
-            wake_ns: want.wake_ns,
+            deadline: Nanos::from_nanos(want.deadline_ns),
+            wake: Nanos::from_nanos(want.wake_ns),
             stop: want.state == ControllerState::Stopped as u32,
         });
-        let got = *core.stamp_publish(want.publish_ns);
+        let got = *core.stamp_publish(Nanos::from_nanos(want.publish_ns));
         assert!(
             got.as_bytes() == want.as_bytes(),
             "tick {}: the replayed command differs from the recorded one:\n{got:?}\n{want:?}",

@@ -5,7 +5,7 @@
 //! the command), without the transport.
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use rtik_control::{ControlCore, CoreConfig, Tick};
+use rtik_control::{ControlCore, CoreConfig, Nanos, Tick};
 use rtik_kinematics::Model;
 use rtik_shared_types::{Frame, Kind, Target, Task};
 
@@ -52,8 +52,9 @@ fn bench(c: &mut Criterion) {
         let mut k = 0u64;
         c.bench_function(&format!("tick_{name}_seed_arm"), |b| {
             b.iter(|| {
-                let now = k * 1_000_000;
-                if let Some(t) = script(k, now) {
+                // 1 kHz.
+                let now = Nanos::from_millis(1) * k;
+                if let Some(t) = script(k, now.as_nanos()) {
                     let _ = core.offer(&t, now);
                 }
                 core.tick(&Tick::at(k, now));

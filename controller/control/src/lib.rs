@@ -6,17 +6,17 @@
 //! and path progress are tested deterministically, without sleeping.
 //!
 //! ```
-//! use rtik_control::{ControlCore, CoreConfig, Tick};
+//! use rtik_control::{ControlCore, CoreConfig, Nanos, Tick};
 //! use rtik_kinematics::Model;
 //! use rtik_shared_types::{ControllerState, Target};
 //!
 //! let arm = Model::seed_arm();
 //! let start = arm.ready();
 //! let mut core = ControlCore::new(arm, CoreConfig::default(), start);
-//! core.offer(&Target::position(1, 0, [20.0, 20.0, 20.0]), 0);
-//! let period = core.config().period_ns;
+//! core.offer(&Target::position(1, 0, [20.0, 20.0, 20.0]), Nanos::ZERO);
+//! let period = core.config().period;
 //! for k in 0..5000 {
-//!     core.tick(&Tick::at(k, k * period));
+//!     core.tick(&Tick::at(k, period * k));
 //! }
 //! assert_eq!(core.command().state, ControllerState::Converged as u32);
 //! ```

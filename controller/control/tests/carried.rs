@@ -10,7 +10,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use proptest::prelude::*;
-use rtik_control::{ControlCore, CoreConfig, FeedbackConfig, Tick};
+use rtik_control::{ControlCore, CoreConfig, FeedbackConfig, Nanos, Tick};
 use rtik_kinematics::rng::SplitMix64;
 use rtik_kinematics::{Goal, JointVector, Model};
 use rtik_shared_types::{
@@ -23,12 +23,12 @@ thread_local! {
     static PERIOD_NS: std::cell::Cell<u64> = const { std::cell::Cell::new(1_000_000) };
 }
 
-fn period() -> u64 {
-    PERIOD_NS.with(|p| p.get())
+fn period() -> Nanos {
+    Nanos::from_nanos(PERIOD_NS.with(|p| p.get()))
 }
 
 fn dt() -> f64 {
-    period() as f64 * 1e-9
+    period().as_secs_f64()
 }
 
 /// One command's carried state.
@@ -252,10 +252,10 @@ struct Rig {
     check: Checker,
     k: u64,
     /// The deadline of the next tick.
-    now: u64,
+    now: Nanos,
     silent: bool,
     /// How late the next tick wakes (a stall).
-    late: u64,
+    late: Nanos,
     seq: u64,
     resets: u64,
     stalls: u64,
@@ -274,9 +274,9 @@ impl Rig {
             core,
             check: Checker::new(),
             k: 0,
-            now: 1_000_000_000,
+            now: Nanos::from_secs(1),
             silent: false,
-            late: 0,
+            late: Nanos::ZERO,
             seq: 0,
             resets: 0,
             stalls: 0,
@@ -287,16 +287,16 @@ impl Rig {
     fn offer(&mut self, mut t: Target) -> bool {
         self.seq += 1;
         t.sequence = self.seq;
-        t.send_time_ns = self.now;
+        t.send_time_ns = self.now.as_nanos();
         self.core.offer(&t, self.now + self.late).is_ok()
     }
 
-    /// The controller stops for `ns` (longer than the state timeout: a
+    /// The controller stops for `late` (longer than the state timeout: a
     /// stall of its own) while it sleeps to its next deadline: it wakes
-    /// `ns` late for that deadline, then skips to the grid, as the shell's
+    /// `late` for that deadline, then skips to the grid, as the shell's
     /// schedule does. The arm holds its last command, at rest.
-    fn stall(&mut self, ns: u64) {
-        self.late = ns;
+    fn stall(&mut self, late: Nanos) {
+        self.late = late;
         if let Some(d) = self.driver.as_mut() {
             d.qd = JointVector::zeros();
         }
@@ -308,19 +308,19 @@ impl Rig {
         let wake = self.now + std::mem::take(&mut self.late);
         if let Some(d) = self.driver.as_mut() {
             if !self.silent {
-                let s = d.state(dof, wake);
+                let s = d.state(dof, wake.as_nanos());
                 self.core.offer_state(&s, wake);
             }
         }
         self.core.tick(&Tick {
             tick: self.k,
-            deadline_ns: self.now,
-            wake_ns: wake,
+            deadline: self.now,
+            wake,
             stop: false,
         });
         if wake > self.now {
             // The deadlines passed over.
-            self.now += (wake - self.now) / period() * period();
+            self.now += period() * ((wake - self.now) / period());
         }
         let resets = self.core.counters().resets;
         let resynced = resets != self.resets || (!publishing && self.core.publishing());
@@ -456,7 +456,7 @@ fn drive_and_end(
             }
             if rng.next_f64() < 0.0005 {
                 // The controller's own stall, 60 ms to 2 s.
-                rig.stall((60e6 + rng.next_f64() * 2e9) as u64);
+                rig.stall(Nanos::from_nanos((60e6 + rng.next_f64() * 2e9) as u64));
             }
             if feedback && rng.next_f64() < 0.002 {
                 // The driver goes silent past the state timeout, then back.
@@ -629,8 +629,8 @@ fn a_first_state_at_a_limit_moving_outward_is_a_fault_that_sends_nothing() {
     q[2] = model.upper_limits()[2];
     let mut qd = JointVector::zeros();
     qd[2] = 3.0;
-    let t0 = 1_000_000_000;
-    core.offer_state(&measured(n, 1, t0, &q, &qd), t0);
+    let t0 = Nanos::from_secs(1);
+    core.offer_state(&measured(n, 1, t0.as_nanos(), &q, &qd), t0);
     core.tick(&Tick::at(0, t0));
     assert_eq!(core.state(), ControllerState::Fault);
     assert_eq!(core.fault_reason(), Some(FaultReason::CannotStop));
@@ -639,8 +639,8 @@ fn a_first_state_at_a_limit_moving_outward_is_a_fault_that_sends_nothing() {
     q[2] -= 0.1;
     let qd = JointVector::zeros();
     let t1 = t0 + period();
-    core.offer_state(&measured(n, 2, t1, &q, &qd), t1);
-    core.offer(&Target::of_kind(Kind::Reset, 1, t1), t1)
+    core.offer_state(&measured(n, 2, t1.as_nanos(), &q, &qd), t1);
+    core.offer(&Target::of_kind(Kind::Reset, 1, t1.as_nanos()), t1)
         .expect("a reset from a state that can stop");
     core.tick(&Tick::at(1, t1));
     assert_eq!(core.state(), ControllerState::Holding);
@@ -667,11 +667,12 @@ fn a_reset_at_a_limit_moving_outward_is_refused_and_the_brake_goes_on() {
     d.q = q;
     d.qd = qd;
     d.sequence += 1;
-    let s = measured(n, d.sequence, rig.now, &q, &qd);
+    let s = measured(n, d.sequence, rig.now.as_nanos(), &q, &qd);
     rig.core.offer_state(&s, rig.now);
-    let refused = rig
-        .core
-        .offer(&Target::of_kind(Kind::Reset, 99, rig.now), rig.now);
+    let refused = rig.core.offer(
+        &Target::of_kind(Kind::Reset, 99, rig.now.as_nanos()),
+        rig.now,
+    );
     assert_eq!(refused, Err(rtik_shared_types::RejectReason::CannotStop));
     rig.core.tick(&Tick::at(rig.k, rig.now));
     assert_eq!(rig.core.state(), ControllerState::Fault);
@@ -708,7 +709,7 @@ fn after_its_own_stall_the_controller_brakes_from_the_measured_state() {
     // driver's numbers went on meanwhile.
     let held = Carried::of(&rig.core).q;
     rig.driver.as_mut().unwrap().sequence += 2000;
-    rig.stall(2_000_000_000);
+    rig.stall(Nanos::from_secs(2));
     rig.tick();
     assert_eq!(rig.core.state(), ControllerState::Fault);
     assert_eq!(rig.core.fault_reason(), Some(FaultReason::Stall));
@@ -731,10 +732,10 @@ fn after_its_own_stall_the_controller_brakes_from_the_measured_state() {
 fn without_feedback_a_stall_is_counted_and_the_command_goes_on_from_itself() {
     let mut rig = moving_fast(CoreConfig::default());
     let before = Carried::of(&rig.core);
-    rig.stall(2_000_000_000);
+    rig.stall(Nanos::from_secs(2));
     rig.tick();
     assert_eq!(rig.core.counters().stalls, 1);
-    assert_eq!(rig.core.last_stall_ns(), 2_001_000_000);
+    assert_eq!(rig.core.last_stall(), Nanos::from_nanos(2_001_000_000));
     // Open loop it cannot know what the arm did: one period on from its
     // own command (the checker saw no rebase: continuity per tick).
     let after = Carried::of(&rig.core);
@@ -769,7 +770,7 @@ fn a_stall_at_any_point_of_a_goal_never_wedges_it() {
             while rig.k < stall_at {
                 rig.tick();
             }
-            rig.stall(100_000_000);
+            rig.stall(Nanos::from_millis(100));
             rig.tick();
             if feedback {
                 assert_eq!(rig.core.fault_reason(), Some(FaultReason::Stall));
@@ -808,7 +809,7 @@ fn repeated_stalls_while_a_goal_runs_never_wedge_it() {
             // 60 ms stopped every 100 ms, 30 times, as a loaded machine would.
             for _ in 0..30 {
                 rig.run(40);
-                rig.stall(60_000_000);
+                rig.stall(Nanos::from_millis(60));
             }
             assert!(
                 rig.run_until(40_000, |c| c.state() == ControllerState::Converged),
@@ -856,7 +857,7 @@ fn stalls_during_a_stream_of_goals_then_a_goal_never_wedge_it() {
                 rig.offer(Target::position(0, 0, [c[0] + r, c[1], c[2]]));
             }
             if k >= stall_from && (k - stall_from).is_multiple_of(40) && k < stall_from + 1200 {
-                rig.stall(60_000_000);
+                rig.stall(Nanos::from_millis(60));
             }
             rig.tick();
             k += 1;

@@ -5,13 +5,13 @@
 #![allow(clippy::needless_range_loop)]
 
 use nalgebra::Vector3;
-use rtik_control::{ControlCore, CoreConfig, Tick, OVERRIDE_RATE};
+use rtik_control::{ControlCore, CoreConfig, Nanos, Tick, OVERRIDE_RATE};
 use rtik_kinematics::{JointVector, Model};
 use rtik_shared_types::{
     ControllerState as S, Frame, Kind, Mode, RejectReason as R, Slowing, Target, Task,
 };
 
-const PERIOD: u64 = 1_000_000;
+const PERIOD: Nanos = Nanos::from_millis(1);
 const DT: f64 = 1e-3;
 
 struct Run {
@@ -33,8 +33,8 @@ impl Run {
         Run::new(arm, ready)
     }
 
-    fn now(&self) -> u64 {
-        self.k * PERIOD
+    fn now(&self) -> Nanos {
+        PERIOD * self.k
     }
 
     fn offer(&mut self, t: Target) -> Result<(), R> {
@@ -44,7 +44,7 @@ impl Run {
 
     /// One tick; checks the command's velocity and acceleration bounds.
     fn tick(&mut self) {
-        self.core.tick(&Tick::at(self.k, self.k * PERIOD));
+        self.core.tick(&Tick::at(self.k, PERIOD * self.k));
         self.k += 1;
         let c = *self.core.command();
         let l = *self.core.smoother().limits();
@@ -443,8 +443,8 @@ fn joint_states_are_counted_compared_with_the_command_and_refused_when_malformed
     };
     s.position[..8].copy_from_slice(&q.as_slice()[..8]);
     s.position[3] += 0.01;
-    assert!(r.core.offer_state(&s, 0));
-    let st = *r.core.peek_status(1_000);
+    assert!(r.core.offer_state(&s, Nanos::ZERO));
+    let st = *r.core.peek_status(Nanos::from_nanos(1_000));
     assert_eq!((st.states_received, st.states_rejected), (1, 0));
     assert!((st.state_error - 0.01).abs() < 1e-12, "{}", st.state_error);
     assert_eq!(st.state_age_ns, 1_000);
@@ -465,9 +465,9 @@ fn joint_states_are_counted_compared_with_the_command_and_refused_when_malformed
         },
     ];
     for b in &bad {
-        assert!(!r.core.offer_state(b, 0));
+        assert!(!r.core.offer_state(b, Nanos::ZERO));
     }
-    let st = *r.core.peek_status(2_000);
+    let st = *r.core.peek_status(Nanos::from_nanos(2_000));
     assert_eq!((st.states_received, st.states_rejected), (5, 4));
     assert!(
         (st.state_error - 0.01).abs() < 1e-12,

@@ -4,11 +4,11 @@
 //! no sleeping.
 
 use nalgebra::Vector3;
-use rtik_control::{ControlCore, CoreConfig, Tick};
+use rtik_control::{ControlCore, CoreConfig, Nanos, Tick};
 use rtik_kinematics::{JointVector, Method, Model, StepOptions};
 use rtik_shared_types::{ControllerState, RejectReason, Target, LAYOUT_VERSION};
 
-const PERIOD: u64 = 1_000_000; // 1 kHz
+const PERIOD: Nanos = Nanos::from_millis(1); // 1 kHz
 
 fn core_at(start: JointVector) -> ControlCore {
     ControlCore::new(Model::seed_arm(), CoreConfig::default(), start)
@@ -20,7 +20,7 @@ fn run(core: &mut ControlCore, from: u64, to: u64, until: Option<ControllerState
     let arm = Model::seed_arm();
     let vmax = CoreConfig::default().joint_velocity;
     for k in from..to {
-        core.tick(&Tick::at(k, k * PERIOD));
+        core.tick(&Tick::at(k, PERIOD * k));
         let c = core.command();
         assert_eq!(c.tick, k);
         assert_eq!(c.joint_count, 8);
@@ -63,7 +63,7 @@ fn before_the_first_target_it_holds_the_start_posture() {
 #[test]
 fn a_reachable_target_converges_and_then_the_arm_holds_still() {
     let mut core = core_at(Model::seed_ready());
-    core.offer(&Target::position(5, 0, [20.0, 20.0, 20.0]), 0)
+    core.offer(&Target::position(5, 0, [20.0, 20.0, 20.0]), Nanos::ZERO)
         .unwrap();
     let at = run(&mut core, 0, 20_000, Some(ControllerState::Converged)).expect("converges");
     let c = *core.command();
@@ -91,7 +91,8 @@ fn the_tip_follows_the_straight_path_within_the_configured_speed() {
         ..CoreConfig::default()
     };
     let mut core = ControlCore::new(arm, cfg, ready);
-    core.offer(&Target::position(1, 0, to.into()), 0).unwrap();
+    core.offer(&Target::position(1, 0, to.into()), Nanos::ZERO)
+        .unwrap();
     let length = (to - from).norm();
     let dir = (to - from) / length;
     // The path is time-optimal within its bounds (speed, acceleration 4 x
@@ -101,7 +102,7 @@ fn the_tip_follows_the_straight_path_within_the_configured_speed() {
     let (mut last, mut worst_off, mut top_speed, mut back) = (0.0, 0.0f64, 0.0f64, 0.0f64);
     let mut k = 0;
     while state(&core) != ControllerState::Converged {
-        core.tick(&Tick::at(k, k * PERIOD));
+        core.tick(&Tick::at(k, PERIOD * k));
         let tip = Vector3::from(core.command().tip);
         let along = (tip - from).dot(&dir);
         let off = ((tip - from) - dir * along).norm();
@@ -147,7 +148,7 @@ fn from_the_singular_home_posture_targets_still_converge() {
         [-50.0, 22.0, 5.0],
     ] {
         let mut core = core_at(JointVector::zeros());
-        core.offer(&Target::position(1, 0, t), 0).unwrap();
+        core.offer(&Target::position(1, 0, t), Nanos::ZERO).unwrap();
         assert!(
             run(&mut core, 0, 60_000, Some(ControllerState::Converged)).is_some(),
             "target {t:?}: {:?}, position error {}",
@@ -161,7 +162,8 @@ fn from_the_singular_home_posture_targets_still_converge() {
 fn an_unreachable_target_ends_at_the_nearest_point_and_holds() {
     let mut core = core_at(Model::seed_ready());
     let t = Vector3::new(56.0, 56.0, 56.0);
-    core.offer(&Target::position(9, 0, t.into()), 0).unwrap();
+    core.offer(&Target::position(9, 0, t.into()), Nanos::ZERO)
+        .unwrap();
     let at = run(&mut core, 0, 60_000, Some(ControllerState::Unreachable))
         .expect("reported unreachable");
     let c = *core.command();
@@ -181,7 +183,7 @@ fn an_unreachable_target_ends_at_the_nearest_point_and_holds() {
 #[test]
 fn invalid_targets_are_rejected_with_a_reason_and_the_last_valid_one_is_kept() {
     let mut core = core_at(Model::seed_ready());
-    core.offer(&Target::position(1, 0, [20.0, 20.0, 20.0]), 0)
+    core.offer(&Target::position(1, 0, [20.0, 20.0, 20.0]), Nanos::ZERO)
         .unwrap();
     run(&mut core, 0, 10, None);
     let mut bad_version = Target::position(2, 0, [0.0, 0.0, 0.0]);
@@ -219,7 +221,7 @@ fn invalid_targets_are_rejected_with_a_reason_and_the_last_valid_one_is_kept() {
         (crawl, RejectReason::BadSpeed),
     ];
     for (i, (t, why)) in cases.iter().enumerate() {
-        assert_eq!(core.offer(t, 0), Err(*why));
+        assert_eq!(core.offer(t, Nanos::ZERO), Err(*why));
         assert_eq!(core.counters().last_reject_reason, Some(*why));
         assert_eq!(core.counters().rejected, i as u64 + 1);
         run(&mut core, 10 + i as u64 * 10, 20 + i as u64 * 10, None);
@@ -237,7 +239,7 @@ fn newer_targets_supersede_older_ones() {
     let mut core = core_at(Model::seed_ready());
     // three came before the tick ran: each replaces the one waiting
     for (sequence, x) in [(2, 5.0), (3, 10.0), (4, 15.0)] {
-        core.offer(&Target::position(sequence, 0, [x, 10.0, 10.0]), 0)
+        core.offer(&Target::position(sequence, 0, [x, 10.0, 10.0]), Nanos::ZERO)
             .unwrap();
     }
     let c = core.counters();
@@ -257,7 +259,7 @@ fn a_pose_target_converges_in_position_and_orientation() {
     let quat = nalgebra::UnitQuaternion::from_matrix(&want.r);
     let mut core = core_at(Model::seed_ready());
     let t = Target::pose(1, 0, want.p.into(), [quat.w, quat.i, quat.j, quat.k]);
-    core.offer(&t, 0).unwrap();
+    core.offer(&t, Nanos::ZERO).unwrap();
     assert!(run(&mut core, 0, 60_000, Some(ControllerState::Converged)).is_some());
     let got = arm.tip(core.q());
     assert!((got.p - want.p).norm() < 1e-6 && (got.r - want.r).norm() < 1e-6);
@@ -285,9 +287,9 @@ fn position_and_orientation_errors_are_reported_apart_in_their_own_units() {
     let goal = turn * nalgebra::UnitQuaternion::from_matrix(&tip.r);
     let position = tip.p + Vector3::new(3.0, 0.0, 0.0);
     let t = Target::pose(1, 0, position.into(), [goal.w, goal.i, goal.j, goal.k]);
-    core.offer(&t, 0).unwrap();
+    core.offer(&t, Nanos::ZERO).unwrap();
     // The first tick is at the path's start: the arm has not moved yet.
-    core.tick(&Tick::at(0, 0));
+    core.tick(&Tick::at(0, Nanos::ZERO));
     assert_eq!(core.q(), &ready);
     let c = core.command();
     assert!(
@@ -305,18 +307,18 @@ fn position_and_orientation_errors_are_reported_apart_in_their_own_units() {
 #[test]
 fn status_says_stale_after_the_configured_silence_and_the_arm_keeps_holding() {
     let mut core = core_at(Model::seed_ready());
-    let s = *core.peek_status(0);
+    let s = *core.peek_status(Nanos::ZERO);
     assert_eq!(s.stale, 0, "no target yet is not stale");
     assert_eq!(s.target_age_ns, u64::MAX);
-    core.offer(&Target::position(1, 0, [20.0, 20.0, 20.0]), 0)
+    core.offer(&Target::position(1, 0, [20.0, 20.0, 20.0]), Nanos::ZERO)
         .unwrap();
     let at = run(&mut core, 0, 20_000, Some(ControllerState::Converged)).unwrap();
     let q = *core.q();
-    let later = (at + 2000) * PERIOD;
+    let later = PERIOD * (at + 2000);
     run(&mut core, at + 1, at + 2000, None);
     let s = *core.peek_status(later);
     assert_eq!(s.stale, 1);
-    assert_eq!(s.target_age_ns, later);
+    assert_eq!(s.target_age_ns, later.as_nanos());
     assert_eq!(core.q(), &q);
 }
 
@@ -325,17 +327,17 @@ fn identical_inputs_give_identical_command_streams() {
     let mut a = core_at(JointVector::zeros());
     let mut b = core_at(JointVector::zeros());
     for core in [&mut a, &mut b] {
-        core.offer(&Target::position(1, 0, [-30.0, 22.0, 42.0]), 0)
+        core.offer(&Target::position(1, 0, [-30.0, 22.0, 42.0]), Nanos::ZERO)
             .unwrap();
     }
     for k in 0..3000 {
-        a.tick(&Tick::at(k, k * PERIOD));
-        b.tick(&Tick::at(k, k * PERIOD));
+        a.tick(&Tick::at(k, PERIOD * k));
+        b.tick(&Tick::at(k, PERIOD * k));
         assert_eq!(a.command(), b.command());
         if k == 1500 {
-            a.offer(&Target::position(2, 0, [0.0, 6.0, 32.0]), 0)
+            a.offer(&Target::position(2, 0, [0.0, 6.0, 32.0]), Nanos::ZERO)
                 .unwrap();
-            b.offer(&Target::position(2, 0, [0.0, 6.0, 32.0]), 0)
+            b.offer(&Target::position(2, 0, [0.0, 6.0, 32.0]), Nanos::ZERO)
                 .unwrap();
         }
     }
@@ -344,11 +346,11 @@ fn identical_inputs_give_identical_command_streams() {
 #[test]
 fn a_new_target_while_tracking_starts_a_new_path_from_where_the_tip_is() {
     let mut core = core_at(Model::seed_ready());
-    core.offer(&Target::position(1, 0, [20.0, 20.0, 20.0]), 0)
+    core.offer(&Target::position(1, 0, [20.0, 20.0, 20.0]), Nanos::ZERO)
         .unwrap();
     run(&mut core, 0, 100, None);
     assert_eq!(state(&core), ControllerState::Tracking);
-    core.offer(&Target::position(2, 0, [-20.0, 10.0, 30.0]), 0)
+    core.offer(&Target::position(2, 0, [-20.0, 10.0, 30.0]), Nanos::ZERO)
         .unwrap();
     assert!(run(&mut core, 100, 30_000, Some(ControllerState::Converged)).is_some());
     assert_eq!(core.command().target_sequence, 2);
@@ -365,7 +367,7 @@ fn a_pose_target_is_refused_when_the_controller_runs_a_position_only_method() {
         let mut core = ControlCore::new(Model::seed_arm(), cfg, Model::seed_ready());
         let pose = Target::pose(1, 0, [20.0, 20.0, 20.0], [1.0, 0.0, 0.0, 0.0]);
         assert_eq!(
-            core.offer(&pose, 0),
+            core.offer(&pose, Nanos::ZERO),
             Err(RejectReason::UnsupportedTask),
             "{method}"
         );
@@ -377,7 +379,7 @@ fn a_pose_target_is_refused_when_the_controller_runs_a_position_only_method() {
             Some(RejectReason::UnsupportedTask)
         );
         // Position targets are what these methods do.
-        core.offer(&Target::position(2, 0, [20.0, 20.0, 20.0]), 0)
+        core.offer(&Target::position(2, 0, [20.0, 20.0, 20.0]), Nanos::ZERO)
             .unwrap();
         run(&mut core, 2, 4, None);
         assert_eq!(core.command().target_sequence, 2, "{method}");
@@ -386,5 +388,5 @@ fn a_pose_target_is_refused_when_the_controller_runs_a_position_only_method() {
     let mut core = core_at(Model::seed_ready());
     let pose = Target::pose(3, 0, [20.0, 20.0, 20.0], [1.0, 0.0, 0.0, 0.0]);
     assert_eq!(core.config().step.method, Method::Lm);
-    assert_eq!(core.offer(&pose, 0), Ok(()));
+    assert_eq!(core.offer(&pose, Nanos::ZERO), Ok(()));
 }

@@ -6,14 +6,14 @@
 #![allow(clippy::needless_range_loop)]
 
 use nalgebra::Vector3;
-use rtik_control::{ControlCore, CoreConfig, FeedbackConfig, Tick};
+use rtik_control::{ControlCore, CoreConfig, FeedbackConfig, Nanos, Tick};
 use rtik_kinematics::{JointVector, Model};
 use rtik_shared_types::{
     ControllerState as S, FaultReason as F, Feedback, JointState, Kind, RejectReason as R, Target,
     STATE_POSITION, STATE_VELOCITY,
 };
 
-const PERIOD: u64 = 1_000_000;
+const PERIOD: Nanos = Nanos::from_millis(1);
 
 struct Robot {
     core: ControlCore,
@@ -54,8 +54,8 @@ impl Robot {
         }
     }
 
-    fn now(&self) -> u64 {
-        self.k * PERIOD
+    fn now(&self) -> Nanos {
+        PERIOD * self.k
     }
 
     fn sample(&mut self) -> JointState {
@@ -63,7 +63,7 @@ impl Robot {
         let mut s = JointState {
             joint_count: 8,
             sequence: self.sequence,
-            stamp_ns: self.now().max(self.stamp + 1),
+            stamp_ns: self.now().as_nanos().max(self.stamp + 1),
             valid: STATE_POSITION,
             ..JointState::default()
         };
@@ -283,7 +283,7 @@ fn a_repeated_sample_faults_frozen_and_is_not_taken() {
     let cfg = config(|_| {});
     let mut r = trips(cfg, F::Frozen, |r| {
         let mut s = r.sample();
-        s.stamp_ns = r.now() - PERIOD; // the previous sample's stamp
+        s.stamp_ns = (r.now() - PERIOD).as_nanos(); // the previous sample's stamp
         Some(s)
     });
     assert!(r.status().states_rejected >= 1);
@@ -293,7 +293,7 @@ fn a_repeated_sample_faults_frozen_and_is_not_taken() {
 fn a_stamp_going_backwards_faults_stamp_backwards() {
     trips(config(|_| {}), F::StampBackwards, |r| {
         let mut s = r.sample();
-        s.stamp_ns = r.now() - 10 * PERIOD;
+        s.stamp_ns = (r.now() - PERIOD * 10).as_nanos();
         Some(s)
     });
 }
@@ -304,7 +304,7 @@ fn a_state_stamped_ahead_faults_stamp_ahead_and_a_fresh_state_and_reset_recover(
     for ahead in [u64::MAX - 10, 10_000_000_000] {
         let mut r = trips(config(|_| {}), F::StampAhead, |r| {
             let mut s = r.sample();
-            s.stamp_ns = r.now().saturating_add(ahead);
+            s.stamp_ns = r.now().as_nanos().saturating_add(ahead);
             Some(s)
         });
         // It never became the reference: the driver's true states after it
@@ -436,9 +436,10 @@ fn open_loop_ignores_the_watchdog_and_a_reset_changes_nothing() {
     let mut core = ControlCore::new(arm, CoreConfig::default(), home);
     assert_eq!(core.state(), S::Holding);
     assert!(core.publishing());
-    core.offer(&Target::of_kind(Kind::Reset, 1, 0), 0).unwrap();
+    core.offer(&Target::of_kind(Kind::Reset, 1, 0), Nanos::ZERO)
+        .unwrap();
     for k in 0..200 {
-        let out = core.tick(&Tick::at(k, k * PERIOD));
+        let out = core.tick(&Tick::at(k, PERIOD * k));
         assert!(out.publish);
     }
     assert_eq!(core.state(), S::Holding);

@@ -9,12 +9,12 @@
 #![allow(clippy::needless_range_loop)]
 
 use proptest::prelude::*;
-use rtik_control::{ControlCore, CoreConfig, Tick};
+use rtik_control::{ControlCore, CoreConfig, Nanos, Tick};
 use rtik_kinematics::rng::SplitMix64;
 use rtik_kinematics::{Goal, Model, UrdfChain};
 use rtik_shared_types::{ControllerState, Frame, Kind, Target, Task};
 
-const PERIOD: u64 = 1_000_000;
+const PERIOD: Nanos = Nanos::from_millis(1);
 const DT: f64 = 1e-3;
 const SCALE_FAST: f64 = 10.0;
 
@@ -104,17 +104,17 @@ fn drive(model: Model, seed: u64, n: usize, scale: f64) -> [f64; 3] {
             Ok(Kind::Resume) => halted = false,
             _ => {}
         }
-        core.offer(&target, k * PERIOD).unwrap();
+        core.offer(&target, PERIOD * k).unwrap();
         let switch_after = (rng.next_f64() * 400.0) as u64;
         let stream = matches!(target.check(), Ok(Kind::Twist | Kind::Jog));
         for j in 0..switch_after {
             // A stream is kept alive (every 10 ms) for a random while.
             if stream && j % 10 == 0 && j < switch_after / 2 {
                 let mut again = target;
-                again.send_time_ns = k * PERIOD;
-                let _ = core.offer(&again, k * PERIOD);
+                again.send_time_ns = (PERIOD * k).as_nanos();
+                let _ = core.offer(&again, PERIOD * k);
             }
-            core.tick(&Tick::at(k, k * PERIOD));
+            core.tick(&Tick::at(k, PERIOD * k));
             check.push(&core);
             k += 1;
         }
@@ -122,14 +122,14 @@ fn drive(model: Model, seed: u64, n: usize, scale: f64) -> [f64; 3] {
     // The inputs stop: a resume and the full speed back, so that a goal
     // halted or slowed to a crawl ends too.
     let end = n as u64 + 1;
-    core.offer(&Target::of_kind(Kind::Resume, end, 0), k * PERIOD)
+    core.offer(&Target::of_kind(Kind::Resume, end, 0), PERIOD * k)
         .unwrap();
-    core.offer(&Target::speed_override(end + 1, 0, 1.0), k * PERIOD)
+    core.offer(&Target::speed_override(end + 1, 0, 1.0), PERIOD * k)
         .unwrap();
     // The targets stop: the arm comes to rest, within the limits.
     let mut rest_for = 0;
     for _ in 0..120_000 {
-        core.tick(&Tick::at(k, k * PERIOD));
+        core.tick(&Tick::at(k, PERIOD * k));
         check.push(&core);
         k += 1;
         let still = core.command().qdot.iter().all(|&v| v == 0.0);
@@ -246,17 +246,17 @@ proptest! {
 fn the_command_carries_accelerations_and_the_trajectory_time() {
     let model = Model::seed_arm();
     let mut core = ControlCore::new(model.clone(), CoreConfig::default(), model.ready());
-    core.offer(&Target::position(1, 0, [20.0, 20.0, 20.0]), 0)
+    core.offer(&Target::position(1, 0, [20.0, 20.0, 20.0]), Nanos::ZERO)
         .unwrap();
-    let start = 5_000_000_000;
+    let start = Nanos::from_secs(5);
     let (mut moved, mut last_qdot) = (false, [0.0; 16]);
     for k in 0..2000u64 {
         // An overrun skipped 3 deadlines after tick 1000: the trajectory
         // clock does not jump.
-        let deadline = start + k * PERIOD + if k > 1000 { 3 * PERIOD } else { 0 };
+        let deadline = start + PERIOD * k + if k > 1000 { PERIOD * 3 } else { Nanos::ZERO };
         core.tick(&Tick::at(k, deadline));
         let c = core.command();
-        assert_eq!(c.trajectory_time_ns, start + (k + 1) * PERIOD);
+        assert_eq!(c.trajectory_time_ns, (start + PERIOD * (k + 1)).as_nanos());
         let lim = core.smoother().limits();
         for i in 0..8 {
             assert!(c.qddot[i].abs() <= lim.acceleration[i] * (1.0 + 1e-12));

@@ -4,12 +4,12 @@
 //! through the real controller over shared memory is
 //! `tests/tests/controller.rs`.
 
-use rtik_control::{ControlCore, CoreConfig, Tick};
+use rtik_control::{ControlCore, CoreConfig, Nanos, Tick};
 use rtik_kinematics::rng::SplitMix64;
 use rtik_kinematics::{Goal, Model, UrdfChain};
 use rtik_shared_types::{ControllerState, Target};
 
-const PERIOD: u64 = 1_000_000;
+const PERIOD: Nanos = Nanos::from_millis(1);
 
 fn arm(file: &str, tip: Option<&str>) -> Model {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -59,10 +59,10 @@ fn random_poses(model: Model, n: usize, seed: u64) -> ControlCore {
             [position.x, position.y, position.z],
             [orientation.w, orientation.i, orientation.j, orientation.k],
         );
-        core.offer(&target, k * PERIOD).unwrap();
+        core.offer(&target, PERIOD * k).unwrap();
         let first = k;
         loop {
-            core.tick(&Tick::at(k, k * PERIOD));
+            core.tick(&Tick::at(k, PERIOD * k));
             k += 1;
             let c = *core.command();
             for i in 0..dof {
@@ -139,10 +139,10 @@ fn unreachable_means_the_offline_solver_from_the_same_start_finds_nothing_better
     };
     let start = model.ready();
     let mut core = ControlCore::new(model.clone(), cfg, start);
-    core.offer(&target, 0).unwrap();
+    core.offer(&target, Nanos::ZERO).unwrap();
     let mut k = 0;
     while core.state() == ControllerState::Tracking || k == 0 {
-        core.tick(&Tick::at(k, k * PERIOD));
+        core.tick(&Tick::at(k, PERIOD * k));
         k += 1;
         assert!(k < 60_000, "still tracking after 60 s");
     }

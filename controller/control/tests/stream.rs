@@ -4,11 +4,11 @@
 //! has caught up with a trajectory that starts at full speed.
 
 use nalgebra::Vector3;
-use rtik_control::{ControlCore, CoreConfig, Tick};
+use rtik_control::{ControlCore, CoreConfig, Nanos, Tick};
 use rtik_kinematics::Model;
 use rtik_shared_types::{ControllerState, Target};
 
-const PERIOD: u64 = 1_000_000;
+const PERIOD: Nanos = Nanos::from_millis(1);
 
 fn circle(d: f64) -> Vector3<f64> {
     let (cx, cy, cz, r) = (20.0, 0.0, 30.0, 10.0);
@@ -27,11 +27,11 @@ fn a_circle_streamed_at_100_hz_is_followed_close_to_its_continuous_path() {
     let arm = Model::seed_arm();
     let ready = arm.ready();
     let mut core = ControlCore::new(arm, CoreConfig::default(), ready);
-    core.offer(&Target::position(1, 1, circle(0.0).into()), 0)
+    core.offer(&Target::position(1, 1, circle(0.0).into()), Nanos::ZERO)
         .unwrap();
     let mut k = 0u64;
     while core.state() != ControllerState::Converged {
-        core.tick(&Tick::at(k, k * PERIOD));
+        core.tick(&Tick::at(k, PERIOD * k));
         k += 1;
         // A bound, so that a goal never reached fails instead of hanging.
         assert!(
@@ -43,11 +43,11 @@ fn a_circle_streamed_at_100_hz_is_followed_close_to_its_continuous_path() {
     let (start, speed) = (k, 20.0);
     let mut errors = Vec::new();
     for j in 0..3000u64 {
-        let now = (start + j) * PERIOD;
+        let now = PERIOD * (start + j);
         let t = j as f64 * 1e-3;
         if j % 10 == 0 {
             let p = circle(speed * t);
-            core.offer(&Target::position(2 + j, now, p.into()), now)
+            core.offer(&Target::position(2 + j, now.as_nanos(), p.into()), now)
                 .unwrap();
         }
         core.tick(&Tick::at(start + j, now));

@@ -56,7 +56,7 @@ impl RunConfig {
                 })
                 .unwrap_or_else(|| ", built in".into()),
             self.rate_hz,
-            self.period_ns(),
+            self.period().as_nanos(),
             self.cpu
                 .map(|c| c.to_string())
                 .unwrap_or_else(|| "not pinned".into()),

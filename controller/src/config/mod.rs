@@ -358,7 +358,7 @@ impl Default for RunConfig {
             model_path: None,
             base_link: None,
             tip_link: None,
-            rate_hz: 1e9 / core.period_ns as f64,
+            rate_hz: core.period.as_hz(),
             cpu: None,
             wait: WaitStrategy::Hybrid,
             spin_us: 50.0,
@@ -374,7 +374,7 @@ impl Default for RunConfig {
             joint_jerk_deg_s3: core.joint_jerk.to_degrees(),
             velocity_scale: core.velocity_scale,
             start: StartPosture::Home,
-            stale_after_s: core.stale_after_ns as f64 * 1e-9,
+            stale_after_s: core.stale_after.as_secs_f64(),
             feedback: FeedbackMode::None,
             clock: ClockMode::Own,
             state_timeout_periods: core.feedback.state_timeout_periods,
@@ -408,7 +408,7 @@ impl RunConfig {
     /// replay of a recording build the core from the same).
     pub fn core_config(&self) -> rtik_control::CoreConfig {
         rtik_control::CoreConfig {
-            period_ns: self.period_ns(),
+            period: self.period(),
             step: rtik_kinematics::StepOptions::with_method(self.method),
             iterations_per_tick: self.iterations_per_tick,
             tolerance: rtik_kinematics::Tolerance {
@@ -420,7 +420,7 @@ impl RunConfig {
             joint_velocity: self.joint_velocity_deg_s.to_radians(),
             joint_acceleration: self.joint_acceleration_deg_s2.to_radians(),
             joint_jerk: self.joint_jerk_deg_s3.to_radians(),
-            stale_after_ns: (self.stale_after_s * 1e9) as u64,
+            stale_after: rtik_control::Nanos::from_secs_f64(self.stale_after_s),
             feedback: rtik_control::FeedbackConfig {
                 mode: self.feedback.wire(),
                 state_timeout_periods: self.state_timeout_periods,
@@ -434,8 +434,9 @@ impl RunConfig {
         }
     }
 
-    pub fn period_ns(&self) -> u64 {
-        (1e9 / self.rate_hz).round() as u64
+    /// The loop period: one over `rate_hz`, to the nearest nanosecond.
+    pub fn period(&self) -> rtik_control::Nanos {
+        rtik_control::Nanos::from_hz_rounded(self.rate_hz)
     }
 
     /// The URDF chain the configuration names.

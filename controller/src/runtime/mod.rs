@@ -208,7 +208,7 @@ fn set_up(
             warnings.push(w);
         }
     }
-    let period_ns = cfg.period_ns();
+    let period_ns = cfg.period().as_nanos();
     let start_ns = monotonic_ns() + period_ns;
     let settings = LoopSettings {
         wait: cfg.wait,

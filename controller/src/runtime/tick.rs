@@ -280,7 +280,7 @@ impl LoopThread {
         while let Ok(Some(sample)) = in_transport(|| self.ports.joint_states.receive()) {
             let s = *sample.payload();
             drop(sample);
-            if self.core.offer_state(&s, now_ns) {
+            if self.core.offer_state(&s, Nanos::from_nanos(now_ns)) {
                 newest = Some(s.stamp_ns);
             }
         }
@@ -307,7 +307,7 @@ impl LoopThread {
     fn offer_held_states(&mut self, now_ns: u64) {
         for i in 0..self.held_states {
             let s = self.states[i];
-            self.core.offer_state(&s, now_ns);
+            self.core.offer_state(&s, Nanos::from_nanos(now_ns));
         }
         self.held_states = 0;
     }
@@ -378,7 +378,7 @@ impl LoopThread {
         let mut rejected = false;
         let core = &mut self.core;
         let mut take = |t: &rtik_shared_types::Target| {
-            if let Err(reason) = core.offer(t, woke_ns) {
+            if let Err(reason) = core.offer(t, Nanos::from_nanos(woke_ns)) {
                 rejected = true;
                 let _ = events.push(Event::Rejected {
                     deadline_ns: wake_up.deadline.as_nanos(),
@@ -404,8 +404,8 @@ impl LoopThread {
             rt::stop_requested() || self.settings.stop_at_ns.is_some_and(|t| woke_ns >= t);
         let out = self.core.tick(&Tick {
             tick: wake_up.tick,
-            deadline_ns: wake_up.deadline.as_nanos(),
-            wake_ns: woke_ns,
+            deadline: wake_up.deadline,
+            wake: Nanos::from_nanos(woke_ns),
             stop: stopping,
         });
         // Not while waiting for the first joint state (feedback state): the
@@ -415,7 +415,7 @@ impl LoopThread {
             let _ = in_transport(|| {
                 self.ports.commands.loan_uninit().map(|sample| {
                     // Stamped after the loan, as close to the send as it gets.
-                    let command = *core.stamp_publish(monotonic_ns());
+                    let command = *core.stamp_publish(Nanos::from_nanos(monotonic_ns()));
                     sample.write_payload(command).send()
                 })
             });
@@ -448,7 +448,7 @@ impl LoopThread {
             self.stalls_told = stalls;
             let _ = events.push(Event::Stall {
                 deadline_ns: done.wake_up.deadline.as_nanos(),
-                gap_ns: self.core.last_stall_ns(),
+                gap_ns: self.core.last_stall().as_nanos(),
                 feedback: self.core.config().feedback.mode == rtik_shared_types::Feedback::State,
             });
         }
@@ -493,7 +493,9 @@ impl LoopThread {
                 halts_recovered: self.intake.recovered,
                 wakeups_ignored: self.robot_clock.ignored(),
             };
-            let status = *self.core.status(now, &shell, &mut self.stats);
+            let status = *self
+                .core
+                .status(Nanos::from_nanos(now), &shell, &mut self.stats);
             let _ = in_transport(|| {
                 self.ports
                     .status
@@ -511,6 +513,6 @@ impl LoopThread {
 
     /// The last Status sent (for the final summary).
     pub fn last_status(&mut self) -> rtik_shared_types::Status {
-        *self.core.peek_status(monotonic_ns())
+        *self.core.peek_status(Nanos::from_nanos(monotonic_ns()))
     }
 }

@@ -5,6 +5,7 @@ use rtik_kinematics::{Method, StepOptions, Tolerance};
 use rtik_shared_types::Feedback;
 
 use crate::velocity::TwistSettings;
+use crate::Nanos;
 
 /// Joint-state feedback and its watchdog (see `feedback.rs`).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -46,8 +47,8 @@ impl Default for FeedbackConfig {
 /// The control law's settings.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CoreConfig {
-    /// Loop period, ns.
-    pub period_ns: u64,
+    /// Loop period.
+    pub period: Nanos,
     /// The IK step (method and its parameters).
     pub step: StepOptions,
     /// IK iterations per tick at most.
@@ -77,8 +78,8 @@ pub struct CoreConfig {
     /// Multiplies every joint limit of the motion (velocity, acceleration,
     /// jerk; 1: the limits).
     pub velocity_scale: f64,
-    /// Status says "stale" when no valid target came for this long, ns.
-    pub stale_after_ns: u64,
+    /// Status says "stale" when no valid target came for this long.
+    pub stale_after: Nanos,
     /// Ticks at the path's end without progress before the target is
     /// declared unreachable.
     pub settle_ticks: u64,
@@ -93,7 +94,7 @@ pub struct CoreConfig {
 impl Default for CoreConfig {
     fn default() -> Self {
         CoreConfig {
-            period_ns: 1_000_000,
+            period: Nanos::from_millis(1),
             step: StepOptions::with_method(Method::Lm),
             iterations_per_tick: 4,
             tolerance: Tolerance::both(1e-6),
@@ -105,7 +106,7 @@ impl Default for CoreConfig {
             cartesian_speed: 100.0,
             rotation_scale: None,
             joint_velocity: std::f64::consts::PI,
-            stale_after_ns: 1_000_000_000,
+            stale_after: Nanos::from_secs(1),
             settle_ticks: 200,
             null_space_gain: 0.02,
             feedback: FeedbackConfig::default(),

@@ -29,6 +29,7 @@ use rtik_shared_types::{
 };
 
 use super::ControlCore;
+use crate::Nanos;
 
 /// A forward jump of a driver's sequence numbers larger than this is a
 /// renumbering, not states missed (a driver at 1 MHz would need over an
@@ -91,9 +92,10 @@ pub(super) struct Measured {
     /// Measured velocities (zero when the driver gives none).
     pub qd: JointVector,
     pub sequence: u64,
-    pub stamp_ns: u64,
+    /// Its `stamp_ns`.
+    pub stamp: Nanos,
     /// When the controller took it.
-    pub arrived_ns: u64,
+    pub arrived: Nanos,
     /// It broke no check: a reset may start from it.
     pub sound: bool,
 }
@@ -111,12 +113,13 @@ pub(super) struct Watchdog {
     /// Commands go out: open loop, or the first state came.
     pub started: bool,
     /// Arrival minus stamp of the last state taken.
-    pub delay_ns: u64,
+    pub delay: Nanos,
 }
 
 impl ControlCore {
-    fn period_ns_times(&self, periods: u64) -> u64 {
-        periods.saturating_mul(self.cfg.period_ns)
+    /// `periods` loop periods (saturating).
+    fn periods(&self, periods: u64) -> Nanos {
+        self.cfg.period.saturating_mul(periods)
     }
 
     /// A joint state from the robot's driver, taken this tick. Refused and
@@ -124,7 +127,7 @@ impl ControlCore {
     /// or infinite value. With feedback `state` it is also checked (see the
     /// module's table); every valid one is compared with the last command
     /// (Status: `state_error`).
-    pub fn offer_state(&mut self, s: &JointState, now_ns: u64) -> bool {
+    pub fn offer_state(&mut self, s: &JointState, now: Nanos) -> bool {
         self.counters.states_received += 1;
         let n = self.model.dof();
         let with_velocity = s.valid & STATE_VELOCITY != 0;
@@ -155,30 +158,31 @@ impl ControlCore {
         }
         let q = self.smoother.q();
         self.state_error = (0..n).fold(0.0, |m, i| m.max((s.position[i] - q[i]).abs()));
-        self.last_state_ns = Some(now_ns);
+        self.last_state = Some(now);
         self.refused_since_valid = false;
         if self.cfg.feedback.mode == Feedback::None {
             return true;
         }
-        self.check_state(s, now_ns)
+        self.check_state(s, now)
     }
 
     /// The watchdog's checks of a well-formed, finite state; keeps it.
-    fn check_state(&mut self, s: &JointState, now_ns: u64) -> bool {
+    fn check_state(&mut self, s: &JointState, now: Nanos) -> bool {
         let f = self.cfg.feedback;
         let n = self.model.dof();
+        let stamp = Nanos::from_nanos(s.stamp_ns);
         let mut broken = None;
         // Our own stall, not the driver's fault: the states it sent
         // meanwhile were overwritten in our buffer, and those left are old.
-        let ours = self.stalled_at(now_ns);
-        if s.stamp_ns > now_ns.saturating_add(self.cfg.period_ns) {
+        let ours = self.stalled_at(now);
+        if stamp > now.saturating_add(self.cfg.period) {
             // Measured in the future: a clock that is not ours, or a lie.
             // Kept, it would make every true state after it look backwards.
             broken = Some(FaultReason::StampAhead);
         } else if let Some(prev) = &self.watchdog.measured {
-            if s.stamp_ns == prev.stamp_ns {
+            if stamp == prev.stamp {
                 broken = Some(FaultReason::Frozen);
-            } else if s.stamp_ns < prev.stamp_ns {
+            } else if stamp < prev.stamp {
                 broken = Some(FaultReason::StampBackwards);
             } else if let Some(gap) = s
                 .sequence
@@ -203,8 +207,8 @@ impl ControlCore {
             self.trip(broken.unwrap_or(FaultReason::Frozen));
             return false;
         }
-        self.watchdog.delay_ns = now_ns.saturating_sub(s.stamp_ns);
-        if self.watchdog.delay_ns > self.period_ns_times(f.max_state_age_periods) && !ours {
+        self.watchdog.delay = now.saturating_sub(stamp);
+        if self.watchdog.delay > self.periods(f.max_state_age_periods) && !ours {
             broken = broken.or(Some(FaultReason::Delayed));
         }
         let (lower, upper) = (self.model.lower_limits(), self.model.upper_limits());
@@ -218,8 +222,8 @@ impl ControlCore {
             q: JointVector::zeros(),
             qd: JointVector::zeros(),
             sequence: s.sequence,
-            stamp_ns: s.stamp_ns,
-            arrived_ns: now_ns,
+            stamp,
+            arrived: now,
             sound: broken.is_none(),
         };
         let with_velocity = s.valid & STATE_VELOCITY != 0;
@@ -259,12 +263,12 @@ impl ControlCore {
     /// Whether a reset may start from the last state: one came within the
     /// state timeout and broke no check (else `no_state`), and the arm can
     /// be brought to rest from it within the limits (else `cannot_stop`).
-    pub(super) fn can_reset(&self, now_ns: u64) -> Result<(), RejectReason> {
-        let timeout = self.period_ns_times(self.cfg.feedback.state_timeout_periods);
+    pub(super) fn can_reset(&self, now: Nanos) -> Result<(), RejectReason> {
+        let timeout = self.periods(self.cfg.feedback.state_timeout_periods);
         let m = self
             .watchdog
             .measured
-            .filter(|m| m.sound && now_ns.saturating_sub(m.arrived_ns) <= timeout)
+            .filter(|m| m.sound && now.saturating_sub(m.arrived) <= timeout)
             .ok_or(RejectReason::NoState)?;
         self.smoother
             .can_stop_from(&m.q, &m.qd)
@@ -273,15 +277,15 @@ impl ControlCore {
 
     /// The loop's own stall bound: a gap between ticks longer than the
     /// state timeout.
-    pub(super) fn stall_bound_ns(&self) -> u64 {
-        self.period_ns_times(self.cfg.feedback.state_timeout_periods)
+    pub(super) fn stall_bound(&self) -> Nanos {
+        self.periods(self.cfg.feedback.state_timeout_periods)
     }
 
-    /// Whether `now_ns` comes after a stall of the loop's own (a gap since
-    /// the last tick's wake-up longer than [`Self::stall_bound_ns`]).
-    pub(super) fn stalled_at(&self, now_ns: u64) -> bool {
-        self.last_wake_ns
-            .is_some_and(|w| now_ns.saturating_sub(w) > self.stall_bound_ns())
+    /// Whether `now` comes after a stall of the loop's own (a gap since
+    /// the last tick's wake-up longer than [`Self::stall_bound`]).
+    pub(super) fn stalled_at(&self, now: Nanos) -> bool {
+        self.last_wake
+            .is_some_and(|w| now.saturating_sub(w) > self.stall_bound())
     }
 
     /// After a stall of its own, counted: with feedback `state` the command
@@ -290,9 +294,11 @@ impl ControlCore {
     /// when a fresh one came, else at rest on the last command; and the
     /// core faults (`stall`). Open loop, it cannot know what the arm did:
     /// the command goes on from itself, one period on, as before the gap.
-    pub(super) fn after_stall(&mut self, wake_ns: u64) {
+    pub(super) fn after_stall(&mut self, wake: Nanos) {
         self.counters.stalls += 1;
-        self.last_stall_ns = self.last_wake_ns.map_or(0, |w| wake_ns.saturating_sub(w));
+        self.last_stall = self
+            .last_wake
+            .map_or(Nanos::ZERO, |w| wake.saturating_sub(w));
         if self.cfg.feedback.mode != Feedback::State || self.state == ControllerState::Waiting {
             return;
         }
@@ -301,7 +307,7 @@ impl ControlCore {
         let fresh = self
             .watchdog
             .measured
-            .filter(|m| self.last_wake_ns.is_some_and(|w| m.arrived_ns > w));
+            .filter(|m| self.last_wake.is_some_and(|w| m.arrived > w));
         let (q, qd) = match fresh {
             Some(m) => (m.q, m.qd),
             None => (*self.smoother.q(), JointVector::zeros()),
@@ -314,14 +320,13 @@ impl ControlCore {
     /// The tick's watchdog work, before any motion: a trip or a silent
     /// driver enters `fault`; the first state, a reset or an automatic
     /// resync takes the command to the measured posture.
-    pub(super) fn watch(&mut self, deadline_ns: u64) {
+    pub(super) fn watch(&mut self, deadline: Nanos) {
         if self.cfg.feedback.mode == Feedback::None || self.state == ControllerState::Stopped {
             return;
         }
-        let timeout = self.period_ns_times(self.cfg.feedback.state_timeout_periods);
+        let timeout = self.periods(self.cfg.feedback.state_timeout_periods);
         let silent = self.watchdog.measured.is_some_and(|m| {
-            self.state != ControllerState::Waiting
-                && deadline_ns.saturating_sub(m.arrived_ns) > timeout
+            self.state != ControllerState::Waiting && deadline.saturating_sub(m.arrived) > timeout
         });
         if silent {
             self.trip(FaultReason::NoState);

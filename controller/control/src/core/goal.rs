@@ -11,6 +11,7 @@ use super::{Active, ControlCore, Tick};
 use crate::motion::{self, Phase};
 use crate::path::{Path, PathBounds};
 use crate::velocity::joint_rate;
+use crate::Nanos;
 
 /// The path's acceleration bound per unit of its speed bound (1/s): full
 /// speed in a quarter of a second or more (the joints' limits lower it
@@ -41,8 +42,8 @@ const MAX_TURNS: u32 = 2;
 /// The least share of its own bounds a Cartesian path keeps.
 const JOINT_PATH_FLOOR: f64 = 0.05;
 /// Goals sent at most this far apart are a stream (a trajectory sampled
-/// at 10 Hz or faster), ns.
-const STREAM_GAP_NS: u64 = 100_000_000;
+/// at 10 Hz or faster).
+const STREAM_GAP: Nanos = Nanos::from_millis(100);
 /// A joint-space line keeps this fraction of each joint's limits, so the
 /// reference itself is a motion the output stage can follow.
 const JOINT_LINE_MARGIN: f64 = 0.98;
@@ -52,7 +53,7 @@ impl ControlCore {
     /// that replaces one being served carries the speed it had along the
     /// old path into the new one (as far as the two lines agree), so a
     /// streamed trajectory is followed without stopping at every sample.
-    pub(super) fn start_goal(&mut self, sequence: u64, send_ns: u64, target: Goal, speed: f64) {
+    pub(super) fn start_goal(&mut self, sequence: u64, sent: Nanos, target: Goal, speed: f64) {
         let (goal_position, beyond_reach) = self.model.reach_projection(&target.position());
         let goal = match target {
             Goal::Position(_) => Goal::Position(goal_position),
@@ -84,7 +85,7 @@ impl ControlCore {
                 // from that speed (so it keeps the speed instead of braking
                 // for every sample) until the next sample is due, a period
                 // and a half on; then at the goal itself.
-                let (lead, lead_s) = match self.stream_velocity(&old, &goal, send_ns) {
+                let (lead, lead_s) = match self.stream_velocity(&old, &goal, sent) {
                     Some((velocity, period_s)) => {
                         bounds.acceleration = STREAM_ACCELERATION_PER_SPEED * speed;
                         bounds.jerk = STREAM_JERK_PER_SPEED * speed;
@@ -101,7 +102,7 @@ impl ControlCore {
             }
             _ => self.progress.restart(path.length, 0.0, 0.0),
         }
-        let mut a = Active::new(sequence, send_ns, target, path, bounds, self.q);
+        let mut a = Active::new(sequence, sent, target, path, bounds, self.q);
         a.goal = goal;
         a.beyond_reach = beyond_reach;
         self.active = Some(a);
@@ -111,13 +112,13 @@ impl ControlCore {
     /// The velocity of a stream of goals, from the one served to the new
     /// one (in path space: length units, rotation x the rotation scale, per
     /// second), and the stream's period: when both carry send times less
-    /// than [`STREAM_GAP_NS`] apart.
-    fn stream_velocity(&self, old: &Active, new: &Goal, send_ns: u64) -> Option<([f64; 6], f64)> {
-        let gap = send_ns.checked_sub(old.send_ns)?;
-        if old.send_ns == 0 || gap == 0 || gap > STREAM_GAP_NS {
+    /// than [`STREAM_GAP`] apart.
+    fn stream_velocity(&self, old: &Active, new: &Goal, sent: Nanos) -> Option<([f64; 6], f64)> {
+        let gap = sent.checked_sub(old.sent)?;
+        if old.sent == Nanos::ZERO || gap == Nanos::ZERO || gap > STREAM_GAP {
             return None;
         }
-        let dt = gap as f64 * 1e-9;
+        let dt = gap.as_secs_f64();
         let dp = (new.position() - old.goal.position()) / dt;
         let scale = self
             .cfg
@@ -199,7 +200,7 @@ impl ControlCore {
     }
 
     /// A joints goal: the straight joint-space line there.
-    pub(super) fn start_joints(&mut self, sequence: u64, send_ns: u64, q: JointVector) {
+    pub(super) fn start_joints(&mut self, sequence: u64, sent: Nanos, q: JointVector) {
         let tip = self.model.tip(&q);
         let target = Goal::pose_of(&tip);
         let path = Path::new(
@@ -215,7 +216,7 @@ impl ControlCore {
             acceleration: 1.0,
             jerk: 1.0,
         };
-        let mut a = Active::new(sequence, send_ns, target, path, unit, self.q);
+        let mut a = Active::new(sequence, sent, target, path, unit, self.q);
         a.joint_goal = Some(q);
         let from = self.q;
         self.begin_joint_move(&mut a, from, q);
@@ -262,7 +263,7 @@ impl ControlCore {
     /// Cartesian path, or the rest of the joint-space line.
     pub(super) fn restart_goal(&mut self, a: &Active) {
         match (a.joint_goal, a.phase) {
-            (Some(q), _) => self.start_joints(a.sequence, a.send_ns, q),
+            (Some(q), _) => self.start_joints(a.sequence, a.sent, q),
             (None, Phase::Joint { to, .. }) => {
                 let mut a = *a;
                 let from = self.q;
@@ -270,7 +271,7 @@ impl ControlCore {
                 self.active = Some(a);
             }
             (None, _) => {
-                self.start_goal(a.sequence, a.send_ns, a.target, a.bounds.speed);
+                self.start_goal(a.sequence, a.sent, a.target, a.bounds.speed);
             }
         }
     }
@@ -467,7 +468,7 @@ impl Active {
     /// no progress window open; the goal is the target (in reach).
     fn new(
         sequence: u64,
-        send_ns: u64,
+        sent: Nanos,
         target: Goal,
         path: Path,
         bounds: PathBounds,
@@ -475,7 +476,7 @@ impl Active {
     ) -> Active {
         Active {
             sequence,
-            send_ns,
+            sent,
             target,
             goal: target,
             joint_goal: None,

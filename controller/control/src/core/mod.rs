@@ -27,6 +27,7 @@ use rtik_kinematics::{Evaluation, Goal, JointVector, Model, Search};
 use crate::motion::Phase;
 use crate::path::{Path, PathBounds, Progress};
 use crate::smoother::{JointSmoother, MotionLimits};
+use crate::Nanos;
 
 mod config;
 mod feedback;
@@ -44,11 +45,11 @@ pub const OVERRIDE_RATE: f64 = 2.0;
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Tick {
     pub tick: u64,
-    pub deadline_ns: u64,
-    /// When the tick woke and took its inputs (the `now_ns` given to
+    pub deadline: Nanos,
+    /// When the tick woke and took its inputs (the `now` given to
     /// [`ControlCore::offer`] and [`ControlCore::offer_state`]); reported in
     /// the command so a replay can give the core the same.
-    pub wake_ns: u64,
+    pub wake: Nanos,
     /// The last tick: the controller is shutting down, and this tick's
     /// command and status say `stopped`.
     pub stop: bool,
@@ -56,11 +57,11 @@ pub struct Tick {
 
 impl Tick {
     /// An ordinary tick.
-    pub fn at(tick: u64, deadline_ns: u64) -> Tick {
+    pub fn at(tick: u64, deadline: Nanos) -> Tick {
         Tick {
             tick,
-            deadline_ns,
-            wake_ns: deadline_ns,
+            deadline,
+            wake: deadline,
             stop: false,
         }
     }
@@ -145,18 +146,19 @@ enum Request {
 struct Pending {
     sequence: u64,
     client_id: u64,
-    send_ns: u64,
+    /// The target's `send_time_ns`.
+    sent: Nanos,
     request: Request,
     /// When it was taken, and how long a stream lives after.
-    received_ns: u64,
-    timeout_ns: u64,
+    received: Nanos,
+    timeout: Nanos,
 }
 
 /// A goal being served (Cartesian, or a joint posture).
 #[derive(Clone, Copy, Debug)]
 struct Active {
     sequence: u64,
-    send_ns: u64,
+    sent: Nanos,
     /// What the client asked for (for a joints goal: the tip pose there).
     target: Goal,
     /// Where the arm goes: the target, or its projection into reach.
@@ -195,9 +197,9 @@ struct Active {
 #[derive(Clone, Copy, Debug)]
 struct Stream {
     sequence: u64,
-    send_ns: u64,
+    sent: Nanos,
     velocity: StreamVelocity,
-    expires_ns: u64,
+    expires: Nanos,
     /// The timeout passed: the output brakes to rest (the reference with
     /// it), as for a halt.
     timed_out: bool,
@@ -269,10 +271,10 @@ pub struct ControlCore {
     override_now: f64,
     slowing: Slowing,
     counters: Counters,
-    last_valid_ns: Option<u64>,
+    last_valid: Option<Nanos>,
     /// When the last valid joint state came, and its largest difference
     /// from the command of that tick.
-    last_state_ns: Option<u64>,
+    last_state: Option<Nanos>,
     state_error: f64,
     watchdog: feedback::Watchdog,
     /// The sender of the motion served (or last served).
@@ -283,11 +285,11 @@ pub struct ControlCore {
     search: Option<Search>,
     command: JointCommand,
     /// The deadline of tick 0 (the trajectory clock's origin).
-    first_deadline_ns: Option<u64>,
+    first_deadline: Option<Nanos>,
     /// The last tick's wake-up (a gap since it longer than the state
     /// timeout is the loop's own stall), and the last stall's length.
-    last_wake_ns: Option<u64>,
-    last_stall_ns: u64,
+    last_wake: Option<Nanos>,
+    last_stall: Nanos,
     /// Why the last malformed joint state was refused.
     last_state_refusal: Option<feedback::StateRefusal>,
     /// A malformed joint state was refused after the last valid one.
@@ -301,7 +303,7 @@ impl ControlCore {
     pub fn new(model: Model, cfg: CoreConfig, start: JointVector) -> ControlCore {
         let mut q = start;
         model.clamp(&mut q);
-        let period_s = cfg.period_ns as f64 * 1e-9;
+        let period_s = cfg.period.as_secs_f64();
         let limits = MotionLimits::of(
             &model,
             cfg.joint_velocity,
@@ -331,17 +333,17 @@ impl ControlCore {
             override_now: 1.0,
             slowing: Slowing::None,
             counters: Counters::default(),
-            last_valid_ns: None,
-            last_state_ns: None,
+            last_valid: None,
+            last_state: None,
             state_error: 0.0,
             watchdog: feedback::Watchdog::default(),
             served_client_id: 0,
             ev: Evaluation::default(),
             search: None,
             command: JointCommand::default(),
-            first_deadline_ns: None,
-            last_wake_ns: None,
-            last_stall_ns: 0,
+            first_deadline: None,
+            last_wake: None,
+            last_stall: Nanos::ZERO,
             last_state_refusal: None,
             refused_since_valid: false,
             status: Status::default(),
@@ -353,9 +355,9 @@ impl ControlCore {
         } else {
             core.watchdog.started = true;
         }
-        core.fill_command(&Tick::at(0, 0));
+        core.fill_command(&Tick::at(0, Nanos::ZERO));
         // That command is a placeholder: the clock starts at the first tick.
-        core.first_deadline_ns = None;
+        core.first_deadline = None;
         core
     }
 
@@ -389,9 +391,9 @@ impl ControlCore {
         self.slowing
     }
 
-    /// The length of the loop's last stall of its own (0: none yet), ns.
-    pub fn last_stall_ns(&self) -> u64 {
-        self.last_stall_ns
+    /// The length of the loop's last stall of its own (zero: none yet).
+    pub fn last_stall(&self) -> Nanos {
+        self.last_stall
     }
 
     /// The speed override in force, and the one asked for.
@@ -431,8 +433,8 @@ impl ControlCore {
 
     /// Stamps the command with the time of its publication, the one field
     /// the core cannot know (the shell calls this right after the loan).
-    pub fn stamp_publish(&mut self, publish_ns: u64) -> &JointCommand {
-        self.command.publish_ns = publish_ns;
+    pub fn stamp_publish(&mut self, publish: Nanos) -> &JointCommand {
+        self.command.publish_ns = publish.as_nanos();
         &self.command
     }
 
@@ -440,11 +442,11 @@ impl ControlCore {
     /// a reason and changes nothing. A goal, joints, twist or jog replaces
     /// the motion waiting for the tick (which counts as superseded); halt,
     /// resume and override take effect at the next tick.
-    pub fn offer(&mut self, t: &Target, now_ns: u64) -> Result<(), RejectReason> {
+    pub fn offer(&mut self, t: &Target, now: Nanos) -> Result<(), RejectReason> {
         self.counters.received += 1;
-        match self.accept(t, now_ns) {
+        match self.accept(t, now) {
             Ok(()) => {
-                self.last_valid_ns = Some(now_ns);
+                self.last_valid = Some(now);
                 Ok(())
             }
             Err(reason) => {
@@ -457,7 +459,7 @@ impl ControlCore {
         }
     }
 
-    fn accept(&mut self, t: &Target, now_ns: u64) -> Result<(), RejectReason> {
+    fn accept(&mut self, t: &Target, now: Nanos) -> Result<(), RejectReason> {
         let request = match t.check()? {
             Kind::Halt => {
                 self.halt = true;
@@ -476,7 +478,7 @@ impl ControlCore {
             }
             Kind::Reset => {
                 if self.cfg.feedback.mode == Feedback::State {
-                    self.can_reset(now_ns)?;
+                    self.can_reset(now)?;
                     self.watchdog.reset = true;
                 }
                 return Ok(());
@@ -511,10 +513,10 @@ impl ControlCore {
         self.pending = Some(Pending {
             sequence: t.sequence,
             client_id: t.client_id,
-            send_ns: t.send_time_ns,
+            sent: Nanos::from_nanos(t.send_time_ns),
             request,
-            received_ns: now_ns,
-            timeout_ns: t.timeout(),
+            received: now,
+            timeout: Nanos::from_nanos(t.timeout()),
         });
         Ok(())
     }
@@ -539,14 +541,14 @@ impl ControlCore {
         let before = self.state;
         self.q_prev = self.q;
         self.slowing = Slowing::None;
-        let period_s = self.cfg.period_ns as f64 * 1e-9;
+        let period_s = self.cfg.period.as_secs_f64();
         let step = OVERRIDE_RATE * period_s;
         self.override_now += (self.override_target - self.override_now).clamp(-step, step);
-        if self.stalled_at(t.wake_ns) && self.watchdog.started {
-            self.after_stall(t.wake_ns);
+        if self.stalled_at(t.wake) && self.watchdog.started {
+            self.after_stall(t.wake);
         }
-        self.last_wake_ns = Some(t.wake_ns);
-        self.watch(t.deadline_ns);
+        self.last_wake = Some(t.wake);
+        self.watch(t.deadline);
         let halted = matches!(
             self.state,
             ControllerState::Halting | ControllerState::Halted
@@ -644,11 +646,11 @@ impl ControlCore {
         match p.request {
             Request::Goal { target, speed } => {
                 self.stream = None;
-                self.start_goal(p.sequence, p.send_ns, target, speed);
+                self.start_goal(p.sequence, p.sent, target, speed);
             }
             Request::Joints(q) => {
                 self.stream = None;
-                self.start_joints(p.sequence, p.send_ns, q);
+                self.start_joints(p.sequence, p.sent, q);
             }
             Request::Stream(velocity) => self.start_stream(&p, velocity),
         }

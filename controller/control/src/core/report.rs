@@ -5,6 +5,7 @@ use rtik_kinematics::{evaluate_into, smallest_singular_value, Goal, MAX_JOINTS};
 use rtik_shared_types::{FaultReason, RejectReason, Status};
 
 use super::{ControlCore, ShellFigures, Tick};
+use crate::Nanos;
 
 impl ControlCore {
     pub(super) fn fill_command(&mut self, t: &Tick) {
@@ -13,7 +14,7 @@ impl ControlCore {
         let c = &mut self.command;
         c.state = self.state as u32;
         c.tick = t.tick;
-        c.deadline_ns = t.deadline_ns;
+        c.deadline_ns = t.deadline.as_nanos();
         c.joint_count = n as u32;
         let (q, qd, qdd) = (self.smoother.q(), self.smoother.qd(), self.smoother.qdd());
         for i in 0..MAX_JOINTS {
@@ -23,27 +24,28 @@ impl ControlCore {
         }
         // The setpoint is for one period after this tick's deadline, on the
         // trajectory's own clock: one period per command.
-        let first = *self.first_deadline_ns.get_or_insert(
-            t.deadline_ns
-                .saturating_sub(t.tick.saturating_mul(self.cfg.period_ns)),
-        );
-        c.trajectory_time_ns =
-            first.saturating_add(t.tick.saturating_add(1).saturating_mul(self.cfg.period_ns));
+        let period = self.cfg.period;
+        let first = *self
+            .first_deadline
+            .get_or_insert(t.deadline.saturating_sub(period.saturating_mul(t.tick)));
+        c.trajectory_time_ns = first
+            .saturating_add(period.saturating_mul(t.tick.saturating_add(1)))
+            .as_nanos();
         c.mode = mode as u32;
         c.slowing = self.slowing as u32;
         c.speed_override = self.override_now;
-        c.wake_ns = t.wake_ns;
+        c.wake_ns = t.wake.as_nanos();
         c.targets_taken = self.counters.received;
         c.states_taken = self.counters.states_received;
         let target = match (&self.stream, &self.active) {
             (Some(s), _) => {
                 c.target_sequence = s.sequence;
-                c.target_send_ns = s.send_ns;
+                c.target_send_ns = s.sent.as_nanos();
                 Goal::Position(self.model.tip_position(self.smoother.q()))
             }
             (None, Some(a)) => {
                 c.target_sequence = a.sequence;
-                c.target_send_ns = a.send_ns;
+                c.target_send_ns = a.sent.as_nanos();
                 a.target
             }
             (None, None) => Goal::Position(self.model.tip_position(self.smoother.q())),
@@ -63,16 +65,16 @@ impl ControlCore {
         c.tip = [tip.x, tip.y, tip.z];
     }
 
-    /// The Status at `now_ns`: the core's own fields, the shell's figures
+    /// The Status at `now`: the core's own fields, the shell's figures
     /// and the loop's latency percentiles (which starts a new interval).
     /// Each call numbers a new Status.
     pub fn status(
         &mut self,
-        now_ns: u64,
+        now: Nanos,
         shell: &ShellFigures,
         stats: &mut crate::LatencyStats,
     ) -> &Status {
-        self.fill_status(now_ns);
+        self.fill_status(now);
         let s = &mut self.status;
         s.pid = shell.pid;
         s.rate_hz = shell.rate_hz;
@@ -95,16 +97,16 @@ impl ControlCore {
         &self.status
     }
 
-    /// The core's own Status fields at `now_ns` (state, targets, staleness),
+    /// The core's own Status fields at `now` (state, targets, staleness),
     /// without numbering a Status.
-    pub fn peek_status(&mut self, now_ns: u64) -> &Status {
-        self.fill_status(now_ns);
+    pub fn peek_status(&mut self, now: Nanos) -> &Status {
+        self.fill_status(now);
         &self.status
     }
 
-    fn fill_status(&mut self, now_ns: u64) {
+    fn fill_status(&mut self, now: Nanos) {
         let s = &mut self.status;
-        s.time_ns = now_ns;
+        s.time_ns = now.as_nanos();
         s.state = self.state as u32;
         s.joint_count = self.model.dof() as u32;
         s.targets_received = self.counters.received;
@@ -124,9 +126,9 @@ impl ControlCore {
         s.states_received = self.counters.states_received;
         s.states_rejected = self.counters.states_rejected;
         s.state_age_ns = self
-            .last_state_ns
-            .map(|t| now_ns.saturating_sub(t))
-            .unwrap_or(u64::MAX);
+            .last_state
+            .map_or(Nanos::MAX, |t| now.saturating_sub(t))
+            .as_nanos();
         s.state_error = self.state_error;
         s.feedback = self.cfg.feedback.mode as u32;
         s.fault_reason = self.watchdog.last_reason.unwrap_or(FaultReason::None) as u32;
@@ -134,16 +136,15 @@ impl ControlCore {
         s.resets = self.counters.resets;
         s.states_missed = self.counters.states_missed;
         s.state_sequence = self.watchdog.measured.map_or(0, |m| m.sequence);
-        s.state_delay_ns = self.watchdog.delay_ns;
+        s.state_delay_ns = self.watchdog.delay.as_nanos();
         s.target_client_id = self.served_client_id;
         s.rejected_client_id = self.counters.rejected_client_id;
         s.rejected_sequence = self.counters.rejected_sequence;
         s.stalls = self.counters.stalls;
-        s.target_age_ns = self
-            .last_valid_ns
-            .map(|t| now_ns.saturating_sub(t))
-            .unwrap_or(u64::MAX);
-        s.stale =
-            u32::from(self.last_valid_ns.is_some() && s.target_age_ns > self.cfg.stale_after_ns);
+        let target_age = self
+            .last_valid
+            .map_or(Nanos::MAX, |t| now.saturating_sub(t));
+        s.target_age_ns = target_age.as_nanos();
+        s.stale = u32::from(self.last_valid.is_some() && target_age > self.cfg.stale_after);
     }
 }

@@ -27,9 +27,9 @@ impl ControlCore {
         };
         self.stream = Some(Stream {
             sequence: p.sequence,
-            send_ns: p.send_ns,
+            sent: p.sent,
             velocity,
-            expires_ns: p.received_ns.saturating_add(p.timeout_ns),
+            expires: p.received.saturating_add(p.timeout),
             timed_out: false,
             qd,
         });
@@ -39,7 +39,7 @@ impl ControlCore {
         let Some(mut s) = self.stream else {
             return;
         };
-        if !s.timed_out && t.deadline_ns >= s.expires_ns {
+        if !s.timed_out && t.deadline >= s.expires {
             s.timed_out = true;
             self.counters.stream_timeouts += 1;
         }
@@ -61,7 +61,7 @@ impl ControlCore {
         if limit_velocity(n, &mut qd, &self.smoother.limits().velocity) {
             self.slowing = Slowing::Limit;
         }
-        let period_s = self.cfg.period_ns as f64 * 1e-9;
+        let period_s = self.cfg.period.as_secs_f64();
         let (lower, upper) = (self.model.lower_limits(), self.model.upper_limits());
         let a = self.smoother.limits().acceleration;
         for i in 0..n {
