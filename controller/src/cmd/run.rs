@@ -2,6 +2,7 @@
 
 use std::process::ExitCode;
 
+use rtik_control::Nanos;
 use rtik_controller::config::{RunArgs, RunConfig};
 use rtik_controller::runtime::{self, Output, Report};
 
@@ -54,8 +55,9 @@ fn errors(position: f64, orientation: f64) -> String {
     format!("position error {position:.3e}, orientation error {orientation:.3e} rad")
 }
 
+/// A latency percentile of the Status (ns on the wire), in us.
 fn us(ns: u64) -> String {
-    format!("{:.1}", ns as f64 / 1000.0)
+    format!("{:.1}", Nanos::from_nanos(ns).as_micros_f64())
 }
 
 /// Prints the runtime's reports: events to stdout (unless quiet),
@@ -75,7 +77,7 @@ impl Output for Printer {
             // The final state is printed even when quiet: it says how the
             // run ended.
             Report::State {
-                at_s: None,
+                at: None,
                 state,
                 target,
                 position_error,
@@ -94,49 +96,50 @@ impl Output for Printer {
                 "serving instance `{i}`: {i}/target -> {i}/command, {i}/status (cleaned {cleaned_dead_nodes} dead node(s) at start)"
             ),
             Report::State {
-                at_s: Some(at),
+                at: Some(at),
                 state,
                 target,
                 position_error,
                 orientation_error,
             } => println!(
-                "[{at:9.3} s] state {} (target {target}, {})",
+                "[{:9.3} s] state {} (target {target}, {})",
+                at.as_secs_f64(),
                 state.name(),
                 errors(position_error, orientation_error)
             ),
             Report::Rejected {
-                at_s,
+                at,
                 sequence,
                 client_id,
                 reason,
             } => println!(
-                "[{at_s:9.3} s] target {sequence} of client {client_id:#x} rejected: {} ({})",
+                "[{:9.3} s] target {sequence} of client {client_id:#x} rejected: {} ({})",
+                at.as_secs_f64(),
                 reason.name(),
                 reason.advice()
             ),
-            Report::Stall {
-                at_s,
-                gap_s,
-                feedback,
-            } => println!(
-                "[{at_s:9.3} s] stall: this controller did not tick for {:.1} ms (stopped, or starved of CPU); {}",
-                gap_s * 1e3,
+            Report::Stall { at, gap, feedback } => println!(
+                "[{:9.3} s] stall: this controller did not tick for {:.1} ms (stopped, or starved of CPU); {}",
+                at.as_secs_f64(),
+                gap.as_millis_f64(),
                 if feedback {
                     "braking from the measured state (fault: stall)"
                 } else {
                     "the command restarts at rest where it was, as the arm held it"
                 }
             ),
-            Report::StateRefused { at_s, refusal } => println!(
-                "[{at_s:9.3} s] a joint state refused (counted in states_rejected; said once per kind): {refusal}"
+            Report::StateRefused { at, refusal } => println!(
+                "[{:9.3} s] a joint state refused (counted in states_rejected; said once per kind): {refusal}",
+                at.as_secs_f64()
             ),
             Report::Fault {
-                at_s,
+                at,
                 reason,
                 resynced,
                 refused,
             } => println!(
-                "[{at_s:9.3} s] fault: {} ({}); {}",
+                "[{:9.3} s] fault: {} ({}); {}",
+                at.as_secs_f64(),
                 reason.name(),
                 match (reason, refused) {
                     (rtik_shared_types::FaultReason::NoState, Some(r)) => format!(
@@ -150,11 +153,14 @@ impl Output for Printer {
                     "braking to rest and holding; send a reset target once the driver publishes valid joint states"
                 }
             ),
-            Report::Overruns { at_s, count } => {
-                println!("[{at_s:9.3} s] {count} overrun(s) in the last second")
+            Report::Overruns { at, count } => {
+                println!("[{:9.3} s] {count} overrun(s) in the last second", at.as_secs_f64())
             }
-            Report::DeadNodesRemoved { at_s, count } => {
-                println!("[{at_s:9.3} s] removed the resources of {count} dead node(s)")
+            Report::DeadNodesRemoved { at, count } => {
+                println!(
+                    "[{:9.3} s] removed the resources of {count} dead node(s)",
+                    at.as_secs_f64()
+                )
             }
         }
     }

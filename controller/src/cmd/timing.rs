@@ -12,8 +12,9 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
 
+use rtik_control::Nanos;
 use rtik_controller::config::{RunConfig, Source, Sources, WaitStrategy};
-use rtik_controller::runtime;
+use rtik_controller::runtime::{self, rt};
 use rtik_shared_types::{monotonic_ns, node, ClientPorts, Percentiles, Target};
 
 #[derive(clap::Args)]
@@ -88,17 +89,17 @@ fn cyclictest(rate: f64, args: &Args) -> Result<(Percentiles, u64), String> {
         for &(v, c) in &buckets {
             seen += c;
             if seen >= want {
-                return v * 1000;
+                return Nanos::from_micros(v).as_nanos();
             }
         }
-        max_us * 1000 // in the overflow
+        Nanos::from_micros(max_us).as_nanos() // in the overflow
     };
     Ok((
         Percentiles {
             p50_ns: at(0.5),
             p99_ns: at(0.99),
             p999_ns: at(0.999),
-            max_ns: max_us * 1000,
+            max_ns: Nanos::from_micros(max_us).as_nanos(),
         },
         total,
     ))
@@ -110,11 +111,11 @@ fn feeder(instance: String, cpu: usize, stop: Arc<AtomicBool>) -> std::thread::J
         core_affinity::set_for_current(core_affinity::CoreId { id: cpu });
         let node = node(None).expect("feeder node");
         let ports = ClientPorts::open(&node, &instance).expect("feeder ports");
-        let t0 = monotonic_ns();
+        let t0 = rt::now();
         let mut seq = 0;
         while !stop.load(Ordering::Relaxed) {
             seq += 1;
-            let t = (monotonic_ns() - t0) as f64 * 1e-9;
+            let t = (rt::now() - t0).as_secs_f64();
             let a = std::f64::consts::TAU * 0.5 * t;
             let p = [20.0 + 10.0 * a.cos(), 10.0 * a.sin(), 30.0];
             let _ = ports
@@ -125,8 +126,9 @@ fn feeder(instance: String, cpu: usize, stop: Arc<AtomicBool>) -> std::thread::J
     })
 }
 
+/// A percentile (ns on the wire), in us.
 fn us(ns: u64) -> f64 {
-    ns as f64 / 1000.0
+    Nanos::from_nanos(ns).as_micros_f64()
 }
 
 fn ratio(a: u64, b: u64) -> String {

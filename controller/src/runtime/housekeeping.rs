@@ -6,97 +6,94 @@
 use std::thread::JoinHandle;
 use std::time::Duration;
 
-use rtik_shared_types::{monotonic_ns, remove_dead_nodes};
+use rtik_control::Nanos;
+use rtik_shared_types::remove_dead_nodes;
 
+use super::rt;
 use super::{Event, Output, Report, StartError, Summary};
 
-const SECOND_NS: u64 = 1_000_000_000;
+const SECOND: Nanos = Nanos::from_secs(1);
 
 /// Runs until the loop thread has ended; `t0` is the first deadline.
 pub fn while_running(
     handle: &JoinHandle<Result<Summary, StartError>>,
     mut events: rtrb::Consumer<Event>,
-    t0: u64,
+    t0: Nanos,
     out: &mut dyn Output,
 ) {
-    let at = |ns: u64| ns.saturating_sub(t0) as f64 * 1e-9;
-    let (mut overruns, mut last_overrun_report) = (0u64, monotonic_ns());
-    let mut last_cleanup = monotonic_ns();
+    // Report times are from the first deadline.
+    let at = |t: Nanos| t.saturating_sub(t0);
+    let (mut overruns, mut last_overrun_report) = (0u64, rt::now());
+    let mut last_cleanup = rt::now();
     loop {
         while let Ok(e) = events.pop() {
             match e {
                 Event::State {
-                    deadline_ns,
+                    deadline,
                     state,
                     target,
                     position_error,
                     orientation_error,
                 } => out.report(Report::State {
-                    at_s: Some(at(deadline_ns)),
+                    at: Some(at(deadline)),
                     state,
                     target,
                     position_error,
                     orientation_error,
                 }),
                 Event::Rejected {
-                    deadline_ns,
+                    deadline,
                     sequence,
                     client_id,
                     reason,
                 } => out.report(Report::Rejected {
-                    at_s: at(deadline_ns),
+                    at: at(deadline),
                     sequence,
                     client_id,
                     reason,
                 }),
                 Event::Fault {
-                    deadline_ns,
+                    deadline,
                     reason,
                     resynced,
                     refused,
                 } => out.report(Report::Fault {
-                    at_s: at(deadline_ns),
+                    at: at(deadline),
                     reason,
                     resynced,
                     refused,
                 }),
-                Event::StateRefused {
-                    deadline_ns,
-                    refusal,
-                } => out.report(Report::StateRefused {
-                    at_s: at(deadline_ns),
+                Event::StateRefused { deadline, refusal } => out.report(Report::StateRefused {
+                    at: at(deadline),
                     refusal,
                 }),
                 Event::Stall {
-                    deadline_ns,
-                    gap_ns,
+                    deadline,
+                    gap,
                     feedback,
                 } => out.report(Report::Stall {
-                    at_s: at(deadline_ns),
-                    gap_s: gap_ns as f64 * 1e-9,
+                    at: at(deadline),
+                    gap,
                     feedback,
                 }),
                 Event::Overrun => overruns += 1,
             }
         }
-        let now = monotonic_ns();
-        if overruns > 0 && now - last_overrun_report > SECOND_NS {
+        let now = rt::now();
+        if overruns > 0 && now - last_overrun_report > SECOND {
             out.report(Report::Overruns {
-                at_s: at(now),
+                at: at(now),
                 count: overruns,
             });
             overruns = 0;
             last_overrun_report = now;
         }
         super::output::report_transport_log(out);
-        if now - last_cleanup > SECOND_NS {
+        if now - last_cleanup > SECOND {
             last_cleanup = now;
             let count = remove_dead_nodes();
             if count > 0 {
-                out.report(Report::DeadNodesRemoved {
-                    at_s: at(now),
-                    count,
-                });
+                out.report(Report::DeadNodesRemoved { at: at(now), count });
             }
         }
         if handle.is_finished() {
@@ -111,7 +108,7 @@ pub fn while_running(
                 } = e
                 {
                     out.report(Report::State {
-                        at_s: None,
+                        at: None,
                         state,
                         target,
                         position_error,

@@ -23,11 +23,9 @@ pub mod tick;
 use std::sync::mpsc;
 
 use iceoryx2::prelude::*;
-use rtik_control::ControlCore;
+use rtik_control::{ControlCore, Nanos};
 use rtik_kinematics::{JointVector, Model};
-use rtik_shared_types::{
-    controller_node_name, monotonic_ns, node, remove_dead_nodes, ControllerPorts, Status,
-};
+use rtik_shared_types::{controller_node_name, node, remove_dead_nodes, ControllerPorts, Status};
 
 pub use error::StartError;
 pub use output::{Output, Report, Silent};
@@ -38,7 +36,9 @@ use crate::config::RunConfig;
 use tick::{LoopSettings, LoopThread};
 
 /// The longest lead of `preprocess` before a deadline.
-const PREPROCESS_LEAD_MAX_NS: u64 = 300_000;
+const PREPROCESS_LEAD_MAX: Nanos = Nanos::from_micros(300);
+/// The longest status period, whatever a hand-built config says.
+const STATUS_PERIOD_MAX: Nanos = Nanos::from_secs(10);
 
 /// The loop's final tally, returned when it stops.
 #[derive(Clone, Copy, Debug, Default)]
@@ -61,7 +61,7 @@ struct Started {
     warnings: Vec<String>,
     cleaned_dead_nodes: u64,
     /// The first deadline: event times are reported from it.
-    start_ns: u64,
+    start: Nanos,
 }
 
 /// Runs the controller until SIGINT/SIGTERM (or the configured duration).
@@ -103,7 +103,7 @@ fn serve(
                 instance: &cfg.instance,
                 cleaned_dead_nodes: s.cleaned_dead_nodes,
             });
-            s.start_ns
+            s.start
         }
         Ok(Err(e)) => {
             let _ = handle.join();
@@ -208,24 +208,23 @@ fn set_up(
             warnings.push(w);
         }
     }
-    let period_ns = cfg.period().as_nanos();
-    let start_ns = monotonic_ns() + period_ns;
+    let period = cfg.period();
+    let start = rt::now() + period;
+    let spin = Nanos::from_micros_f64(cfg.spin_us);
     let settings = LoopSettings {
         wait: cfg.wait,
-        spin_ns: (cfg.spin_us * 1e3) as u64,
+        spin,
         // Connection changes cost 0.05-0.3 ms (the transport bench): a
         // quarter period ahead, at most 0.3 ms, takes most of them; never
         // inside the hybrid wait's spin window.
-        preprocess_lead_ns: (period_ns / 4)
-            .min(PREPROCESS_LEAD_MAX_NS)
-            .max((cfg.spin_us * 1e3) as u64),
-        start_ns,
-        period_ns,
+        preprocess_lead: (period / 4).min(PREPROCESS_LEAD_MAX).max(spin),
+        start,
+        period,
         // At least every 10 s, whatever a hand-built config says.
-        status_period_ns: ((1e9 / cfg.status_hz) as u64).clamp(1, 10_000_000_000),
-        stop_at_ns: cfg
+        status_period: Nanos::from_hz(cfg.status_hz).clamp(Nanos::from_nanos(1), STATUS_PERIOD_MAX),
+        stop_at: cfg
             .duration_s
-            .map(|d| start_ns.saturating_add((d * 1e9) as u64)),
+            .map(|d| start.saturating_add(Nanos::from_secs_f64(d))),
         rate_hz: cfg.rate_hz,
         clock: cfg.clock.wire(),
     };
@@ -248,7 +247,7 @@ fn set_up(
         Started {
             warnings,
             cleaned_dead_nodes: cleaned,
-            start_ns,
+            start,
         },
     ))
 }

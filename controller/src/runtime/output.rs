@@ -1,9 +1,10 @@
 //! What the runtime reports, through a trait the binary implements: the
 //! library itself never prints.
 
+use rtik_control::Nanos;
 use rtik_shared_types::{ControllerState, FaultReason, RejectReason};
 
-/// One thing worth telling the operator. Times are seconds from the first
+/// One thing worth telling the operator. Times (`at`) are from the first
 /// deadline (`None`: after the loop ended).
 #[derive(Clone, Copy, Debug)]
 pub enum Report<'a> {
@@ -18,7 +19,7 @@ pub enum Report<'a> {
         cleaned_dead_nodes: u64,
     },
     State {
-        at_s: Option<f64>,
+        at: Option<Nanos>,
         state: ControllerState,
         target: u64,
         /// Length units.
@@ -27,34 +28,34 @@ pub enum Report<'a> {
         orientation_error: f64,
     },
     Rejected {
-        at_s: f64,
+        at: Nanos,
         sequence: u64,
         client_id: u64,
         reason: RejectReason,
     },
     /// The loop's own stall (see [`super::Event::Stall`]).
     Stall {
-        at_s: f64,
-        gap_s: f64,
+        at: Nanos,
+        gap: Nanos,
         feedback: bool,
     },
     /// The watchdog tripped (see [`super::Event::Fault`]).
     Fault {
-        at_s: f64,
+        at: Nanos,
         reason: FaultReason,
         resynced: bool,
         refused: Option<rtik_control::StateRefusal>,
     },
     /// The first malformed joint state of its kind.
     StateRefused {
-        at_s: f64,
+        at: Nanos,
         refusal: rtik_control::StateRefusal,
     },
     /// Overruns in the last second (summarised, so a struggling loop
     /// cannot flood the log).
-    Overruns { at_s: f64, count: u64 },
+    Overruns { at: Nanos, count: u64 },
     /// The resources of dead nodes (crashed clients) were removed.
-    DeadNodesRemoved { at_s: f64, count: u64 },
+    DeadNodesRemoved { at: Nanos, count: u64 },
     /// A line iceoryx2 logged (through the non-blocking queue).
     Transport(&'a str),
     /// iceoryx2 log lines dropped in all (the queue was full).

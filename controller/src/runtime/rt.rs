@@ -4,6 +4,9 @@
 //! function, each called once at start (never per tick) except
 //! [`wait_until`].
 
+use std::time::Duration;
+
+use rtik_control::Nanos;
 use rtik_shared_types::monotonic_ns;
 
 use crate::config::WaitStrategy;
@@ -13,6 +16,11 @@ use crate::config::WaitStrategy;
 pub use rtik_shared_types::stop::{
     install as install_signal_handlers, requested as stop_requested,
 };
+
+/// The time now on `CLOCK_MONOTONIC`.
+pub fn now() -> Nanos {
+    Nanos::from_nanos(monotonic_ns())
+}
 
 /// Timer slack of 1 ns for the calling thread: the kernel may otherwise
 /// defer its wake-ups by 50 us.
@@ -63,10 +71,11 @@ pub fn lock_memory() -> Result<(), String> {
 
 /// Sleeps until `t` on `CLOCK_MONOTONIC` (absolute); returns early only
 /// when a stop was requested.
-pub fn sleep_until(t: u64) {
+pub fn sleep_until(t: Nanos) {
+    let since_origin = Duration::from(t);
     let ts = libc::timespec {
-        tv_sec: (t / 1_000_000_000) as libc::time_t,
-        tv_nsec: (t % 1_000_000_000) as libc::c_long,
+        tv_sec: since_origin.as_secs() as libc::time_t,
+        tv_nsec: since_origin.subsec_nanos() as libc::c_long,
     };
     // SAFETY: an absolute sleep on a valid timespec; EINTR just retries.
     while unsafe {
@@ -85,20 +94,21 @@ pub fn sleep_until(t: u64) {
 }
 
 /// Spins until `CLOCK_MONOTONIC` reaches `t`.
-pub fn spin_until(t: u64) {
-    while monotonic_ns() < t {
+pub fn spin_until(t: Nanos) {
+    while now() < t {
         std::hint::spin_loop();
     }
 }
 
-/// Sleeps (or spins) until `deadline_ns`, as the strategy says.
-pub fn wait_until(deadline_ns: u64, strategy: WaitStrategy, spin_ns: u64) {
+/// Sleeps (or spins) until `deadline`, as the strategy says (hybrid: the
+/// last `spin` spinning).
+pub fn wait_until(deadline: Nanos, strategy: WaitStrategy, spin: Nanos) {
     match strategy {
-        WaitStrategy::Sleep => sleep_until(deadline_ns),
+        WaitStrategy::Sleep => sleep_until(deadline),
         WaitStrategy::Hybrid => {
-            sleep_until(deadline_ns.saturating_sub(spin_ns));
-            spin_until(deadline_ns);
+            sleep_until(deadline.saturating_sub(spin));
+            spin_until(deadline);
         }
-        WaitStrategy::Spin => spin_until(deadline_ns),
+        WaitStrategy::Spin => spin_until(deadline),
     }
 }

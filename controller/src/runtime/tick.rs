@@ -33,8 +33,7 @@ use rtik_control::{
     ControlCore, LatencyStats, Nanos, RobotClock, Schedule, ShellFigures, Tick, WakeUp,
 };
 use rtik_shared_types::{
-    monotonic_ns, Clock, ControllerPorts, ControllerState, Intake, JointState, RejectReason,
-    JOINT_STATE_QOS,
+    Clock, ControllerPorts, ControllerState, Intake, JointState, RejectReason, JOINT_STATE_QOS,
 };
 
 use super::rt;
@@ -47,8 +46,8 @@ use crate::config::WaitStrategy;
 #[derive(Clone, Copy, Debug)]
 pub enum Event {
     State {
-        /// The tick's deadline, `CLOCK_MONOTONIC` ns.
-        deadline_ns: u64,
+        /// The tick's deadline, on `CLOCK_MONOTONIC`.
+        deadline: Nanos,
         state: ControllerState,
         target: u64,
         /// The command's errors to its target: length units, radians.
@@ -56,17 +55,17 @@ pub enum Event {
         orientation_error: f64,
     },
     Rejected {
-        deadline_ns: u64,
+        deadline: Nanos,
         sequence: u64,
         client_id: u64,
         reason: RejectReason,
     },
     Overrun,
-    /// The loop's own stall: no tick for `gap_ns` (longer than the state
+    /// The loop's own stall: no tick for `gap` (longer than the state
     /// timeout); the command went on from where the arm is.
     Stall {
-        deadline_ns: u64,
-        gap_ns: u64,
+        deadline: Nanos,
+        gap: Nanos,
         /// With feedback `state` (then also a fault, reason `stall`).
         feedback: bool,
     },
@@ -75,7 +74,7 @@ pub enum Event {
     /// malformed joint state's refusal, when one came since the last valid
     /// state (a `no_state` of a driver that sends states of another arm).
     Fault {
-        deadline_ns: u64,
+        deadline: Nanos,
         reason: rtik_shared_types::FaultReason,
         resynced: bool,
         refused: Option<rtik_control::StateRefusal>,
@@ -83,7 +82,7 @@ pub enum Event {
     /// The first joint state refused of its kind (malformed: another
     /// layout or joint count, no position, a NaN).
     StateRefused {
-        deadline_ns: u64,
+        deadline: Nanos,
         refusal: rtik_control::StateRefusal,
     },
 }
@@ -92,15 +91,16 @@ pub enum Event {
 #[derive(Clone, Copy, Debug)]
 pub struct LoopSettings {
     pub wait: WaitStrategy,
-    pub spin_ns: u64,
+    /// Hybrid wait: how long before the deadline the spin starts.
+    pub spin: Nanos,
     /// How long before the deadline `preprocess` runs.
-    pub preprocess_lead_ns: u64,
+    pub preprocess_lead: Nanos,
     /// Ticks' first deadline.
-    pub start_ns: u64,
-    pub period_ns: u64,
-    pub status_period_ns: u64,
+    pub start: Nanos,
+    pub period: Nanos,
+    pub status_period: Nanos,
     /// Stop at this time (else at a signal only).
-    pub stop_at_ns: Option<u64>,
+    pub stop_at: Option<Nanos>,
     pub rate_hz: f64,
     pub clock: Clock,
 }
@@ -114,7 +114,7 @@ pub struct LoopThread {
     stats: LatencyStats,
     schedule: Schedule,
     settings: LoopSettings,
-    next_status_ns: u64,
+    next_status: Nanos,
     pid: u32,
     /// `clock = robot`: the driver's `joint_state_ready` event, and the
     /// tally of that loop (ticks, overruns: done later than a period after
@@ -158,11 +158,8 @@ impl LoopThread {
             _node: node,
             core,
             stats: LatencyStats::default(),
-            schedule: Schedule::new(
-                Nanos::from_nanos(settings.start_ns),
-                Nanos::from_nanos(settings.period_ns),
-            ),
-            next_status_ns: settings.start_ns,
+            schedule: Schedule::new(settings.start, settings.period),
+            next_status: settings.start,
             settings,
             pid: std::process::id(),
             ready,
@@ -172,7 +169,7 @@ impl LoopThread {
             stalls_told: 0,
             refusals_told: 0,
             intake: Intake::default(),
-            robot_clock: RobotClock::new(Nanos::from_nanos(settings.period_ns)),
+            robot_clock: RobotClock::new(settings.period),
             states: [JointState::default(); JOINT_STATE_QOS.subscriber_buffer],
             held_states: 0,
         }
@@ -186,14 +183,14 @@ impl LoopThread {
         }
         loop {
             let wake_up = self.schedule.next();
-            self.wait(wake_up.deadline.as_nanos());
-            let done = self.process(wake_up, monotonic_ns(), events);
+            self.wait(wake_up.deadline);
+            let done = self.process(wake_up, rt::now(), events);
             let stopping = done.stopping;
             self.postprocess(&done, events);
             if stopping {
                 break;
             }
-            if self.schedule.finish(Nanos::from_nanos(monotonic_ns())) {
+            if self.schedule.finish(rt::now()) {
                 let _ = events.push(Event::Overrun);
             }
         }
@@ -212,51 +209,46 @@ impl LoopThread {
     /// `clock = robot`: a new joint state of the driver starts a tick (its
     /// event wakes the loop; see [`RobotClock`] for which wake-ups count).
     fn run_on_robot_clock(&mut self, events: &mut rtrb::Producer<Event>) -> super::Summary {
-        let period = self.settings.period_ns;
-        let mut last_tick_ns = monotonic_ns();
-        let mut last_deadline_ns = 0;
+        let period = self.settings.period;
+        let mut last_tick = rt::now();
+        let mut last_deadline = Nanos::ZERO;
         loop {
             self.preprocess();
             // Up to two periods after the last tick for the driver's event;
             // then a tick of our own.
-            let until = last_tick_ns + 2 * period;
-            let wait = std::time::Duration::from_nanos(until.saturating_sub(monotonic_ns()));
+            let until = last_tick + period * 2;
+            let wait: std::time::Duration = until.saturating_sub(rt::now()).into();
             if let Some(listener) = &self.ready {
                 let _ = in_transport(|| listener.timed_wait(|_| {}, wait));
             }
-            let woke_ns = monotonic_ns();
+            let woke = rt::now();
             let newest = self.hold_joint_states();
-            let silent = woke_ns >= until;
-            if !self.robot_clock.admit(
-                Nanos::from_nanos(woke_ns),
-                newest.map(Nanos::from_nanos),
-                silent,
-            ) && !rt::stop_requested()
-            {
+            let silent = woke >= until;
+            if !self.robot_clock.admit(woke, newest, silent) && !rt::stop_requested() {
                 continue;
             }
-            self.offer_held_states(woke_ns);
+            self.offer_held_states(woke);
             // The deadline: the newest state's stamp (never after the
             // wake-up), or, without one, the wake-up itself; never before
             // the last tick's (a state measured before a tick of our own
             // but taken after it), so deadlines only go forward.
-            let deadline_ns = newest
-                .map_or(woke_ns, |stamp| stamp.min(woke_ns))
-                .max(last_deadline_ns + 1);
-            last_deadline_ns = deadline_ns;
-            last_tick_ns = woke_ns;
+            let deadline = newest
+                .map_or(woke, |stamp| stamp.min(woke))
+                .max(last_deadline + Nanos::from_nanos(1));
+            last_deadline = deadline;
+            last_tick = woke;
             let wake_up = WakeUp {
                 tick: self.robot_ticks,
-                deadline: Nanos::from_nanos(deadline_ns),
+                deadline,
             };
-            let done = self.process(wake_up, woke_ns, events);
+            let done = self.process(wake_up, woke, events);
             let stopping = done.stopping;
             self.postprocess(&done, events);
             self.robot_ticks += 1;
             if stopping {
                 break;
             }
-            if monotonic_ns() > deadline_ns + period {
+            if rt::now() > deadline + period {
                 self.robot_overruns += 1;
                 let _ = events.push(Event::Overrun);
             }
@@ -275,13 +267,13 @@ impl LoopThread {
 
     /// Drains the driver's joint states into the core; the newest stamp
     /// taken, if any came.
-    fn take_joint_states(&mut self, now_ns: u64) -> Option<u64> {
+    fn take_joint_states(&mut self, now: Nanos) -> Option<Nanos> {
         let mut newest = None;
         while let Ok(Some(sample)) = in_transport(|| self.ports.joint_states.receive()) {
             let s = *sample.payload();
             drop(sample);
-            if self.core.offer_state(&s, Nanos::from_nanos(now_ns)) {
-                newest = Some(s.stamp_ns);
+            if self.core.offer_state(&s, now) {
+                newest = Some(Nanos::from_nanos(s.stamp_ns));
             }
         }
         newest
@@ -290,7 +282,7 @@ impl LoopThread {
     /// `clock = robot`: drains the driver's joint states into the held
     /// ones (the oldest make room, as the subscriber's buffer would); the
     /// newest stamp held, if any.
-    fn hold_joint_states(&mut self) -> Option<u64> {
+    fn hold_joint_states(&mut self) -> Option<Nanos> {
         let cap = self.states.len();
         while let Ok(Some(sample)) = in_transport(|| self.ports.joint_states.receive()) {
             if self.held_states == cap {
@@ -300,14 +292,16 @@ impl LoopThread {
             self.states[self.held_states] = *sample.payload();
             self.held_states += 1;
         }
-        self.states[..self.held_states].last().map(|s| s.stamp_ns)
+        self.states[..self.held_states]
+            .last()
+            .map(|s| Nanos::from_nanos(s.stamp_ns))
     }
 
     /// The held joint states, in order, offered to the core at a tick.
-    fn offer_held_states(&mut self, now_ns: u64) {
+    fn offer_held_states(&mut self, now: Nanos) {
         for i in 0..self.held_states {
             let s = self.states[i];
-            self.core.offer_state(&s, Nanos::from_nanos(now_ns));
+            self.core.offer_state(&s, now);
         }
         self.held_states = 0;
     }
@@ -322,19 +316,19 @@ impl LoopThread {
 
     /// Waits for the deadline, with `preprocess` a lead time before it: a
     /// wake-up then, the connection changes, and the usual wait.
-    fn wait(&mut self, deadline_ns: u64) {
+    fn wait(&mut self, deadline: Nanos) {
         let s = self.settings;
         if s.wait != WaitStrategy::Spin {
-            rt::sleep_until(deadline_ns.saturating_sub(s.preprocess_lead_ns));
+            rt::sleep_until(deadline.saturating_sub(s.preprocess_lead));
         }
         self.preprocess();
         match s.wait {
-            WaitStrategy::Sleep => rt::sleep_until(deadline_ns),
+            WaitStrategy::Sleep => rt::sleep_until(deadline),
             WaitStrategy::Hybrid => {
-                rt::sleep_until(deadline_ns.saturating_sub(s.spin_ns));
-                rt::spin_until(deadline_ns);
+                rt::sleep_until(deadline.saturating_sub(s.spin));
+                rt::spin_until(deadline);
             }
-            WaitStrategy::Spin => rt::spin_until(deadline_ns),
+            WaitStrategy::Spin => rt::spin_until(deadline),
         }
     }
 
@@ -357,17 +351,17 @@ impl LoopThread {
     }
 
     /// The timed window: drain, offer, tick, publish.
-    /// `woke_ns`: when the tick woke (on the robot clock, when the states
+    /// `woke`: when the tick woke (on the robot clock, when the states
     /// were taken): the time the core is given for this tick's inputs.
     fn process(
         &mut self,
         wake_up: WakeUp,
-        woke_ns: u64,
+        woke: Nanos,
         events: &mut rtrb::Producer<Event>,
     ) -> Processed {
         self.stats
             .lateness
-            .record(Nanos::from_nanos(woke_ns).saturating_sub(wake_up.deadline));
+            .record(woke.saturating_sub(wake_up.deadline));
         // Every sample, in each sender's order: a halt or an override is
         // never skipped (a motion replaced by a newer one counts as
         // superseded), and the copies on `I/halt` stand in for any halt or
@@ -378,10 +372,10 @@ impl LoopThread {
         let mut rejected = false;
         let core = &mut self.core;
         let mut take = |t: &rtik_shared_types::Target| {
-            if let Err(reason) = core.offer(t, Nanos::from_nanos(woke_ns)) {
+            if let Err(reason) = core.offer(t, woke) {
                 rejected = true;
                 let _ = events.push(Event::Rejected {
-                    deadline_ns: wake_up.deadline.as_nanos(),
+                    deadline: wake_up.deadline,
                     sequence: t.sequence,
                     client_id: t.client_id,
                     reason,
@@ -398,14 +392,13 @@ impl LoopThread {
         // command and, with feedback state, watched (the core's watchdog).
         // On the robot clock they were taken at the wake-up already.
         if self.ready.is_none() {
-            self.take_joint_states(woke_ns);
+            self.take_joint_states(woke);
         }
-        let stopping =
-            rt::stop_requested() || self.settings.stop_at_ns.is_some_and(|t| woke_ns >= t);
+        let stopping = rt::stop_requested() || self.settings.stop_at.is_some_and(|t| woke >= t);
         let out = self.core.tick(&Tick {
             tick: wake_up.tick,
             deadline: wake_up.deadline,
-            wake: Nanos::from_nanos(woke_ns),
+            wake: woke,
             stop: stopping,
         });
         // Not while waiting for the first joint state (feedback state): the
@@ -415,14 +408,12 @@ impl LoopThread {
             let _ = in_transport(|| {
                 self.ports.commands.loan_uninit().map(|sample| {
                     // Stamped after the loan, as close to the send as it gets.
-                    let command = *core.stamp_publish(Nanos::from_nanos(monotonic_ns()));
+                    let command = *core.stamp_publish(rt::now());
                     sample.write_payload(command).send()
                 })
             });
         }
-        self.stats
-            .compute
-            .record(Nanos::from_nanos(monotonic_ns().saturating_sub(woke_ns)));
+        self.stats.compute.record(rt::now().saturating_sub(woke));
         Processed {
             wake_up,
             changed: out.changed,
@@ -436,7 +427,7 @@ impl LoopThread {
         if done.changed || done.stopping {
             let command = self.core.command();
             let _ = events.push(Event::State {
-                deadline_ns: done.wake_up.deadline.as_nanos(),
+                deadline: done.wake_up.deadline,
                 state: self.core.state(),
                 target: command.target_sequence,
                 position_error: command.position_error,
@@ -447,8 +438,8 @@ impl LoopThread {
         if stalls > self.stalls_told {
             self.stalls_told = stalls;
             let _ = events.push(Event::Stall {
-                deadline_ns: done.wake_up.deadline.as_nanos(),
-                gap_ns: self.core.last_stall().as_nanos(),
+                deadline: done.wake_up.deadline,
+                gap: self.core.last_stall(),
                 feedback: self.core.config().feedback.mode == rtik_shared_types::Feedback::State,
             });
         }
@@ -458,7 +449,7 @@ impl LoopThread {
             if self.refusals_told & bit == 0 {
                 self.refusals_told |= bit;
                 let _ = events.push(Event::StateRefused {
-                    deadline_ns: done.wake_up.deadline.as_nanos(),
+                    deadline: done.wake_up.deadline,
                     refusal,
                 });
             }
@@ -469,15 +460,15 @@ impl LoopThread {
             if let Some(reason) = self.core.fault_reason() {
                 let refused = self.core.refusal_since_valid();
                 let _ = events.push(Event::Fault {
-                    deadline_ns: done.wake_up.deadline.as_nanos(),
+                    deadline: done.wake_up.deadline,
                     reason,
                     resynced: self.core.state() != ControllerState::Fault,
                     refused,
                 });
             }
         }
-        let now = monotonic_ns();
-        if done.changed || done.rejected || done.stopping || now >= self.next_status_ns {
+        let now = rt::now();
+        if done.changed || done.rejected || done.stopping || now >= self.next_status {
             let (ticks, overruns) = self.ticks_and_overruns();
             let shell = ShellFigures {
                 pid: self.pid,
@@ -493,9 +484,7 @@ impl LoopThread {
                 halts_recovered: self.intake.recovered,
                 wakeups_ignored: self.robot_clock.ignored(),
             };
-            let status = *self
-                .core
-                .status(Nanos::from_nanos(now), &shell, &mut self.stats);
+            let status = *self.core.status(now, &shell, &mut self.stats);
             let _ = in_transport(|| {
                 self.ports
                     .status
@@ -503,16 +492,16 @@ impl LoopThread {
                     .map(|l| l.write_payload(status).send())
             });
             // The next multiple of the status period after now.
-            let period = self.settings.status_period_ns;
-            if self.next_status_ns <= now {
-                let behind = (now - self.next_status_ns) / period + 1;
-                self.next_status_ns += behind * period;
+            let period = self.settings.status_period;
+            if self.next_status <= now {
+                let behind = (now - self.next_status) / period + 1;
+                self.next_status += period * behind;
             }
         }
     }
 
     /// The last Status sent (for the final summary).
     pub fn last_status(&mut self) -> rtik_shared_types::Status {
-        *self.core.peek_status(Nanos::from_nanos(monotonic_ns()))
+        *self.core.peek_status(rt::now())
     }
 }
