@@ -6,17 +6,17 @@
 //! and path progress are tested deterministically, without sleeping.
 //!
 //! ```
-//! use rtik_control::{ControlCore, CoreConfig, Tick};
+//! use rtik_control::{ControlCore, CoreConfig, Nanos, Tick};
 //! use rtik_kinematics::Model;
 //! use rtik_shared_types::{ControllerState, Target};
 //!
 //! let arm = Model::seed_arm();
 //! let start = arm.ready();
 //! let mut core = ControlCore::new(arm, CoreConfig::default(), start);
-//! core.offer(&Target::position(1, 0, [20.0, 20.0, 20.0]), 0);
-//! let period = core.config().period_ns;
+//! core.offer(&Target::position(1, 0, [20.0, 20.0, 20.0]), Nanos::ZERO);
+//! let period = core.config().period;
 //! for k in 0..5000 {
-//!     core.tick(&Tick::at(k, k * period));
+//!     core.tick(&Tick::at(k, period * k));
 //! }
 //! assert_eq!(core.command().state, ControllerState::Converged as u32);
 //! ```
@@ -30,6 +30,7 @@ mod path;
 mod schedule;
 mod smoother;
 mod stats;
+mod time;
 mod velocity;
 
 pub use self::core::{
@@ -40,4 +41,5 @@ pub use path::{Path, PathBounds, Progress};
 pub use schedule::{RobotClock, Schedule, WakeUp, ROBOT_CLOCK_BURST};
 pub use smoother::{JointSmoother, LimitError, MotionLimits, MAX_JERK_PER_ACCELERATION};
 pub use stats::{LatencyStats, TimeHistograms};
+pub use time::Nanos;
 pub use velocity::{joint_rate, limit_velocity, task_sigma, twist_velocity, TwistSettings};

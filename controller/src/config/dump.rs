@@ -37,7 +37,7 @@ impl RunConfig {
     fn notes(&self, key: &str, model: &Model) -> Vec<String> {
         let note = match key {
             "model" => Some(format!("{}, {} joints", model.name, model.dof())),
-            "rate_hz" => Some(format!("period {} ns", self.period_ns())),
+            "rate_hz" => Some(format!("period {} ns", self.period().as_nanos())),
             "priority" if self.priority == 0 => Some("normal scheduling (SCHED_OTHER)".into()),
             "method" if !self.method.solves_pose() => {
                 Some("position targets only: pose targets are rejected".into())

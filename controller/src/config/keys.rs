@@ -210,7 +210,7 @@ keys! {
     tip_link: Option<String> = None, unset("the one leaf below the base"),
         arg(value_name = "LINK");
     /// Loop rate, Hz.
-    rate_hz: Value<f64> = 1e9 / core().period_ns as f64,
+    rate_hz: Value<f64> = core().period.as_hz(),
         arg(visible_alias = "rate"),
         check(|c| within(c.rate_hz, 1.0, 100_000.0, "1 to 100000 Hz"));
     /// CPU core for the loop thread.
@@ -303,7 +303,7 @@ keys! {
     start: Value<StartPosture> = StartPosture::Home,
         arg(allow_hyphen_values = true);
     /// Seconds without a valid target before Status says stale.
-    stale_after_s: Value<f64> = core().stale_after_ns as f64 * 1e-9,
+    stale_after_s: Value<f64> = core().stale_after.as_secs_f64(),
         arg(visible_alias = "stale-after"),
         check(|c| positive(c.stale_after_s, " s"));
     /// Joint-state feedback: none (open loop) or state (wait for the

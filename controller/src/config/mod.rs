@@ -284,7 +284,7 @@ impl RunConfig {
     /// replay of a recording build the core from the same).
     pub fn core_config(&self) -> rtik_control::CoreConfig {
         rtik_control::CoreConfig {
-            period_ns: self.period_ns(),
+            period: self.period(),
             step: rtik_kinematics::StepOptions::with_method(self.method),
             iterations_per_tick: self.iterations_per_tick,
             tolerance: rtik_kinematics::Tolerance {
@@ -296,7 +296,7 @@ impl RunConfig {
             joint_velocity: self.joint_velocity_deg_s.to_radians(),
             joint_acceleration: self.joint_acceleration_deg_s2.to_radians(),
             joint_jerk: self.joint_jerk_deg_s3.to_radians(),
-            stale_after_ns: (self.stale_after_s * 1e9) as u64,
+            stale_after: rtik_control::Nanos::from_secs_f64(self.stale_after_s),
             feedback: rtik_control::FeedbackConfig {
                 mode: self.feedback.wire(),
                 state_timeout_periods: self.state_timeout_periods,
@@ -310,8 +310,9 @@ impl RunConfig {
         }
     }
 
-    pub fn period_ns(&self) -> u64 {
-        (1e9 / self.rate_hz).round() as u64
+    /// The loop period: one over `rate_hz`, to the nearest nanosecond.
+    pub fn period(&self) -> rtik_control::Nanos {
+        rtik_control::Nanos::from_hz_rounded(self.rate_hz)
     }
 
     /// The URDF chain the configuration names.
