@@ -26,7 +26,7 @@ extern "C" {
 
 /* ---- versions and sizes ------------------------------------------------- */
 /* Version of the byte layout of every payload; a receiver refuses another. */
-#define RTIK_LAYOUT_VERSION 13u
+#define RTIK_LAYOUT_VERSION 14u
 /* The iceoryx2 version every process must use: services refuse others. */
 #define RTIK_ICEORYX2_VERSION "0.10.0"
 /* Joint slots in the per-joint arrays; joint_count says how many are used. */
@@ -253,7 +253,7 @@ typedef struct rtik_target {
     uint64_t client_id;                      /* who sent it: a number the sender picks, the same for all its targets (0 = not said); ... */
 } rtik_target;
 
-/* rtik::JointCommand, 536 bytes, alignment 8 (docs/protocol.md, "JointCommand"). */
+/* rtik::JointCommand, 544 bytes, alignment 8 (docs/protocol.md, "JointCommand"). */
 typedef struct rtik_joint_command {
 #ifdef __cplusplus
     /* the iceoryx2 C++ bindings read the payload's type name from here */
@@ -269,19 +269,20 @@ typedef struct rtik_joint_command {
     uint32_t joint_count;                    /* joints used in q, qdot and qddot */
     uint32_t reserved;                       /* 0 */
     double q[RTIK_MAX_JOINTS];               /* joint positions, rad (length units for prismatic joints) */
-    double qdot[RTIK_MAX_JOINTS];            /* joint velocities over the last tick, per second */
+    double qdot[RTIK_MAX_JOINTS];            /* joint velocities of the commanded state, per second */
     double position_error;                   /* distance from the tip to the served target's position, length units (0 before the ... */
     double orientation_error;                /* angle of the rotation from the tip's orientation to the served target's, radians, 0 to ... */
     double sigma_min;                        /* smallest singular value of the task Jacobian at q */
     double tip[3];                           /* tip position at q */
     double qddot[RTIK_MAX_JOINTS];           /* joint accelerations of the commanded state, per second squared */
-    uint64_t trajectory_time_ns;             /* the time along the trajectory this setpoint is for: the first tick's deadline plus one ... */
+    uint64_t trajectory_time_ns;             /* first + (tick + 1) x period, first = tick 0's deadline: with no overrun, deadline_ns + one period */
     uint32_t mode;                           /* the kind of motion served: a mode (below) */
     uint32_t slowing;                        /* why the arm moves slower than asked this tick (below) */
     double speed_override;                   /* the speed override in force this tick, 0 to 1 */
     uint64_t wake_ns;                        /* CLOCK_MONOTONIC when the tick woke and took its targets and joint states */
     uint64_t targets_taken;                  /* targets taken from I/target since start (valid or not), this tick's included */
     uint64_t states_taken;                   /* joint states taken from I/joint_state since start, this tick's included */
+    uint64_t target_client_id;               /* client_id of the target served (0 = none yet, or not said) */
 } rtik_joint_command;
 
 /* rtik::Percentiles, 32 bytes, alignment 8 (docs/protocol.md, "Percentiles"). */
@@ -411,7 +412,7 @@ typedef struct rtik_joint_state {
 #define RTIK_STATIC_ASSERT(c, m) _Static_assert(c, m)
 #endif
 RTIK_STATIC_ASSERT(sizeof(rtik_target) == 304, "rtik_target: 304 bytes");
-RTIK_STATIC_ASSERT(sizeof(rtik_joint_command) == 536, "rtik_joint_command: 536 bytes");
+RTIK_STATIC_ASSERT(sizeof(rtik_joint_command) == 544, "rtik_joint_command: 544 bytes");
 RTIK_STATIC_ASSERT(sizeof(rtik_percentiles) == 32, "rtik_percentiles: 32 bytes");
 RTIK_STATIC_ASSERT(sizeof(rtik_status) == 480, "rtik_status: 480 bytes");
 RTIK_STATIC_ASSERT(sizeof(rtik_model_info) == 4032, "rtik_model_info: 4032 bytes");

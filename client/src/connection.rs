@@ -199,8 +199,9 @@ impl Connection {
     /// converged, or unreachable (holding at the nearest point it found).
     /// [`ClientError::Faulted`] if the controller faults meanwhile.
     pub fn wait_finished(&mut self, seq: u64) -> Result<Received, ClientError> {
+        let me = self.client_id;
         self.wait_command(|c| {
-            c.command.target_sequence == seq
+            c.command.serves(me, seq)
                 && matches!(
                     c.state,
                     ControllerState::Converged | ControllerState::Unreachable
@@ -280,15 +281,16 @@ impl Connection {
         mut each: impl FnMut(&Received),
     ) -> Result<Option<Received>, ClientError> {
         let seq = self.send_joints(q)?;
+        let me = self.client_id;
         let mut first = None::<u64>;
         let done = self.wait_command(|c| {
             each(c);
             let t0 = *first.get_or_insert(c.command.trajectory_time_ns);
-            (c.command.target_sequence == seq && c.state == ControllerState::Converged)
+            (c.command.serves(me, seq) && c.state == ControllerState::Converged)
                 || c.command.trajectory_time_ns.saturating_sub(t0) > patience_ns
         })?;
         Ok(
-            (done.command.target_sequence == seq && done.state == ControllerState::Converged)
+            (done.command.serves(me, seq) && done.state == ControllerState::Converged)
                 .then_some(done),
         )
     }

@@ -380,7 +380,7 @@ mod tests {
     fn a_recording_cut_anywhere_reads_up_to_its_last_complete_chunk() {
         let dir = dir("cut");
         let path = dir.join("a.mcap");
-        // 1000 commands of 536 bytes: about 9 chunks.
+        // 1000 commands of 544 bytes: about 9 chunks.
         let bytes = recording(&path, 1000);
         let cut = dir.join("cut.mcap");
         let mut seen = Vec::new();

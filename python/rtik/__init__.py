@@ -1,4 +1,4 @@
-"""rtik for Python: the wire layout 12 payloads, enumerations, services and QoS of the
+"""rtik for Python: the wire payloads (layout `rtik.LAYOUT_VERSION`), enumerations, services and QoS of the
 rtik real-time IK controller (`rtik.wire`), and a small client over iceoryx2 0.10.0
 (`rtik.connect`). Pure Python; see docs/python.md.
 

@@ -31,7 +31,7 @@ REJECT_ADVICE = {
     RejectReason.NON_FINITE: "a NaN or infinite number in a field the kind uses: send finite values",
     RejectReason.NON_UNIT_QUATERNION: "the orientation (w, x, y, z) must be a unit quaternion (norm within 1e-6 of 1)",
     RejectReason.OUT_OF_RANGE: "a coordinate, joint value or velocity above 1e9 in magnitude",
-    RejectReason.BAD_SPEED: "max_speed must be 0 (the controller's) or at least 1e-6",
+    RejectReason.BAD_SPEED: "max_speed must be 0 (the controller's) or from 1e-6 to 1e9",
     RejectReason.UNSUPPORTED_TASK: "a pose goal needs the `lm` method: the controller runs a position-only one",
     RejectReason.UNKNOWN_KIND: "kind is not a command kind",
     RejectReason.UNKNOWN_FRAME: "frame must be base or tool",
@@ -419,7 +419,7 @@ class Client:
                 sent_ns = getattr(taken, "publish_ns", None) or taken.time_ns
         while True:
             for c in self._drain(wire.COMMAND):
-                if c.publish_ns < sent_ns or (motion and c.target_sequence != sequence):
+                if c.publish_ns < sent_ns or (motion and not self._serves(c, sequence)):
                     continue
                 if c.state == state:
                     return c
@@ -429,7 +429,7 @@ class Client:
                         f"`{self.instance}` is unreachable: the controller holds at tip "
                         f"{list(c.tip)}, {c.position_error:.3g} from it", sequence, c)
             for s in self._drain(wire.STATUS):
-                if s.time_ns < sent_ns or (motion and s.target_sequence != sequence):
+                if s.time_ns < sent_ns or (motion and not self._serves(s, sequence)):
                     continue
                 if s.state == state:
                     return s
@@ -440,6 +440,11 @@ class Client:
                                   self.last_status, self.last_command)
             self._check_alive()
             time.sleep(_POLL_S)
+
+    def _serves(self, p, sequence) -> bool:
+        """Whether a JointCommand or Status serves this client's target `sequence`
+        (sequence numbers are per sender: the client id says whose)."""
+        return p.target_sequence == sequence and p.target_client_id == self.client_id
 
     def _sent_target(self, sequence):
         got = self._sent.get(sequence)

@@ -12,7 +12,7 @@ from ctypes import c_double, c_uint8, c_uint32, c_uint64
 from dataclasses import dataclass
 
 #: Version of the byte layout of every payload; a receiver refuses another.
-LAYOUT_VERSION = 13
+LAYOUT_VERSION = 14
 #: Joint slots in the per-joint arrays; `joint_count` says how many are used.
 MAX_JOINTS = 16
 #: Bytes of `Status.model_name` and `ModelInfo.name` (UTF-8, NUL-padded).
@@ -260,7 +260,7 @@ class Target(_Payload):
 
 
 class JointCommand(_Payload):
-    """`rtik::JointCommand`, 536 bytes, alignment 8: the controller's command of one
+    """`rtik::JointCommand`, 544 bytes, alignment 8: the controller's command of one
     tick, on `<instance>/command`."""
     _fields_ = [
         ("layout_version", c_uint32),
@@ -286,6 +286,7 @@ class JointCommand(_Payload):
         ("wake_ns", c_uint64),
         ("targets_taken", c_uint64),
         ("states_taken", c_uint64),
+        ("target_client_id", c_uint64),
     ]
 
     @staticmethod

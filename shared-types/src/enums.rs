@@ -179,8 +179,9 @@ wire_enum! {
         /// A coordinate or velocity beyond any sensible workspace (|x| >
         /// [`MAX_COORDINATE`](crate::MAX_COORDINATE)).
         OutOfRange = 5 => "out_of_range",
-        /// `max_speed` negative, or above 0 but below
-        /// [`MIN_SPEED`](crate::MIN_SPEED).
+        /// `max_speed` negative, above 0 but below
+        /// [`MIN_SPEED`](crate::MIN_SPEED), or above
+        /// [`MAX_COORDINATE`](crate::MAX_COORDINATE).
         BadSpeed = 6 => "bad_speed",
         /// A pose goal while the controller runs a position-only method
         /// (`seed` or `dls`).
@@ -292,7 +293,7 @@ impl RejectReason {
             R::NonFinite => "a NaN or infinite number in a field the kind uses: send finite values",
             R::NonUnitQuaternion => "the orientation (w, x, y, z) must be a unit quaternion (norm within 1e-6 of 1)",
             R::OutOfRange => "a coordinate, joint value or velocity above 1e9 in magnitude",
-            R::BadSpeed => "max_speed must be 0 (the controller's) or at least 1e-6",
+            R::BadSpeed => "max_speed must be 0 (the controller's) or from 1e-6 to 1e9",
             R::UnsupportedTask => "a pose goal needs the `lm` method: the controller runs a position-only one",
             R::UnknownKind => "kind is not a command kind of this protocol version",
             R::UnknownFrame => "frame must be 0 (base) or 1 (tool)",

@@ -59,7 +59,7 @@ pub use services::*;
 
 /// Version of the byte layout of every payload below. A receiver refuses a
 /// payload whose version differs.
-pub const LAYOUT_VERSION: u32 = 13;
+pub const LAYOUT_VERSION: u32 = 14;
 
 /// Joint slots in [`JointCommand`]: the controller's model has at most this
 /// many joints; `joint_count` says how many are used.
@@ -104,7 +104,8 @@ pub struct JointCommand {
     pub deadline_ns: u64,
     /// `CLOCK_MONOTONIC` just before publishing, ns.
     pub publish_ns: u64,
-    /// Sequence number of the target this command serves (0: none yet).
+    /// Sequence number of the target this command serves (0: none yet);
+    /// with `target_client_id`, which sender's.
     pub target_sequence: u64,
     /// That target's `send_time_ns`.
     pub target_send_ns: u64,
@@ -114,7 +115,8 @@ pub struct JointCommand {
     pub reserved: u32,
     /// Joint positions, radians (or length units for prismatic joints).
     pub q: [f64; MAX_JOINTS],
-    /// Joint velocities over the last tick, per second.
+    /// Joint velocities of the commanded state, per second (the
+    /// trajectory's own, not the change of `q` over a tick).
     pub qdot: [f64; MAX_JOINTS],
     /// Distance from the tip to the served target's position, length
     /// units (0 before the first target).
@@ -130,9 +132,9 @@ pub struct JointCommand {
     /// Joint accelerations of the commanded state, per second squared.
     pub qddot: [f64; MAX_JOINTS],
     /// The time along the trajectory this setpoint is for, CLOCK_MONOTONIC
-    /// ns: the first tick's deadline plus one period per command since (so
-    /// one period a command; behind the wall clock by the deadlines an
-    /// overrun skipped).
+    /// ns: tick 0's deadline plus `(tick + 1)` periods (with no overrun,
+    /// this tick's deadline plus one period; behind the wall clock by the
+    /// deadlines an overrun skipped).
     pub trajectory_time_ns: u64,
     /// A [`Mode`] value: the kind of motion served.
     pub mode: u32,
@@ -148,9 +150,19 @@ pub struct JointCommand {
     pub targets_taken: u64,
     /// Joint states taken since start (valid or not), this tick's included.
     pub states_taken: u64,
+    /// The `client_id` of the target this command serves (0: none yet, or
+    /// a sender that gave none): sequence numbers are per client, so this
+    /// and `target_sequence` name the target.
+    pub target_client_id: u64,
 }
 
 impl JointCommand {
+    /// Whether this command serves target `sequence` of sender `client_id`
+    /// (sequence numbers are per sender).
+    pub fn serves(&self, client_id: u64, sequence: u64) -> bool {
+        self.target_client_id == client_id && self.target_sequence == sequence
+    }
+
     /// The decoded [`ControllerState`]; an unknown value is an error.
     pub fn state(&self) -> Result<ControllerState, UnknownValue> {
         ControllerState::try_from(self.state)
@@ -193,6 +205,7 @@ impl Default for JointCommand {
             wake_ns: 0,
             targets_taken: 0,
             states_taken: 0,
+            target_client_id: 0,
         }
     }
 }

@@ -236,7 +236,7 @@ const MIB: f64 = 1024.0 * 1024.0;
 pub const SHM_PATH: &str = "/dev/shm";
 
 /// About how much shared memory a controller maps: its publishers' data
-/// segments hold every subscriber's buffer (measured: 25,054,784 bytes with
+/// segments hold every subscriber's buffer (measured: 25,382,864 bytes with
 /// iceoryx2 0.10's defaults and rtik's QoS), with a margin.
 pub const CONTROLLER_SHM_BYTES: u64 = 26 * 1024 * 1024;
 

@@ -44,7 +44,7 @@ pub struct Qos {
 
 /// Subscribers a service takes at once, beside the controller's own: 32
 /// observers (monitors, recorders, dashboards) and room for the clients
-/// that drive it. A command subscriber's buffer is 1024 samples of 536
+/// that drive it. A command subscriber's buffer is 1024 samples of 544
 /// bytes, so each costs about 0.5 MiB of shared memory (21 MiB for 40).
 pub const MAX_OBSERVERS: usize = 40;
 

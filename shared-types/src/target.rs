@@ -188,9 +188,15 @@ impl Target {
             Kind::Goal => self.check_goal()?,
             Kind::Joints => self.check_joints()?,
             Kind::Twist => {
-                self.task()?;
+                let task = self.task()?;
                 Frame::try_from(self.frame).map_err(|_| RejectReason::UnknownFrame)?;
-                check_values(&self.twist)?;
+                // The angular part is unused for a position twist: ignored,
+                // as every field a kind does not use.
+                let used = match task {
+                    Task::Position => &self.twist[..3],
+                    Task::Pose => &self.twist[..],
+                };
+                check_values(used)?;
                 self.check_timeout()?;
             }
             Kind::Jog => {
@@ -239,7 +245,10 @@ impl Target {
         if !self.max_speed.is_finite() {
             return Err(RejectReason::NonFinite);
         }
-        if self.max_speed < 0.0 || (self.max_speed > 0.0 && self.max_speed < MIN_SPEED) {
+        if self.max_speed < 0.0
+            || (self.max_speed > 0.0 && self.max_speed < MIN_SPEED)
+            || self.max_speed > MAX_COORDINATE
+        {
             return Err(RejectReason::BadSpeed);
         }
         if !self.position.iter().all(|c| c.is_finite()) {

@@ -84,7 +84,7 @@ fn payloads() -> Vec<Payload> {
             fields!(JointCommand: layout_version, state, tick, deadline_ns, publish_ns,
                 target_sequence, target_send_ns, joint_count, reserved, q, qdot, position_error,
                 orientation_error, sigma_min, tip, qddot, trajectory_time_ns, mode, slowing,
-                speed_override, wake_ns, targets_taken, states_taken),
+                speed_override, wake_ns, targets_taken, states_taken, target_client_id),
         ),
         payload::<Percentiles>(
             "rtik_percentiles",

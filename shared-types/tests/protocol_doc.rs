@@ -121,7 +121,7 @@ fn payload_sizes_alignments_and_offsets_are_those_the_document_states() {
         sigma_min: "f64", tip: "[f64; 3]",
         qddot: "[f64; 16]", trajectory_time_ns: "u64",
         mode: "u32", slowing: "u32", speed_override: "f64",
-        wake_ns: "u64", targets_taken: "u64", states_taken: "u64"),
+        wake_ns: "u64", targets_taken: "u64", states_taken: "u64", target_client_id: "u64"),
     );
     check::<JointState>(
         &d,
@@ -340,6 +340,12 @@ fn target_check_applies_the_documented_rules_in_order() {
     assert_eq!(with(&|t| t.max_speed = -1.0), Err(R::BadSpeed));
     assert_eq!(with(&|t| t.max_speed = MIN_SPEED / 2.0), Err(R::BadSpeed));
     assert_eq!(with(&|t| t.max_speed = MIN_SPEED), Ok(Kind::Goal));
+    assert_eq!(with(&|t| t.max_speed = MAX_COORDINATE), Ok(Kind::Goal));
+    assert_eq!(
+        with(&|t| t.max_speed = 2.0 * MAX_COORDINATE),
+        Err(R::BadSpeed),
+        "max_speed has the coordinates' bound, per second"
+    );
     assert_eq!(with(&|t| t.position[1] = f64::NAN), Err(R::NonFinite));
     assert_eq!(with(&|t| t.orientation[0] = f64::NAN), Err(R::NonFinite));
     assert_eq!(
@@ -406,6 +412,14 @@ fn target_check_applies_the_documented_rules_in_order() {
     assert_eq!(tw.check(), Err(R::NonFinite));
     tw.twist[4] = 2.0 * MAX_COORDINATE;
     assert_eq!(tw.check(), Err(R::OutOfRange));
+    // A position twist's angular part is unused, so ignored whatever it
+    // holds, as every field a kind does not use.
+    tw = twist;
+    tw.task = Task::Position as u32;
+    tw.twist[3..].fill(f64::NAN);
+    assert_eq!(tw.check(), Ok(Kind::Twist));
+    tw.twist[2] = f64::NAN;
+    assert_eq!(tw.check(), Err(R::NonFinite));
     tw = twist;
     tw.timeout_ns = MAX_TIMEOUT_NS + 1;
     assert_eq!(tw.check(), Err(R::BadTimeout));
@@ -487,6 +501,10 @@ fn no_doc_names_a_stale_layout_version() {
         "python/pyproject.toml",
         "include/rtik.h",
         "python/rtik/wire.py",
+        "python/rtik/__init__.py",
+        "python/rtik/client.py",
+        "sim/rtik_wire.py",
+        "sim/rtik_sim.py",
     ] {
         files.push(root.join(f));
     }

@@ -174,6 +174,54 @@ fn a_twist_moves_the_tip_at_its_velocity_then_the_stream_ends_at_rest() {
 }
 
 #[test]
+fn commands_name_the_sender_of_the_target_they_serve_as_numbers_are_per_sender() {
+    // Two senders each number their own targets: both send a 1.
+    let mut r = Run::seed_ready();
+    let mut a = Target::position(1, 0, [20.0, 20.0, 20.0]);
+    a.client_id = 0xA;
+    let mut b = Target::position(1, 0, [15.0, 25.0, 20.0]);
+    b.client_id = 0xB;
+    r.offer(a).unwrap();
+    r.ticks(10);
+    assert!(r.core.command().serves(0xA, 1));
+    assert!(!r.core.command().serves(0xB, 1));
+    r.offer(b).unwrap();
+    r.ticks(10);
+    let c = *r.core.command();
+    assert!(
+        c.serves(0xB, 1) && !c.serves(0xA, 1),
+        "{:#x}",
+        c.target_client_id
+    );
+    assert_eq!(
+        r.core.counters().superseded,
+        0,
+        "a new motion, not a repeat"
+    );
+}
+
+#[test]
+fn a_position_twist_ignores_whatever_its_angular_part_holds() {
+    // The angular part is unused for the position task: a NaN there is
+    // accepted (as any unused field) and must not reach the arithmetic.
+    let run = |angular: f64| {
+        let mut r = Run::seed_ready();
+        for k in 0..300u64 {
+            if k % 10 == 0 {
+                let v = [2.0, 0.0, 1.0, angular, angular, angular];
+                r.offer(Target::twist(k + 1, 0, Task::Position, Frame::Tool, v, 0))
+                    .unwrap();
+            }
+            r.tick(); // checks every command is finite and within the limits
+        }
+        *r.core.command()
+    };
+    let (clean, nan) = (run(0.0), run(f64::NAN));
+    assert_eq!(clean.q, nan.q);
+    assert_eq!(clean.tip, nan.tip);
+}
+
+#[test]
 fn a_tool_frame_twist_turns_with_the_tip() {
     let mut r = Run::seed_ready();
     let tip = r.core.model().tip(&r.core.model().ready());

@@ -160,10 +160,11 @@ fn wait_finished(
     stalls: &mut crate::stall::StallLog,
     limits: &mut LimitCheck,
 ) -> Result<Received, ClientError> {
+    let me = conn.client_id();
     conn.wait_command(|c| {
         stalls.command(c.command.deadline_ns, c.command.publish_ns);
         limits.push(&c.command);
-        c.command.target_sequence == seq
+        c.command.serves(me, seq)
             && matches!(
                 c.state,
                 ControllerState::Converged | ControllerState::Unreachable

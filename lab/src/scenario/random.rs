@@ -122,10 +122,11 @@ pub fn run(conn: &mut Connection, params: &Params, out: &Path) -> Result<Report,
             _ => Target::position(seq, sent, [p.x, p.y, p.z]),
         };
         conn.send(target)?;
+        let me = conn.client_id();
         let done = conn.wait_command(|c| {
             stalls.command(c.command.deadline_ns, c.command.publish_ns);
             check.push(&c.command);
-            c.command.target_sequence == seq
+            c.command.serves(me, seq)
                 && matches!(
                     c.state,
                     ControllerState::Converged | ControllerState::Unreachable

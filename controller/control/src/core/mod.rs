@@ -500,11 +500,19 @@ impl ControlCore {
                 }
                 Request::Joints(q)
             }
-            Kind::Twist => Request::Stream(StreamVelocity::Twist {
-                task: t.task()?,
-                frame: t.frame(),
-                twist: t.twist,
-            }),
+            Kind::Twist => {
+                let task = t.task()?;
+                let mut twist = t.twist;
+                if task == Task::Position {
+                    // Unused, so unchecked: never let it into the arithmetic.
+                    twist[3..].fill(0.0);
+                }
+                Request::Stream(StreamVelocity::Twist {
+                    task,
+                    frame: t.frame(),
+                    twist,
+                })
+            }
             Kind::Jog => Request::Stream(StreamVelocity::Jog(self.joint_values(t)?)),
         };
         if self.pending.is_some() {

@@ -41,11 +41,13 @@ impl ControlCore {
             (Some(s), _) => {
                 c.target_sequence = s.sequence;
                 c.target_send_ns = s.sent.as_nanos();
+                c.target_client_id = self.served_client_id;
                 Goal::Position(self.model.tip_position(self.smoother.q()))
             }
             (None, Some(a)) => {
                 c.target_sequence = a.sequence;
                 c.target_send_ns = a.sent.as_nanos();
+                c.target_client_id = self.served_client_id;
                 a.target
             }
             (None, None) => Goal::Position(self.model.tip_position(self.smoother.q())),
