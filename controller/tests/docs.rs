@@ -65,3 +65,50 @@ fn the_controller_doc_has_one_row_per_key_with_its_flag_and_default() {
         );
     }
 }
+
+/// The usage lines of `docs/kinematics.md` name every flag of the offline
+/// commands, as `--help` lists them.
+#[test]
+fn the_kinematics_doc_usage_names_every_flag_of_the_offline_commands() {
+    let doc = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../docs/kinematics.md"
+    ))
+    .expect("docs/kinematics.md");
+    let flags = |text: &str| -> std::collections::BTreeSet<String> {
+        text.split(|c: char| !(c.is_ascii_alphanumeric() || c == '-'))
+            .filter(|w| w.starts_with("--") && w.len() > 2)
+            .map(str::to_string)
+            .collect()
+    };
+    for sub in ["solve", "ik-bench", "table1"] {
+        let help = std::process::Command::new(env!("CARGO_BIN_EXE_rtik-controller"))
+            .args([sub, "--help"])
+            .output()
+            .expect("run rtik-controller");
+        let mut want = flags(&String::from_utf8_lossy(&help.stdout));
+        want.remove("--help");
+        // The usage lines: those that start with the command, and the
+        // indented ones that continue them.
+        let prefix = format!("rtik-controller {sub} ");
+        let mut usage = String::new();
+        let mut inside = false;
+        for line in doc.lines() {
+            if line.starts_with(&prefix) {
+                inside = true;
+            } else if !(inside && line.starts_with("    ")) {
+                inside = false;
+            }
+            if inside {
+                usage.push_str(line);
+                usage.push('\n');
+            }
+        }
+        let have = flags(&usage);
+        let missing: Vec<_> = want.difference(&have).collect();
+        assert!(
+            missing.is_empty(),
+            "docs/kinematics.md's usage of `{sub}` lacks {missing:?}:\n{usage}"
+        );
+    }
+}
