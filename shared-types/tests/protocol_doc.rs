@@ -482,8 +482,8 @@ fn unknown_enum_values_are_errors_that_name_the_field() {
 }
 
 /// Every prose mention of a layout version outside the protocol's history
-/// table names the current one (or says "since", for history): a stale "11"
-/// in five docs once went unnoticed.
+/// table names the current one (or says "since", for history), so a bump
+/// cannot leave a doc, the C header or the Python package behind.
 #[test]
 fn no_doc_names_a_stale_layout_version() {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");

@@ -304,8 +304,8 @@ fn absurd_acceleration_and_jerk_limits_are_refused_with_the_range() {
         ),
         ("max_jerk", "jerk", "57.3 to 1719000 deg/s^3"),
     ] {
-        // A jerk of 1e-12 degrees/s^3 was once accepted and exceeded
-        // 2e13 times.
+        // A jerk of 1e-12 degrees/s^3 is beyond what the trajectory
+        // generator keeps: its rounding would exceed it many times over.
         for bad in ["0", "-5", "nan", "inf", "1e-12", "1e12"] {
             let msg = err(&CHAIN.replacen(
                 "limits = [-170, 170]",
