@@ -29,7 +29,6 @@ use rtik_shared_types::{controller_node_name, node, remove_dead_nodes, Controlle
 
 pub use error::StartError;
 pub use output::{Output, Report, Silent};
-pub use rt::wait_until;
 pub use tick::Event;
 
 use crate::config::RunConfig;

@@ -102,6 +102,7 @@ pub fn spin_until(t: Nanos) {
 
 /// Sleeps (or spins) until `deadline`, as the strategy says (hybrid: the
 /// last `spin` spinning).
+#[inline]
 pub fn wait_until(deadline: Nanos, strategy: WaitStrategy, spin: Nanos) {
     match strategy {
         WaitStrategy::Sleep => sleep_until(deadline),

@@ -322,14 +322,7 @@ impl LoopThread {
             rt::sleep_until(deadline.saturating_sub(s.preprocess_lead));
         }
         self.preprocess();
-        match s.wait {
-            WaitStrategy::Sleep => rt::sleep_until(deadline),
-            WaitStrategy::Hybrid => {
-                rt::sleep_until(deadline.saturating_sub(s.spin));
-                rt::spin_until(deadline);
-            }
-            WaitStrategy::Spin => rt::spin_until(deadline),
-        }
+        rt::wait_until(deadline, s.wait, s.spin);
     }
 
     /// Connection changes (a client came or went) on the ports the timed
