@@ -121,6 +121,48 @@ def sleep_until(deadline_ns):
     _libc.clock_nanosleep(_CLOCK_MONOTONIC, _TIMER_ABSTIME, ctypes.byref(ts), None)
 
 
+def spin_until(deadline_ns, spin_ns):
+    """Sleeps to `spin_ns` before the deadline, then polls the clock until it
+    passes: the wake-up no longer waits on the kernel's timer and Python's
+    return from the sleep, at the cost of up to `spin_ns` of CPU per period."""
+    if spin_ns > 0:
+        sleep_until(deadline_ns - spin_ns)
+    while now_ns() < deadline_ns:
+        pass
+
+
+def set_priority(priority):
+    """SCHED_FIFO at `priority` (1-99) for this thread, as a robot driver runs;
+    None when it took, else why not (the simulator goes on with normal
+    scheduling)."""
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+        return None
+    except (PermissionError, OSError) as e:
+        return f"{e.strerror or e}"
+
+
+def apply_priority(priority):
+    """--priority: SCHED_FIFO when asked and permitted; refused, a warning on
+    stderr and normal scheduling (a simulator that cannot get a real-time
+    priority still simulates)."""
+    if priority <= 0:
+        return
+    refused = set_priority(priority)
+    if refused is not None:
+        print(f"rtik_sim: SCHED_FIFO priority {priority} refused ({refused}); going on with "
+              f"normal scheduling (run as root, or grant CAP_SYS_NICE or an rtprio limit)",
+              file=sys.stderr, flush=True)
+
+
+def scheduling():
+    """This thread's policy and priority, for the report."""
+    policy = os.sched_getscheduler(0)
+    names = {os.SCHED_OTHER: "other", os.SCHED_FIFO: "fifo", os.SCHED_RR: "rr",
+             getattr(os, "SCHED_IDLE", -1): "idle", getattr(os, "SCHED_BATCH", -2): "batch"}
+    return {"policy": names.get(policy, str(policy)), "priority": os.sched_getparam(0).sched_priority}
+
+
 def tighten_timer_slack():
     """prctl(PR_SET_TIMERSLACK, 1): wake-ups within 1 ns of the deadline asked
     instead of the default 50 us slack a normal thread gets."""
@@ -409,11 +451,15 @@ class Sim:
         duration_ns = None if args.duration is None else int(args.duration * 1e9)
         no_command_warn_ns = int(1e9)
         tighten_timer_slack()
+        spin_ns = int(args.spin_us * 1000) if args.wake == "spin" else None
         t0 = now_ns() + PERIOD_NS
         k = 0
         while not self.stop:
             deadline = t0 + k * PERIOD_NS
-            sleep_until(deadline)
+            if spin_ns is None:
+                sleep_until(deadline)
+            else:
+                spin_until(deadline, spin_ns)
             if self.stop:
                 break
             woke = now_ns()
@@ -465,6 +511,9 @@ class Sim:
             "joints": arm.joint_names,
             "steps": self.steps,
             "simulated_s": self.steps * PERIOD_NS / 1e9,
+            "wake": self.args.wake,
+            "spin_us": self.args.spin_us if self.args.wake == "spin" else None,
+            "scheduling": scheduling(),
             "wakeups": len(self.lateness),
             "missed_deadlines": self.missed,
             "lateness": percentiles(self.lateness),
@@ -522,6 +571,16 @@ def build_parser():
     ap.add_argument("--command-timeout-ms", type=float, default=20.0,
                     help="brake to rest within the limits when no command came for this long "
                          "while following one (the communication reflex; default 20 ms)")
+    ap.add_argument("--priority", type=int, default=0,
+                    help="run the step loop at this SCHED_FIFO priority (1-99), as a robot "
+                         "driver does; 0 (default) keeps normal scheduling. Refused (no "
+                         "CAP_SYS_NICE or rtprio limit): said once, and it goes on")
+    ap.add_argument("--wake", choices=["sleep", "spin"], default="sleep",
+                    help="how each deadline is waited for: sleep (clock_nanosleep to it; the "
+                         "default) or spin (sleep to --spin-us before it, then poll the clock)")
+    ap.add_argument("--spin-us", type=float, default=200.0,
+                    help="with --wake spin: how long before each deadline to start polling, "
+                         "us (default 200)")
     ap.add_argument("--seed", type=int, default=1, help="random seed for --drop and --noise")
     ap.add_argument("--require-controller", type=float, metavar="SECONDS",
                     help="exit 2 when no command came within this time")
@@ -546,6 +605,10 @@ def check_args(args):
         bad.append("--nan-after must be 0 or more seconds")
     if not (math.isfinite(args.command_timeout_ms) and 1 <= args.command_timeout_ms <= 10_000):
         bad.append("--command-timeout-ms must be from 1 to 10000")
+    if not 0 <= args.priority <= 99:
+        bad.append("--priority is 0 (normal scheduling) or a SCHED_FIFO priority from 1 to 99")
+    if not (math.isfinite(args.spin_us) and 0 <= args.spin_us < PERIOD_NS / 1000):
+        bad.append("--spin-us must be from 0 to below the 1000 us period")
     if not (math.isfinite(args.noise) and args.noise >= 0):
         bad.append("--noise must be 0 or more radians")
     if args.push_at is not None:
@@ -571,6 +634,8 @@ def main(argv=None):
     except (SimError, ValueError, RuntimeError) as e:
         print(f"rtik_sim: {e}", file=sys.stderr)
         return 2
+
+    apply_priority(args.priority)
 
     def on_signal(signum, _frame):
         sim.stop = True

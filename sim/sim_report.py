@@ -23,6 +23,12 @@ def print_report(rep, out=sys.stdout):
     p(f"rtik_sim report: {rep['model']} on instance {rep['instance']}")
     p(f"  steps                {rep['steps']} ({rep['simulated_s']:.3f} s simulated), "
       f"{rep['wakeups']} wake-ups, {rep['missed_deadlines']} deadlines caught up late")
+    sch = rep.get("scheduling")
+    if sch:
+        wake = rep.get("wake", "sleep")
+        if wake == "spin":
+            wake = f"spin (polling the last {rep['spin_us']:g} us)"
+        p(f"  scheduling           {sch['policy']} priority {sch['priority']}, wake-up by {wake}")
     p(f"  wake-up lateness     p50 {us(lat['p50_ns'])}  p99 {us(lat['p99_ns'])}  max {us(lat['max_ns'])}")
     p(f"  step cost            p50 {us(cost['p50_ns'])}  p99 {us(cost['p99_ns'])}  max {us(cost['max_ns'])}")
     p(f"  commands received    {rep['commands_received']} (ignored {rep['commands_ignored']}, refused as discontinuous {rep['commands_refused']}), "

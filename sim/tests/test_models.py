@@ -136,6 +136,10 @@ def test_bad_models_and_options_are_clear():
     for bad in (["--drop", "1.5"], ["--push-at", "1"], ["--latency-ms", "-1"], ["--instance", "a b"]):
         with pytest.raises((rs.SimError, ValueError)):
             rs.check_args(rs.build_parser().parse_args(bad))
+    with pytest.raises(rs.SimError, match="--priority is 0 .* from 1 to 99"):
+        rs.check_args(rs.build_parser().parse_args(["--priority", "100"]))
+    with pytest.raises(rs.SimError, match="--spin-us must be from 0 to below"):
+        rs.check_args(rs.build_parser().parse_args(["--wake", "spin", "--spin-us", "1000"]))
 
 
 def test_ur5e_from_urdf_loads_and_holds():

@@ -90,3 +90,29 @@ def test_push_moves_the_arm_and_saturates(tmp_path):
     assert np.abs(q2 - np.radians(30)).max() > 0.05
     assert abs(q2[-1] - np.radians(30)) < 1e-3  # and it comes back once the push ends
     assert rep["saturated_steps"]["sphere1"] > 0
+
+
+def test_priority_and_the_spin_wake_are_taken_and_reported(tmp_path):
+    _, rep, out = run_sim(tmp_path, "--priority", "80", "--wake", "spin", "--spin-us", "200")
+    assert rep["wake"] == "spin" and rep["spin_us"] == 200
+    if os.geteuid() == 0:
+        assert rep["scheduling"] == {"policy": "fifo", "priority": 80}, out
+    else:
+        # Without the privilege the sim says so and runs on, normally scheduled.
+        assert "SCHED_FIFO priority 80 refused" in out
+        assert rep["scheduling"]["policy"] == "other"
+    assert rep["steps"] >= 1000 and "spin (polling the last 200 us)" in out
+
+
+def test_a_refused_priority_is_said_once_and_the_sim_goes_on(monkeypatch, capsys):
+    import rtik_sim as rs
+
+    def refuse(*_):
+        raise PermissionError(1, "Operation not permitted")
+    monkeypatch.setattr(rs.os, "sched_setscheduler", refuse)
+    rs.apply_priority(80)
+    err = capsys.readouterr().err
+    assert err.count("SCHED_FIFO priority 80 refused (Operation not permitted)") == 1, err
+    assert "going on with normal scheduling" in err
+    rs.apply_priority(0)  # 0 asks for nothing
+    assert capsys.readouterr().err == ""
