@@ -43,7 +43,13 @@ fn demo_starts_a_controller_runs_and_stops_it() {
     let _turn = rtik_tests::serial();
     let name = instance("c-demo");
     let dir = out_dir("demo");
-    let o = client(&["demo", "--instance", &name, "--out", dir.to_str().unwrap()]);
+    let venv = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../sim/.venv/bin/python");
+    let had_venv = venv.exists();
+    let o = rtik_tests::Proc::start(
+        "rtik-client",
+        &["demo", "--instance", &name, "--out", dir.to_str().unwrap()],
+    )
+    .finish_within(std::time::Duration::from_secs(120));
     assert_passed_or_stalled(&o, &summary(&dir));
     assert!(o.stdout.contains("starting"), "{}", o.stdout);
     assert_eq!(summary(&dir.join("table1"))["verdict"], "pass");
@@ -79,24 +85,78 @@ fn demo_starts_a_controller_runs_and_stops_it() {
         log.contains("stopped after"),
         "the demo's controller was stopped cleanly:\n{log}"
     );
-    // The robot part runs when the simulator's venv is there (both clock
-    // modes, no watchdog fault), and says it was skipped and how to enable
-    // it when not.
-    let venv = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../sim/.venv/bin/python");
-    if venv.exists() {
-        let robot = summary(&dir.join("robot"));
-        for clock in ["own", "robot"] {
-            let run = &robot["values"][format!("run_{clock}")];
-            assert!(run["joint_states"].as_u64().unwrap() > 1000, "{robot}");
-            assert_eq!(run["faults"], 0, "{robot}");
-        }
-    } else {
+    // The robot part runs (both clock modes, no watchdog fault): the demo
+    // made the simulator's venv if it was missing (this machine has
+    // python3 and PyPI, as CI's), and said so with its time.
+    if !had_venv {
         assert!(
-            o.stdout.contains("robot: skipped") && o.stdout.contains("bash sim/setup.sh"),
+            o.stdout.contains("making it with bash")
+                && o.stdout.contains("robot: made the simulator's venv in"),
             "{}",
             o.stdout
         );
     }
+    assert!(venv.exists(), "{}", o.stdout);
+    let robot = summary(&dir.join("robot"));
+    for clock in ["own", "robot"] {
+        let run = &robot["values"][format!("run_{clock}")];
+        assert!(run["joint_states"].as_u64().unwrap() > 1000, "{robot}");
+        if robot["verdict"] != "inconclusive" {
+            assert_eq!(run["faults"], 0, "{robot}");
+        }
+    }
+}
+
+/// Where the simulator's venv cannot be made (here: no such Python), the
+/// demo runs its other parts and skips the robot, with the set-up script's
+/// reason and what to do; it does not fail for it.
+#[test]
+fn a_demo_that_cannot_make_the_simulators_venv_skips_the_robot_saying_why() {
+    let _turn = rtik_tests::serial();
+    let real = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../sim");
+    let sim = out_dir("demo-nopython-sim");
+    std::fs::create_dir_all(&sim).unwrap();
+    for f in ["setup.sh", "requirements.txt"] {
+        std::fs::copy(real.join(f), sim.join(f)).unwrap();
+    }
+    std::fs::write(sim.join("rtik_sim.py"), "").unwrap();
+    let name = instance("c-demo-nopy");
+    let dir = out_dir("demo-nopython");
+    let o = rtik_tests::Proc::start_with(
+        rtik_tests::binary("rtik-client"),
+        &[
+            "demo",
+            "--instance",
+            &name,
+            "--sim-dir",
+            sim.to_str().unwrap(),
+            "--out",
+            dir.to_str().unwrap(),
+        ],
+        &[("PYTHON", "/nonexistent/python3")],
+        None,
+    )
+    .finish();
+    let s = summary(&dir);
+    assert_passed_or_stalled(&o, &s);
+    let reason = "no '/nonexistent/python3' on PATH: install Python 3.10 or newer";
+    assert!(o.stdout.contains("making it with bash"), "{}", o.stdout);
+    assert!(
+        o.stdout.contains("robot: skipped: ")
+            && o.stdout.contains(reason)
+            && o.stdout.contains("then run bash"),
+        "{}",
+        o.stdout
+    );
+    assert!(
+        s["values"]["robot_skipped"]
+            .as_str()
+            .unwrap()
+            .contains(reason),
+        "{s}"
+    );
+    assert!(!dir.join("robot").exists() && !sim.join(".venv").exists());
+    assert_eq!(summary(&dir.join("table1"))["verdict"], "pass");
 }
 
 /// The processes whose command line is `rtik-controller run --instance

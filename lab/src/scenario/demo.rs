@@ -2,7 +2,7 @@
 //! table1, a short latency run and a short tracking run, writes the report
 //! folder, stops the controller it started.
 
-use super::processes::{sim_dir, sim_python, start_controller, RunError, STARTUP};
+use super::processes::{prepare_sim, sim_dir, start_controller, RunError, STARTUP};
 use super::{latency, pin, robot, table1, track, Common};
 use crate::report::{Report, Verdict};
 use rtik_client::{ClientError, Connection};
@@ -15,6 +15,10 @@ pub const NAME: &str = "demo";
 pub struct Args {
     #[command(flatten)]
     pub common: Common,
+    /// The folder of rtik_sim.py, setup.sh and .venv for the robot part
+    /// [default: sim/ of the workspace this binary was built in, else ./sim].
+    #[arg(long)]
+    pub sim_dir: Option<std::path::PathBuf>,
 }
 
 /// A part's outcome: its verdict, why (unless it passed), and its limit
@@ -99,12 +103,14 @@ pub fn run(args: &Args) -> Result<Report, RunError> {
     let trk_pass = finish(trk)?;
     drop(conn);
     drop(started);
-    // The robot in the loop, when the simulator's venv is there: a 3 s
-    // circle through a --feedback state controller and the MuJoCo arm, on
-    // each clock mode (the controllers and simulators it starts itself).
+    // The robot in the loop: a 3 s circle through a --feedback state
+    // controller and the MuJoCo arm, on each clock mode (the controllers
+    // and simulators it starts itself). The simulator's venv is made here
+    // when missing; the part is skipped only where that cannot work.
     println!();
-    let sim_dir = sim_dir(None);
-    let robot_pass = match sim_python(&sim_dir) {
+    let sim_dir = sim_dir(args.sim_dir.as_deref());
+    let mut skipped = None;
+    let robot_pass = match prepare_sim(&sim_dir) {
         Ok(_) => {
             let p = robot::Params {
                 instance: format!("{}-robot", c.instance),
@@ -127,8 +133,9 @@ pub fn run(args: &Args) -> Result<Report, RunError> {
         }
         Err(why) => {
             println!(
-                "robot: skipped, {why} (then the demo also runs a circle through the MuJoCo arm on both clock modes)"
+                "robot: skipped: {why} (with the venv the demo also runs a circle through the MuJoCo arm on both clock modes)"
             );
+            skipped = Some(why);
             None
         }
     };
@@ -160,10 +167,12 @@ pub fn run(args: &Args) -> Result<Report, RunError> {
             shown(p),
             base.display()
         )),
-        None => summary.line(
-            "  robot: skipped (no sim/.venv: run bash sim/setup.sh to include the MuJoCo arm)",
-        ),
+        None => summary.line(format!(
+            "  robot: skipped ({})",
+            skipped.as_deref().unwrap_or("")
+        )),
     }
+    summary.value("robot_skipped", serde_json::json!(skipped));
     // Every command each part saw, against the announced limits (a
     // violation already fails its part).
     let parts = [

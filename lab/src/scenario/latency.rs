@@ -268,12 +268,12 @@ pub fn run(conn: &mut Connection, params: &Params, out: &Path) -> Result<Report,
 /// fraction of a second; the IPC over the whole run) on cores the machine
 /// shares, so their ratio moves with the cache, the clock and whoever else
 /// runs there: runs of the same build that passed everything else gave
-/// 0.6 to 2.4 on the project's 2-core VM. A bound on it would judge the
+/// 0.6 to 2.45 on the project's 2-core VM. A bound on it would judge the
 /// machine, and the undisturbed split the other bounds get does not apply:
 /// a stall moves a median little, and the baseline has no stall log.
 pub fn ratio_line(ratio: f64) -> String {
     format!(
-        "  ipc p50 / baseline p50 = {ratio:.2} (reported, not judged: two medians of about a microsecond measured apart on shared cores; 0.6-2.4 in passing runs)"
+        "  ipc p50 / baseline p50 = {ratio:.2} (reported, not judged: two medians of about a microsecond measured apart on shared cores; 0.6-2.45 in passing runs)"
     )
 }
 

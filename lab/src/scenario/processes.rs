@@ -135,6 +135,100 @@ pub fn sim_python(dir: &Path) -> Result<PathBuf, String> {
     Ok(py)
 }
 
+/// The file `sim/setup.sh` writes last, once the venv is complete (the
+/// hash of the requirements it installed).
+const VENV_STAMP: &str = ".venv/.rtik-requirements.sha256";
+
+/// The simulator's Python, making its venv first when it is missing or
+/// unfinished (no [`VENV_STAMP`]: a set-up that stopped half-way): runs
+/// `bash <dir>/setup.sh` (the environment's `PYTHON` picks the
+/// interpreter, as the script says), printing that it does, its output
+/// and how long it took. Else why the simulator cannot run here and what
+/// to do: the set-up script's own reason when it fails (no Python, no
+/// `venv`, PyPI out of reach, a package that does not import).
+pub fn prepare_sim(dir: &Path) -> Result<PathBuf, String> {
+    if !dir.join("rtik_sim.py").exists() {
+        return sim_python(dir);
+    }
+    if dir.join(VENV_STAMP).exists() {
+        return sim_python(dir);
+    }
+    let setup = dir.join("setup.sh");
+    if !setup.exists() {
+        return Err(format!(
+            "the simulator's venv {} is missing, and so is {} to make it",
+            dir.join(".venv").display(),
+            setup.display()
+        ));
+    }
+    println!(
+        "robot: the simulator's venv {} is missing: making it with bash {} (python3 -m venv, then pinned packages from PyPI; about half a minute)",
+        dir.join(".venv").display(),
+        setup.display()
+    );
+    let t0 = std::time::Instant::now();
+    let outcome = run_setup(&setup);
+    let took = t0.elapsed().as_secs_f64();
+    match outcome {
+        Ok(()) if dir.join(VENV_STAMP).exists() => {
+            println!("robot: made the simulator's venv in {took:.1} s");
+            sim_python(dir)
+        }
+        Ok(()) => Err(format!(
+            "{} ended after {took:.1} s without finishing {}",
+            setup.display(),
+            dir.join(VENV_STAMP).display()
+        )),
+        Err(why) => Err(format!(
+            "{} could not make the simulator's venv ({took:.1} s): {why}; fix that, then run bash {} (or the demo again, which runs it)",
+            setup.display(),
+            setup.display()
+        )),
+    }
+}
+
+/// Runs `bash setup`, its output shown indented as it comes; its last
+/// line on stderr is the reason when it fails.
+fn run_setup(setup: &Path) -> Result<(), String> {
+    use std::io::BufRead;
+    let mut child = Command::new("bash")
+        .arg(setup)
+        .stdin(std::process::Stdio::null())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .map_err(|e| format!("cannot run bash: {e}"))?;
+    let err = child.stderr.take().map(|e| {
+        std::thread::spawn(move || {
+            let mut last = String::new();
+            for line in std::io::BufReader::new(e).lines().map_while(Result::ok) {
+                println!("  {line}");
+                if !line.trim().is_empty() {
+                    last = line;
+                }
+            }
+            last
+        })
+    });
+    if let Some(out) = child.stdout.take() {
+        for line in std::io::BufReader::new(out).lines().map_while(Result::ok) {
+            println!("  {line}");
+        }
+    }
+    let status = child.wait().map_err(|e| format!("waiting for bash: {e}"))?;
+    let last = err.and_then(|t| t.join().ok()).unwrap_or_default();
+    if status.success() {
+        return Ok(());
+    }
+    let last = last.trim();
+    let why = last.strip_prefix("sim/setup.sh: ").unwrap_or(last);
+    Err(match (why.is_empty(), status.code()) {
+        (false, _) => why.to_string(),
+        (true, Some(c)) => format!("it exited {c} without saying why"),
+        (true, None) => "it was killed by a signal".into(),
+    })
+}
+
 pub(super) fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> RunError {
     let path = path.to_path_buf();
     move |error| RunError::Io { path, error }
@@ -271,4 +365,72 @@ pub(super) fn start_robot(
     let ctl = spawn(&controller, &ca, &dir.join("controller.log"), None)?;
     let sim = spawn(&py, &sa, &dir.join("sim.log"), Some(args.sim_cpu))?;
     Ok((ctl, sim))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A simulator folder of this test alone, with `rtik_sim.py` and, if
+    /// given, a `setup.sh` of that text.
+    fn sim_folder(name: &str, setup: Option<&str>) -> PathBuf {
+        let d = std::env::temp_dir().join(format!("rtik-prepare-{}-{name}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        std::fs::write(d.join("rtik_sim.py"), "").unwrap();
+        if let Some(text) = setup {
+            std::fs::write(d.join("setup.sh"), text).unwrap();
+        }
+        d
+    }
+
+    #[test]
+    fn a_missing_venv_is_made_by_the_setup_script() {
+        let d = sim_folder(
+            "made",
+            Some("mkdir -p \"$(dirname \"$0\")/.venv/bin\"; touch \"$(dirname \"$0\")/.venv/bin/python\"; echo x > \"$(dirname \"$0\")/.venv/.rtik-requirements.sha256\"\n"),
+        );
+        assert_eq!(prepare_sim(&d).unwrap(), d.join(".venv/bin/python"));
+        // Made once, it is taken as it is: a failing script is not run.
+        std::fs::write(d.join("setup.sh"), "exit 1\n").unwrap();
+        assert!(prepare_sim(&d).is_ok());
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    #[test]
+    fn a_setup_that_fails_gives_its_reason_and_what_to_do() {
+        let d = sim_folder(
+            "fails",
+            Some("echo 'sim/setup.sh: no '\"'\"'nope'\"'\"' on PATH: install Python 3.10 or newer' >&2; exit 1\n"),
+        );
+        let e = prepare_sim(&d).unwrap_err();
+        assert!(
+            e.contains("no 'nope' on PATH: install Python 3.10 or newer")
+                && e.contains("could not make the simulator's venv")
+                && e.contains("then run bash"),
+            "{e}"
+        );
+        // A venv left half-made (a python, no stamp) is made again.
+        std::fs::create_dir_all(d.join(".venv/bin")).unwrap();
+        std::fs::write(d.join(".venv/bin/python"), "").unwrap();
+        assert!(prepare_sim(&d).is_err(), "the failing script ran again");
+        // A script that ends well without finishing the venv is no success.
+        std::fs::write(d.join("setup.sh"), "exit 0\n").unwrap();
+        assert!(prepare_sim(&d).unwrap_err().contains("without finishing"));
+        // Silent failures still say something.
+        std::fs::write(d.join("setup.sh"), "exit 4\n").unwrap();
+        assert!(prepare_sim(&d)
+            .unwrap_err()
+            .contains("exited 4 without saying why"));
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    #[test]
+    fn no_simulator_or_no_setup_script_says_so() {
+        let d = sim_folder("nosetup", None);
+        assert!(prepare_sim(&d).unwrap_err().contains("missing, and so is"));
+        std::fs::remove_file(d.join("rtik_sim.py")).unwrap();
+        assert!(prepare_sim(&d).unwrap_err().contains("--sim-dir"));
+        let _ = std::fs::remove_dir_all(&d);
+    }
 }
