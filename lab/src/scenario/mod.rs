@@ -146,9 +146,22 @@ pub struct Cores {
     pub controller: usize,
 }
 
-/// Pins the calling thread (the receive loop) to `cpu`.
+/// Pins the calling thread (the receive loop) to `cpu`. The CPUs this
+/// process may use are read first ([`allowed_cpus`]), before any pinning
+/// narrows them.
 pub fn pin(cpu: usize) {
+    allowed_cpus();
     core_affinity::set_for_current(core_affinity::CoreId { id: cpu });
+}
+
+/// The CPUs this process was started on (its affinity, as `taskset` or a
+/// cpuset gave it), read once, before [`pin`] narrows the thread's.
+pub fn allowed_cpus() -> &'static [usize] {
+    static ALLOWED: std::sync::OnceLock<Vec<usize>> = std::sync::OnceLock::new();
+    ALLOWED.get_or_init(|| {
+        // SAFETY: gettid has no preconditions.
+        crate::procfs::affinity(unsafe { libc::gettid() } as u32)
+    })
 }
 
 /// Waits for the first command that has finished with target `seq`:

@@ -280,6 +280,8 @@ pub struct RobotProcesses {
     pub tip_link: Option<String>,
     pub controller_cpu: usize,
     pub sim_cpu: usize,
+    /// The simulator's SCHED_FIFO priority (`rtik_sim.py --priority`).
+    pub sim_priority: u32,
 }
 
 /// Starts `rtik-controller` (beside this binary) on `instance` and
@@ -339,6 +341,13 @@ pub(super) fn start_robot(
         dir.join("sim.json").display().to_string(),
         "--require-controller".into(),
         STARTUP.as_secs().to_string(),
+        // What a robot driver gets: a real-time priority, and a wake-up
+        // that polls the last 200 us before each deadline (docs/sim.md
+        // has the measurement that chose it).
+        "--priority".into(),
+        args.sim_priority.to_string(),
+        "--wake".into(),
+        "spin".into(),
     ];
     if args.model != "seed" {
         ca.extend(["--model".into(), args.model.clone()]);
@@ -357,9 +366,11 @@ pub(super) fn start_robot(
     };
     sa.extend(["--start".into(), posture.into()]);
     println!(
-        "starting {} {} and the simulator (logs in {})",
+        "starting {} {} and the simulator on core {} at SCHED_FIFO {} (logs in {})",
         controller.display(),
         ca.join(" "),
+        args.sim_cpu,
+        args.sim_priority,
         dir.display()
     );
     let ctl = spawn(&controller, &ca, &dir.join("controller.log"), None)?;

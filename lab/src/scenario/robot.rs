@@ -44,6 +44,26 @@ pub const SETTLED_BOUND: f64 = 1e-3;
 /// Periods the arm holds after each part before the settled error is taken.
 const SETTLE_COMMANDS: u64 = 500;
 
+/// The simulator's SCHED_FIFO priority with `--sim`, as a robot driver
+/// runs (and as the controller's `--priority` is measured at): above every
+/// normally scheduled task, the client's busy-polled receive loop among
+/// them; below the kernel's own at 99. Refused, the simulator says so and
+/// runs normally scheduled.
+pub const SIM_PRIORITY: u32 = 80;
+
+/// The core the simulator runs on with `--sim` and no `--sim-cpu`: one of
+/// its own, the first of `allowed` that is neither the client's nor the
+/// controller's, when there is one (3 or more cores); else the client's,
+/// whose receive loop it then preempts at its real-time priority (on 2
+/// cores the controller keeps its own).
+pub fn sim_core(allowed: &[usize], client: usize, controller: usize) -> usize {
+    allowed
+        .iter()
+        .copied()
+        .find(|&c| c != client && c != controller)
+        .unwrap_or(client)
+}
+
 /// Which clock modes to run.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Clocks {
@@ -98,7 +118,8 @@ pub struct Args {
     /// of the workspace this binary was built in, else ./sim].
     #[arg(long)]
     pub sim_dir: Option<PathBuf>,
-    /// With --sim: the simulator's core [default: --cpu, the client's].
+    /// With --sim: the simulator's core [default: one of its own where 3
+    /// or more cores are allowed, else --cpu, the client's].
     #[arg(long)]
     pub sim_cpu: Option<usize>,
     /// Seconds of the circle.
@@ -173,7 +194,7 @@ pub struct Params {
     /// With `sim`: the folder of rtik_sim.py and its .venv; `None`: the
     /// workspace's sim/, else ./sim.
     pub sim_dir: Option<PathBuf>,
-    /// With `sim`: the simulator's core; `None`: the client's.
+    /// With `sim`: the simulator's core; `None`: [`sim_core`]'s.
     pub sim_cpu: Option<usize>,
     /// Seconds of the circle.
     pub duration: f64,
@@ -525,7 +546,10 @@ pub fn run(params: &Params) -> Result<Report, RunError> {
                 model: params.model.clone(),
                 tip_link: params.tip_link.clone(),
                 controller_cpu: cores.controller,
-                sim_cpu: params.sim_cpu.unwrap_or(cores.client),
+                sim_cpu: params.sim_cpu.unwrap_or_else(|| {
+                    sim_core(super::allowed_cpus(), cores.client, cores.controller)
+                }),
+                sim_priority: SIM_PRIORITY,
             };
             let (ctl, sim) = start_robot(&procs, clock, &instance, &dir)?;
             let mut conn = Connection::open(&instance, STARTUP).map_err(|e| {
@@ -638,6 +662,17 @@ mod tests {
             judge_all_first(&fig((0, 0.0), (0, 0.0)), 1.0),
             Judgement::Pass
         ));
+    }
+
+    #[test]
+    fn the_simulator_gets_a_core_of_its_own_where_there_are_three() {
+        assert_eq!(sim_core(&[0, 1], 0, 1), 0, "2 cores: the client's");
+        assert_eq!(sim_core(&[0, 1, 2, 3], 0, 1), 2);
+        assert_eq!(sim_core(&[0, 1, 2], 2, 0), 1);
+        // Allowed cores need not start at 0, nor include the client's.
+        assert_eq!(sim_core(&[4, 5, 6], 4, 5), 6);
+        assert_eq!(sim_core(&[1], 0, 1), 0);
+        assert_eq!(sim_core(&[], 0, 1), 0);
     }
 
     #[test]
