@@ -460,12 +460,15 @@ class Sim:
                 sleep_until(deadline)
             else:
                 spin_until(deadline, spin_ns)
+            woke = now_ns()
+            if woke >= deadline:
+                # also the last wake-up, when a signal came meanwhile: a
+                # simulator held off its CPU until it was stopped woke late
+                self.lateness.append(woke - deadline)
             if self.stop:
                 break
-            woke = now_ns()
             if woke < deadline:    # a signal cut the sleep short
                 continue
-            self.lateness.append(woke - deadline)
             # catch up: one physics step per deadline passed (at most 10 a wake-up),
             # so simulated time keeps to the wall clock
             behind = (woke - deadline) // PERIOD_NS

@@ -7,7 +7,10 @@
 //!   [`scenario::ScenarioError`] is what stops one.
 //! - [`measure`]: histograms, percentile rows, tick gaps, shared verdicts.
 //! - [`stall`]: telling a stalled machine from a fault of the software.
-//! - [`procfs`]: CPU steal time and resident memory from /proc.
+//! - [`procfs`]: CPU steal time, resident memory, a thread's run-queue
+//!   wait and state from /proc.
+//! - [`starved`]: whether the machine held a process off its CPU, and
+//!   whether that explains a watchdog fault.
 //! - [`report`]: the report folder, `.hgrm` in HdrHistogram's text format,
 //!   and `summary.json`.
 //! - [`plot`]: the SVG plots.
@@ -21,3 +24,4 @@ pub mod recording;
 pub mod report;
 pub mod scenario;
 pub mod stall;
+pub mod starved;

@@ -68,6 +68,11 @@ impl From<ClientError> for RunError {
 pub(super) struct Started(pub(super) Child);
 
 impl Started {
+    /// Its process id.
+    pub(super) fn pid(&self) -> u32 {
+        self.0.id()
+    }
+
     /// Why it is gone, if it exited: its code and its log's last line.
     pub(super) fn exited(&mut self, base: &Path) -> Option<RunError> {
         let status = self.0.try_wait().ok()??;
@@ -282,6 +287,9 @@ pub struct RobotProcesses {
     pub sim_cpu: usize,
     /// The simulator's SCHED_FIFO priority (`rtik_sim.py --priority`).
     pub sim_priority: u32,
+    /// The controller's watchdog limits, in periods (its `period_ns` is
+    /// not used here).
+    pub watchdog: crate::starved::Watchdog,
 }
 
 /// Starts `rtik-controller` (beside this binary) on `instance` and
@@ -331,6 +339,17 @@ pub(super) fn start_robot(
         .into();
     ca.extend(["--clock".into(), clock.name().into()]);
     ca.extend(["--cpu".into(), args.controller_cpu.to_string()]);
+    // The watchdog's limits, stated (they are the defaults) because the
+    // scenario weighs a fault against them.
+    let w = &args.watchdog;
+    ca.extend([
+        "--state-timeout-periods".into(),
+        w.state_timeout_periods.to_string(),
+        "--max-state-age-periods".into(),
+        w.max_state_age_periods.to_string(),
+        "--max-missed-states".into(),
+        w.max_missed_states.to_string(),
+    ]);
     let mut sa: Vec<String> = vec![
         sim.join("rtik_sim.py").display().to_string(),
         "--instance".into(),

@@ -15,7 +15,7 @@
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-use rtik_shared_types::{Clock, ControllerState, Feedback, Percentiles, Status};
+use rtik_shared_types::{Clock, ControllerState, FaultReason, Feedback, Percentiles, Status};
 use serde_json::{json, Value};
 
 use super::processes::{io_err, start_robot, usage, RobotProcesses, RunError, STARTUP};
@@ -25,6 +25,7 @@ use crate::measure::{latency_histogram, record};
 use crate::report::{Report, Verdict};
 use crate::scenario::ScenarioError;
 use crate::stall::{judge, split, CatchUp, Figure, Judgement, StallLog};
+use crate::starved::{blame, Blame, Evidence, Held, Watch, Watchdog};
 use rtik_client::{Capture, ClientError, Connection};
 
 /// The scenario's name: its subcommand and report folder.
@@ -50,6 +51,34 @@ const SETTLE_COMMANDS: u64 = 500;
 /// them; below the kernel's own at 99. Refused, the simulator says so and
 /// runs normally scheduled.
 pub const SIM_PRIORITY: u32 = 80;
+
+/// The watchdog limits `--sim` starts the controller with (its defaults,
+/// stated so that a fault can be weighed against them), in periods.
+pub const WATCHDOG: Watchdog = Watchdog {
+    period_ns: 0,
+    state_timeout_periods: 50,
+    max_state_age_periods: 50,
+    max_missed_states: 10,
+};
+
+/// A watchdog fault in a clock mode's run: its reason (from Status), when
+/// the first command in fault was published (None: not seen), and the
+/// counts.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct Fault {
+    reason: FaultReason,
+    at_ns: Option<u64>,
+    faults: u64,
+    fault_commands: usize,
+}
+
+/// The first command in fault among `commands`: when it was published.
+fn first_fault_ns(commands: &[rtik_shared_types::JointCommand]) -> Option<u64> {
+    commands
+        .iter()
+        .find(|c| c.state == ControllerState::Fault as u32)
+        .map(|c| c.publish_ns)
+}
 
 /// The core the simulator runs on with `--sim` and no `--sim-cpu`: one of
 /// its own, the first of `allowed` that is neither the client's nor the
@@ -261,16 +290,20 @@ fn us(ns: u64) -> f64 {
     ns as f64 * 1e-3
 }
 
+/// A part's name, verdict and why.
+type Part = (String, Verdict, String);
+
 /// One clock mode's run: both parts, their figures into `sum` (keys and
 /// histograms suffixed with the clock), their reports under `dir`. The
-/// parts' verdicts, each with a name and why.
+/// parts' verdicts, and the watchdog's fault if it tripped (the caller
+/// weighs it against the machine's evidence).
 fn run_clock(
     conn: &mut Connection,
     params: &Params,
     clock: Clock,
     dir: &Path,
     sum: &mut Report,
-) -> Result<Vec<(String, Verdict, String)>, RunError> {
+) -> Result<(Vec<Part>, Option<Fault>), RunError> {
     let cores = params.cores;
     let tag = clock.name();
     let period_ns = super::period_ns(conn);
@@ -431,11 +464,12 @@ fn run_clock(
         status.overruns,
         status.ticks
     ));
-    if faults > 0 || fault_state > 0 {
-        sum.fail(format!(
-            "clock {tag}: the controller's watchdog tripped ({faults} fault(s), {fault_state} command(s) in fault)"
-        ));
-    }
+    let fault = (faults > 0 || fault_state > 0).then(|| Fault {
+        reason: FaultReason::try_from(status.fault_reason).unwrap_or(FaultReason::None),
+        at_ns: first_fault_ns(&all.commands),
+        faults,
+        fault_commands: fault_state,
+    });
     let (l, cpt) = (&status.lateness, &status.compute);
     sum.line(format!(
         "  controller lateness p50 {:.1} p99 {:.1} p99.9 {:.1} max {:.1} us; compute p50 {:.1} p99 {:.1} p99.9 {:.1} max {:.1} us (its Status, since start; reported)",
@@ -474,7 +508,7 @@ fn run_clock(
             "longest_stall_ms": stalls.longest_ns() as f64 * 1e-6,
         }),
     );
-    Ok(parts)
+    Ok((parts, fault))
 }
 
 /// A figure within its bound over all samples passes, however many
@@ -497,8 +531,9 @@ fn write_part(mut r: Report) -> Result<(Verdict, String), RunError> {
 }
 
 /// The simulator's report (its `--json-out`) into `sum`: step timing,
-/// saturation, commands received, its own tracking error.
-fn sim_report(sum: &mut Report, tag: &str, path: &Path) {
+/// saturation, commands received, its own tracking error. The report, if
+/// there was one.
+fn sim_report(sum: &mut Report, tag: &str, path: &Path) -> Option<Value> {
     let Some(rep) = std::fs::read_to_string(path)
         .ok()
         .and_then(|t| serde_json::from_str::<Value>(&t).ok())
@@ -508,7 +543,7 @@ fn sim_report(sum: &mut Report, tag: &str, path: &Path) {
             path.display()
         ));
         sum.fail(format!("clock {tag}: the simulator wrote no report"));
-        return;
+        return None;
     };
     let p = |k: &str, q: &str| rep[k][q].as_f64().map_or(f64::NAN, |v| v * 1e-3);
     let sat: Vec<String> = rep["saturated_steps"]
@@ -526,7 +561,75 @@ fn sim_report(sum: &mut Report, tag: &str, path: &Path) {
         "  simulator: torque saturation (steps at the limit per joint): {}",
         sat.join(", ")
     ));
-    sum.value(&format!("sim_{tag}"), rep);
+    sum.value(&format!("sim_{tag}"), rep.clone());
+    Some(rep)
+}
+
+/// The machine's evidence of a clock mode's run into `sum` (a line, and
+/// `machine_<clock>`): what the looks at the simulator and the
+/// controller's loop showed, and the simulator's own lateness.
+fn machine_evidence(sum: &mut Report, tag: &str, evidence: &Evidence) {
+    sum.line(format!("  machine: {}", evidence.describe()));
+    let held = |h: &Option<Held>| {
+        h.as_ref().map(|h| {
+            json!({
+                "looks": h.looks,
+                "span_ms": h.span_ns as f64 * 1e-6,
+                "run_queue_wait_ms": h.wait_ns as f64 * 1e-6,
+                "steal_ms": h.steal_ns as f64 * 1e-6,
+                "stopped_ms": h.stopped_ns as f64 * 1e-6,
+                "longest_held_ms": h.longest().map_or(0.0, |s| s.held_ns as f64 * 1e-6),
+            })
+        })
+    };
+    sum.value(
+        &format!("machine_{tag}"),
+        json!({
+            "simulator": held(&evidence.simulator),
+            "controller_loop": held(&evidence.controller),
+            "sim_lateness_max_ns": evidence.sim_lateness_max_ns,
+            "sim_missed_deadlines": evidence.sim_missed_deadlines,
+            "sim_step_max_ns": evidence.sim_step_max_ns,
+        }),
+    );
+}
+
+/// [`judge_fault`] into `sum`: a line, and the reason as a failure or as
+/// what left the run inconclusive.
+fn weigh_fault(sum: &mut Report, tag: &str, fault: &Fault, period_ns: u64, evidence: &Evidence) {
+    let (v, why) = judge_fault(tag, fault, period_ns, evidence);
+    match v {
+        Verdict::Inconclusive => {
+            sum.line(format!(
+                "  watchdog: INCONCLUSIVE, the machine's doing: {why}"
+            ));
+            sum.inconclusive(why);
+        }
+        _ => {
+            sum.line(format!("  watchdog: FAIL: {why}"));
+            sum.fail(why);
+        }
+    }
+}
+
+/// Weighs a clock mode's watchdog fault against the machine's evidence:
+/// the machine's doing makes the run inconclusive, with the evidence;
+/// anything else fails it. The verdict, and the reason it gives.
+fn judge_fault(tag: &str, fault: &Fault, period_ns: u64, evidence: &Evidence) -> (Verdict, String) {
+    let watchdog = Watchdog {
+        period_ns,
+        ..WATCHDOG
+    };
+    let what = format!(
+        "clock {tag}: the controller's watchdog tripped (`{}`; {} fault(s), {} command(s) in fault)",
+        fault.reason.name(),
+        fault.faults,
+        fault.fault_commands
+    );
+    match blame(fault.reason, fault.at_ns, &watchdog, evidence) {
+        Blame::Machine(why) => (Verdict::Inconclusive, format!("{what}, and {why}")),
+        Blame::Software(why) => (Verdict::Fail, format!("{what}: {why}")),
+    }
 }
 
 /// Runs the scenario: with `--sim` once per clock mode asked, starting a
@@ -550,6 +653,7 @@ pub fn run(params: &Params) -> Result<Report, RunError> {
                     sim_core(super::allowed_cpus(), cores.client, cores.controller)
                 }),
                 sim_priority: SIM_PRIORITY,
+                watchdog: WATCHDOG,
             };
             let (ctl, sim) = start_robot(&procs, clock, &instance, &dir)?;
             let mut conn = Connection::open(&instance, STARTUP).map_err(|e| {
@@ -560,23 +664,76 @@ pub fn run(params: &Params) -> Result<Report, RunError> {
             })?;
             pin(cores.client);
             check_controller(&mut conn, Some(clock))?;
-            match run_clock(&mut conn, params, clock, &dir, &mut sum) {
-                Ok(p) => parts.extend(p),
-                // The watchdog tripped mid-run: this clock's run fails
-                // with the reason (the controller holds until a reset),
-                // and the next clock mode still runs.
+            let period_ns = super::period_ns(&mut conn);
+            // The simulator's step loop (its main thread) and the
+            // controller's loop thread, watched for the machine holding
+            // them off their CPUs.
+            let loop_tid = crate::procfs::thread_named(ctl.pid(), "rtik-loop");
+            let watch = Watch::start(
+                vec![
+                    (sim.pid(), sim.pid()),
+                    (ctl.pid(), loop_tid.unwrap_or(ctl.pid())),
+                ],
+                cores.client,
+            );
+            let fault = match run_clock(&mut conn, params, clock, &dir, &mut sum) {
+                Ok((p, fault)) => {
+                    parts.extend(p);
+                    fault
+                }
+                // The watchdog tripped mid-run: the controller holds until
+                // a reset, so this clock's run ends here (the next clock
+                // mode still runs); the fault is weighed below.
                 Err(RunError::Client(e @ ScenarioError::Client(ClientError::Faulted { .. }))) => {
-                    let why = format!("clock {}: {e}", clock.name());
-                    println!("{why}");
-                    sum.fail(why.clone());
-                    parts.push((clock.name().to_string(), Verdict::Fail, why));
+                    println!("clock {}: {e}", clock.name());
+                    // This controller started for this run: its counts
+                    // since start are the run's.
+                    let st = conn.poll_status().unwrap_or_default();
+                    let seen = conn.take_capture().commands;
+                    Some(Fault {
+                        reason: FaultReason::try_from(st.fault_reason).unwrap_or(FaultReason::None),
+                        at_ns: first_fault_ns(&seen),
+                        faults: st.faults.max(1),
+                        fault_commands: seen
+                            .iter()
+                            .filter(|c| c.state == ControllerState::Fault as u32)
+                            .count(),
+                    })
                 }
                 Err(e) => return Err(e),
+            };
+            // A look or two past the fault, so that a stretch under way at
+            // it is seen to reach it.
+            if let Some(at) = fault.and_then(|f| f.at_ns) {
+                let until = at + 2 * crate::starved::LOOK_EVERY.as_nanos() as u64;
+                let now = rtik_shared_types::monotonic_ns();
+                if until > now {
+                    std::thread::sleep(Duration::from_nanos(until - now));
+                }
             }
+            let held = watch.stop();
             drop(conn);
             drop(ctl);
             drop(sim);
-            sim_report(&mut sum, clock.name(), &dir.join("sim.json"));
+            let rep = sim_report(&mut sum, clock.name(), &dir.join("sim.json"));
+            let rep_u64 = |k: &str, q: Option<&str>| {
+                rep.as_ref().and_then(|r| {
+                    let v = &r[k];
+                    q.map_or(v, |q| &v[q]).as_u64()
+                })
+            };
+            let mut held = held.unwrap_or_default().into_iter();
+            let evidence = Evidence {
+                simulator: held.next(),
+                controller: held.next().filter(|_| loop_tid.is_some()),
+                sim_lateness_max_ns: rep_u64("lateness", Some("max_ns")),
+                sim_missed_deadlines: rep_u64("missed_deadlines", None),
+                sim_step_max_ns: rep_u64("step_cost", Some("max_ns")),
+            };
+            machine_evidence(&mut sum, clock.name(), &evidence);
+            if let Some(f) = fault {
+                weigh_fault(&mut sum, clock.name(), &f, period_ns, &evidence);
+            }
             println!();
         }
     } else {
@@ -598,8 +755,14 @@ pub fn run(params: &Params) -> Result<Report, RunError> {
         let st = check_controller(&mut conn, want)?;
         let clock = Clock::try_from(st.clock).map_err(ScenarioError::from)?;
         let dir = base.join(clock.name());
-        parts.extend(run_clock(&mut conn, params, clock, &dir, &mut sum)?);
+        let period_ns = super::period_ns(&mut conn);
+        let (p, fault) = run_clock(&mut conn, params, clock, &dir, &mut sum)?;
+        parts.extend(p);
         sum.line("  simulator: n/a (not started by this scenario: its step timing and torque saturation are in the driver's own report)");
+        if let Some(f) = fault {
+            // Processes this run did not start were not watched.
+            weigh_fault(&mut sum, clock.name(), &f, period_ns, &Evidence::default());
+        }
     }
     for (name, v, why) in &parts {
         match v {
