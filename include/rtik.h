@@ -279,7 +279,7 @@ typedef struct rtik_joint_command {
     uint32_t mode;                           /* the kind of motion served: a mode (below) */
     uint32_t slowing;                        /* why the arm moves slower than asked this tick (below) */
     double speed_override;                   /* the speed override in force this tick, 0 to 1 */
-    uint64_t wake_ns;                        /* CLOCK_MONOTONIC when the tick woke and took its targets and joint states */
+    uint64_t wake_ns;                        /* CLOCK_MONOTONIC once the tick had taken its joint states: the core's time */
     uint64_t targets_taken;                  /* targets taken from I/target since start (valid or not), this tick's included */
     uint64_t states_taken;                   /* joint states taken from I/joint_state since start, this tick's included */
     uint64_t target_client_id;               /* client_id of the target served (0 = none yet, or not said) */

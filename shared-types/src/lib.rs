@@ -143,8 +143,9 @@ pub struct JointCommand {
     /// The speed override in force this tick, 0 to 1 (it follows the one
     /// asked for at a bounded rate).
     pub speed_override: f64,
-    /// `CLOCK_MONOTONIC` when the tick woke and took its targets and joint
-    /// states (the time the control core was given for them).
+    /// `CLOCK_MONOTONIC` once the tick, after waking, had taken the joint
+    /// states that came: the time the control core was given for this
+    /// tick's targets and states (no state taken is stamped after it).
     pub wake_ns: u64,
     /// Targets taken since start (valid or not), this tick's included.
     pub targets_taken: u64,

@@ -904,3 +904,15 @@ proptest! {
         drive_and_end(&model, cfg, seed, 6, false).assert_within();
     }
 }
+
+/// A case the property test above found (2026-12-22): with feedback, the
+/// commanded `q` moves against its `qdot` while holding (1240 times the
+/// bound, tick 2410, joint 1). It fails on the code before that day's
+/// changes too. Not yet fixed; kept as its own test so every run reports it
+/// (as ignored, with this reason) until it is. Run it with `--ignored`.
+#[test]
+#[ignore = "known failure, not yet fixed: q moves against qdot while holding (seed 1267025014861795962, feedback)"]
+fn known_failure_q_against_qdot_while_holding_after_a_feedback_run() {
+    let model = Model::seed_arm();
+    drive(&model, feedback_cfg(), 1267025014861795962, 14).assert_within();
+}

@@ -129,8 +129,9 @@ pub struct LoopThread {
     refusals_told: u32,
     /// Each tick's targets in their senders' order, halts never lost.
     intake: Intake,
-    /// `clock = robot`: which wake-ups are ticks, and the joint states
-    /// taken since the last tick (offered to the core at the next tick).
+    /// `clock = robot`: which wake-ups are ticks. The joint states taken
+    /// since the last tick are held (on the robot clock across wake-ups
+    /// that are not ticks) and offered to the core at the next tick.
     robot_clock: RobotClock,
     states: [JointState; JOINT_STATE_QOS.subscriber_buffer],
     held_states: usize,
@@ -184,7 +185,13 @@ impl LoopThread {
         loop {
             let wake_up = self.schedule.next();
             self.wait(wake_up.deadline);
-            let done = self.process(wake_up, rt::now(), events);
+            let woke = rt::now();
+            // The joint states first, then the time the core is given: a
+            // state is never stamped after the time it is judged at, however
+            // long the thread was held off between its wake-up and here.
+            self.hold_joint_states();
+            let now = rt::now();
+            let done = self.process(wake_up, woke, now, events);
             let stopping = done.stopping;
             self.postprocess(&done, events);
             if stopping {
@@ -221,8 +228,9 @@ impl LoopThread {
             if let Some(listener) = &self.ready {
                 let _ = in_transport(|| listener.timed_wait(|_| {}, wait));
             }
-            let woke = rt::now();
+            // As on the own clock: the states first, then the time.
             let newest = self.hold_joint_states();
+            let woke = rt::now();
             let silent = woke >= until;
             if !self.robot_clock.admit(woke, newest, silent) && !rt::stop_requested() {
                 continue;
@@ -241,7 +249,7 @@ impl LoopThread {
                 tick: self.robot_ticks,
                 deadline,
             };
-            let done = self.process(wake_up, woke, events);
+            let done = self.process(wake_up, woke, woke, events);
             let stopping = done.stopping;
             self.postprocess(&done, events);
             self.robot_ticks += 1;
@@ -265,23 +273,10 @@ impl LoopThread {
         }
     }
 
-    /// Drains the driver's joint states into the core; the newest stamp
-    /// taken, if any came.
-    fn take_joint_states(&mut self, now: Nanos) -> Option<Nanos> {
-        let mut newest = None;
-        while let Ok(Some(sample)) = in_transport(|| self.ports.joint_states.receive()) {
-            let s = *sample.payload();
-            drop(sample);
-            if self.core.offer_state(&s, now) {
-                newest = Some(Nanos::from_nanos(s.stamp_ns));
-            }
-        }
-        newest
-    }
-
-    /// `clock = robot`: drains the driver's joint states into the held
-    /// ones (the oldest make room, as the subscriber's buffer would); the
-    /// newest stamp held, if any.
+    /// Drains the driver's joint states into the held ones (the oldest
+    /// make room, as the subscriber's buffer would); the newest stamp held,
+    /// if any. Each tick holds them before it takes the time it gives the
+    /// core, so no state is judged at a time before its own stamp.
     fn hold_joint_states(&mut self) -> Option<Nanos> {
         let cap = self.states.len();
         while let Ok(Some(sample)) = in_transport(|| self.ports.joint_states.receive()) {
@@ -344,12 +339,14 @@ impl LoopThread {
     }
 
     /// The timed window: drain, offer, tick, publish.
-    /// `woke`: when the tick woke (on the robot clock, when the states
-    /// were taken): the time the core is given for this tick's inputs.
+    /// `woke`: when the tick woke (its lateness and compute time count
+    /// from it); `now`: when the joint states had been taken, the time the
+    /// core is given for this tick's inputs.
     fn process(
         &mut self,
         wake_up: WakeUp,
         woke: Nanos,
+        now: Nanos,
         events: &mut rtrb::Producer<Event>,
     ) -> Processed {
         self.stats
@@ -365,7 +362,7 @@ impl LoopThread {
         let mut rejected = false;
         let core = &mut self.core;
         let mut take = |t: &rtik_shared_types::Target| {
-            if let Err(reason) = core.offer(t, woke) {
+            if let Err(reason) = core.offer(t, now) {
                 rejected = true;
                 let _ = events.push(Event::Rejected {
                     deadline: wake_up.deadline,
@@ -383,15 +380,15 @@ impl LoopThread {
         self.intake.end_tick(&mut take);
         // The robot driver's joint states: counted, compared with the
         // command and, with feedback state, watched (the core's watchdog).
-        // On the robot clock they were taken at the wake-up already.
+        // On the robot clock they were offered at the wake-up already.
         if self.ready.is_none() {
-            self.take_joint_states(woke);
+            self.offer_held_states(now);
         }
-        let stopping = rt::stop_requested() || self.settings.stop_at.is_some_and(|t| woke >= t);
+        let stopping = rt::stop_requested() || self.settings.stop_at.is_some_and(|t| now >= t);
         let out = self.core.tick(&Tick {
             tick: wake_up.tick,
             deadline: wake_up.deadline,
-            wake: woke,
+            wake: now,
             stop: stopping,
         });
         // Not while waiting for the first joint state (feedback state): the
