@@ -342,6 +342,7 @@ fn a_simulator_the_machine_starves_makes_the_run_inconclusive_naming_the_evidenc
     use std::os::unix::process::CommandExt;
     let _turn = serial();
     let run = SimRun::start("rb-starved");
+    // SAFETY: cpu_set_t is a plain bit array; all zeros is the empty set.
     let mut cpus: libc::cpu_set_t = unsafe { std::mem::zeroed() };
     // SAFETY: sched_getaffinity writes at most the set's size.
     let got = unsafe {
