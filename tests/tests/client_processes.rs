@@ -98,10 +98,13 @@ fn demo_starts_a_controller_runs_and_stops_it() {
     }
     assert!(venv.exists(), "{}", o.stdout);
     let robot = summary(&dir.join("robot"));
-    for clock in ["own", "robot"] {
-        let run = &robot["values"][format!("run_{clock}")];
-        assert!(run["joint_states"].as_u64().unwrap() > 1000, "{robot}");
-        if robot["verdict"] != "inconclusive" {
+    // A fault the machine caused ends that clock's run early and makes it
+    // inconclusive (its evidence is in the reasons): then there are no
+    // run figures to hold to the bounds.
+    if robot["verdict"] != "inconclusive" {
+        for clock in ["own", "robot"] {
+            let run = &robot["values"][format!("run_{clock}")];
+            assert!(run["joint_states"].as_u64().unwrap_or(0) > 1000, "{robot}");
             assert_eq!(run["faults"], 0, "{robot}");
         }
     }
