@@ -285,7 +285,8 @@ pub struct RobotProcesses {
     pub tip_link: Option<String>,
     pub controller_cpu: usize,
     pub sim_cpu: usize,
-    /// The simulator's SCHED_FIFO priority (`rtik_sim.py --priority`).
+    /// The SCHED_FIFO priority of the simulator (`rtik_sim.py --priority`)
+    /// and of the controller's loop (`--priority`).
     pub sim_priority: u32,
     /// The controller's watchdog limits, in periods (its `period_ns` is
     /// not used here).
@@ -339,6 +340,9 @@ pub(super) fn start_robot(
         .into();
     ca.extend(["--clock".into(), clock.name().into()]);
     ca.extend(["--cpu".into(), args.controller_cpu.to_string()]);
+    // The controller of a robot runs at a real-time priority, as its driver
+    // does (refused, it says so and runs normally scheduled).
+    ca.extend(["--priority".into(), args.sim_priority.to_string()]);
     // The watchdog's limits, stated (they are the defaults) because the
     // scenario weighs a fault against them.
     let w = &args.watchdog;

@@ -45,11 +45,12 @@ pub const SETTLED_BOUND: f64 = 1e-3;
 /// Periods the arm holds after each part before the settled error is taken.
 const SETTLE_COMMANDS: u64 = 500;
 
-/// The simulator's SCHED_FIFO priority with `--sim`, as a robot driver
-/// runs (and as the controller's `--priority` is measured at): above every
-/// normally scheduled task, the client's busy-polled receive loop among
-/// them; below the kernel's own at 99. Refused, the simulator says so and
-/// runs normally scheduled.
+/// The SCHED_FIFO priority of the simulator and of the controller's loop
+/// with `--sim`, as a robot's driver and controller run (and as the
+/// controller's `--priority` is measured at): above every normally
+/// scheduled task, the client's busy-polled receive loop and another
+/// user's build among them; below the kernel's own at 99. Refused, each
+/// says so and runs normally scheduled.
 pub const SIM_PRIORITY: u32 = 80;
 
 /// The watchdog limits `--sim` starts the controller with (its defaults,
@@ -256,6 +257,27 @@ fn hold(conn: &mut Connection, n: u64) -> Result<(), ScenarioError> {
         k >= n
     })?;
     Ok(())
+}
+
+/// Waits (up to `within`) for the controller's first command: a controller
+/// under `--feedback state` sends none before the driver's first joint
+/// state, and refuses every target until then (`no_state`), so a run that
+/// starts sooner loses its first goal. Why not, if none comes.
+fn first_command(conn: &mut Connection, within: Duration) -> Result<(), RunError> {
+    let t0 = rtik_shared_types::monotonic_ns();
+    loop {
+        if conn.poll_command()?.is_some() {
+            return Ok(());
+        }
+        if rtik_shared_types::monotonic_ns() - t0 > within.as_nanos() as u64 {
+            return Err(usage(format!(
+                "the controller on `{}` sent no command within {} s: it waits for the robot driver's first joint state, and none came (is the driver running on that instance?)",
+                conn.instance,
+                within.as_secs()
+            )));
+        }
+        std::thread::sleep(Duration::from_millis(1));
+    }
 }
 
 /// The controller must run with `--feedback state`; with `want`, on that clock.
@@ -664,6 +686,8 @@ pub fn run(params: &Params) -> Result<Report, RunError> {
             })?;
             pin(cores.client);
             check_controller(&mut conn, Some(clock))?;
+            first_command(&mut conn, STARTUP)
+                .map_err(|e| usage(format!("{e}; see {}/sim.log", dir.display())))?;
             let period_ns = super::period_ns(&mut conn);
             // The simulator's step loop (its main thread) and the
             // controller's loop thread, watched for the machine holding
@@ -753,6 +777,7 @@ pub fn run(params: &Params) -> Result<Report, RunError> {
         pin(cores.client);
         let want = params.clock.map(|k| k.list()[0]);
         let st = check_controller(&mut conn, want)?;
+        first_command(&mut conn, STARTUP)?;
         let clock = Clock::try_from(st.clock).map_err(ScenarioError::from)?;
         let dir = base.join(clock.name());
         let period_ns = super::period_ns(&mut conn);
