@@ -72,6 +72,17 @@ pub fn thread_state(pid: u32, tid: u32) -> Option<char> {
     text.rsplit_once(')')?.1.trim_start().chars().next()
 }
 
+/// How often a thread has gone to sleep (`voluntary_ctxt_switches` in
+/// `/proc/<pid>/task/<tid>/status`).
+pub fn voluntary_switches(pid: u32, tid: u32) -> Option<u64> {
+    let text = std::fs::read_to_string(format!("/proc/{pid}/task/{tid}/status")).ok()?;
+    text.lines()
+        .find_map(|l| l.strip_prefix("voluntary_ctxt_switches:"))?
+        .trim()
+        .parse()
+        .ok()
+}
+
 /// The thread of `pid` whose name (`comm`) is `name`.
 pub fn thread_named(pid: u32, name: &str) -> Option<u32> {
     std::fs::read_dir(format!("/proc/{pid}/task"))

@@ -37,6 +37,10 @@ pub struct Look {
     pub wait_ns: u64,
     /// Its state letter (`R`, `S`, `D`, `T`, ...).
     pub state: char,
+    /// How often it has gone to sleep so far (its voluntary context
+    /// switches): a thread seen runnable at two looks that slept between
+    /// them was not waiting all along.
+    pub slept: u64,
     /// The least steal so far over the CPUs it may run on (a stolen CPU
     /// holds the thread off only if it could not run on another).
     pub steal_ns: u64,
@@ -61,9 +65,9 @@ pub struct Held {
     /// adds a wait when the thread gets a CPU again, so a wait still under
     /// way at the last look is not in it).
     pub wait_ns: u64,
-    /// The time between looks that both saw it runnable (`R`), less its
-    /// time on a CPU meanwhile: a wait on a run queue (or a stolen CPU) as
-    /// it happens.
+    /// The time between looks that both saw it runnable (`R`) and between
+    /// which it did not sleep, less its time on a CPU meanwhile: a wait on
+    /// a run queue (or a stolen CPU) as it happens.
     pub queued_ns: u64,
     /// The steal on its CPUs while it was not stopped.
     pub steal_ns: u64,
@@ -88,19 +92,20 @@ impl Held {
     /// two looks the thread was held off its CPU for: the interval less its
     /// time on a CPU when both looks saw it runnable (`R`: waiting on a run
     /// queue, or on a CPU the hypervisor took, whose time a thread's CPU
-    /// time leaves out), or the run-queue wait the kernel counted in it (it
-    /// counts a wait when the thread gets a CPU again), whichever is more;
-    /// plus the steal on its CPUs while it was not stopped (a sleeping
-    /// thread whose CPU is taken cannot wake). An interval held for 90% of
-    /// it or more is *starved*: the thread got
-    /// under a tenth of a CPU, less than a 1 kHz loop of ~100 us a step
-    /// needs. Starved intervals in a row make a stretch, however small the
-    /// crumbs of CPU it got in them. The steal comes in whole clock ticks
-    /// (`steal_tick_ns`, 10 ms at USER_HZ 100), so an interval in the
-    /// middle of a stolen stretch can show none: a stretch goes on across
-    /// intervals shorter than a tick in all in which the thread did not run
-    /// at all. A stretch's held time is at most its length; a wait counted
-    /// late can add up to one interval at its end.
+    /// time leaves out) and it did not sleep between them (a 1 kHz loop
+    /// seen awake at two looks by chance slept and woke in between), or the
+    /// run-queue wait the kernel counted in it (it counts a wait when the
+    /// thread gets a CPU again), whichever is more; plus the steal on its
+    /// CPUs while it was not stopped (a sleeping thread whose CPU is taken
+    /// cannot wake). An interval held for 90% of it or more is *starved*:
+    /// the thread got under a tenth of a CPU, less than a 1 kHz loop of
+    /// ~100 us a step needs. Starved intervals in a row make a stretch,
+    /// however small the crumbs of CPU it got in them. The steal comes in
+    /// whole clock ticks (`steal_tick_ns`, 10 ms at USER_HZ 100), so an
+    /// interval in the middle of a stolen stretch can show none: a stretch
+    /// goes on across intervals shorter than a tick in all in which the
+    /// thread did not run at all. A stretch's held time is at most its
+    /// length; a wait counted late can add up to one interval at its end.
     pub fn from_looks(looks: &[Look], steal_tick_ns: u64) -> Held {
         let mut h = Held {
             looks: looks.len(),
@@ -133,7 +138,7 @@ impl Held {
                 0
             };
             let ran = b.run_ns.saturating_sub(a.run_ns);
-            let queued = if a.state == 'R' && b.state == 'R' {
+            let queued = if a.state == 'R' && b.state == 'R' && a.slept == b.slept {
                 dt.saturating_sub(ran)
             } else {
                 0
@@ -431,9 +436,11 @@ impl Watch {
                     let steal = procfs::steal_ns_per_cpu();
                     let t_ns = rtik_shared_types::monotonic_ns();
                     for (i, &(pid, tid)) in threads.iter().enumerate() {
-                        let (Some((run_ns, wait_ns)), Some(state)) =
-                            (procfs::schedstat(pid, tid), procfs::thread_state(pid, tid))
-                        else {
+                        let (Some((run_ns, wait_ns)), Some(state), Some(slept)) = (
+                            procfs::schedstat(pid, tid),
+                            procfs::thread_state(pid, tid),
+                            procfs::voluntary_switches(pid, tid),
+                        ) else {
                             continue;
                         };
                         let steal_ns = cpus[i]
@@ -446,6 +453,7 @@ impl Watch {
                             run_ns,
                             wait_ns,
                             state,
+                            slept,
                             steal_ns,
                         });
                     }
@@ -494,13 +502,16 @@ mod tests {
     /// (neither ran nor waited), `T` it was stopped, `c` it waited and got a
     /// crumb of 0.1 ms (runnable at both looks, as a starved thread is),
     /// `b` it was runnable at both looks and ran 1.5 ms of the 5 (a busy
-    /// loop of its own, sleeping between).
+    /// loop of its own, sleeping between), `p` it was runnable at both
+    /// looks, ran 0.4 ms of the 5 and slept five times (a 1 kHz loop seen
+    /// awake by chance).
     fn looks(kinds: &str) -> Vec<Look> {
         let mut l = vec![Look {
             t_ns: 0,
             run_ns: 0,
             wait_ns: 0,
             state: 'S',
+            slept: 0,
             steal_ns: 0,
         }];
         let mut stolen = 0u64;
@@ -522,6 +533,12 @@ mod tests {
                 }
                 'b' => {
                     n.run_ns += 3 * MS / 2;
+                    n.slept += 1;
+                    n.state = 'R';
+                }
+                'p' => {
+                    n.run_ns += 2 * MS / 5;
+                    n.slept += 5;
                     n.state = 'R';
                 }
                 'w' => {
@@ -593,6 +610,11 @@ mod tests {
         assert!(Held::from_looks(&looks("rbbbbbbbbbbbbbbbbr"), TICK)
             .stretches
             .is_empty());
+        // Nor is a 1 kHz loop that gets 8% of a CPU and happens to be awake
+        // at every look: it slept between them, so it was not waiting.
+        let h = Held::from_looks(&looks("rpppppppppppppppppppr"), TICK);
+        assert!(h.stretches.is_empty(), "{:?}", h.stretches);
+        assert_eq!(h.queued_ns, 0);
     }
 
     #[test]
