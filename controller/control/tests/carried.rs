@@ -905,14 +905,37 @@ proptest! {
     }
 }
 
-/// A case the property test above found (2026-12-22): with feedback, the
-/// commanded `q` moves against its `qdot` while holding (1240 times the
-/// bound, tick 2410, joint 1). It fails on the code before that day's
-/// changes too. Not yet fixed; kept as its own test so every run reports it
-/// (as ignored, with this reason) until it is. Run it with `--ignored`.
+/// A case the property test above found: with feedback, a reset taken
+/// while the driver went silent went on from the state of the tick before,
+/// where the arm was a period earlier, and the command's `q` jumped back
+/// against its `qdot` (1240 times the bound).
 #[test]
-#[ignore = "known failure, not yet fixed: q moves against qdot while holding (seed 1267025014861795962, feedback)"]
-fn known_failure_q_against_qdot_while_holding_after_a_feedback_run() {
+fn a_reset_while_the_driver_is_silent_in_a_random_run_keeps_the_limits() {
     let model = Model::seed_arm();
     drive(&model, feedback_cfg(), 1267025014861795962, 14).assert_within();
+}
+
+#[test]
+fn a_reset_waits_for_a_state_that_came_for_its_tick() {
+    let mut rig = moving_fast(feedback_cfg());
+    let resets = rig.core.counters().resets;
+    // The last state came for the tick before; the driver is silent now.
+    rig.silent = true;
+    let now = rig.now;
+    assert!(rig.offer(Target::of_kind(Kind::Reset, 0, now.as_nanos())));
+    rig.run(3);
+    assert_eq!(
+        rig.core.counters().resets,
+        resets,
+        "went on from an old state"
+    );
+    assert_eq!(rig.core.state(), ControllerState::Tracking);
+    // The next state is the arm's as it is: the reset is done from it, and
+    // the command goes on from there with no jump.
+    rig.silent = false;
+    rig.run(1);
+    assert_eq!(rig.core.counters().resets, resets + 1);
+    assert_eq!(rig.core.state(), ControllerState::Holding);
+    rig.run(2000);
+    rig.check.assert_within();
 }

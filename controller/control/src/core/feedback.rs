@@ -318,9 +318,10 @@ impl ControlCore {
     }
 
     /// The tick's watchdog work, before any motion: a trip or a silent
-    /// driver enters `fault`; the first state, a reset or an automatic
-    /// resync takes the command to the measured posture.
-    pub(super) fn watch(&mut self, deadline: Nanos) {
+    /// driver enters `fault`; the first state, a reset (at the first tick
+    /// a state came for) or an automatic resync takes the command to the
+    /// measured posture.
+    pub(super) fn watch(&mut self, deadline: Nanos, prev_wake: Option<Nanos>) {
         if self.cfg.feedback.mode == Feedback::None || self.state == ControllerState::Stopped {
             return;
         }
@@ -336,7 +337,15 @@ impl ControlCore {
             return;
         }
         let first = self.state == ControllerState::Waiting && self.watchdog.measured.is_some();
-        if first || self.watchdog.reset {
+        // A reset goes on from a state that came for this tick: one from
+        // an earlier tick is where the arm was then, and the command from
+        // it would jump back by the motion since. Until one comes the reset
+        // waits (and a driver silent past the timeout faults `no_state`).
+        let fresh = self
+            .watchdog
+            .measured
+            .is_some_and(|m| prev_wake.is_none_or(|w| m.arrived > w));
+        if first || (self.watchdog.reset && fresh) {
             self.watchdog.reset = false;
             let stoppable = self
                 .watchdog

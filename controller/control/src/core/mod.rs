@@ -555,8 +555,8 @@ impl ControlCore {
         if self.stalled_at(t.wake) && self.watchdog.started {
             self.after_stall(t.wake);
         }
-        self.last_wake = Some(t.wake);
-        self.watch(t.deadline);
+        let prev_wake = self.last_wake.replace(t.wake);
+        self.watch(t.deadline, prev_wake);
         let halted = matches!(
             self.state,
             ControllerState::Halting | ControllerState::Halted
