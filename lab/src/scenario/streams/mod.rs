@@ -232,6 +232,12 @@ mod tests {
     use super::*;
 
     #[test]
+    fn speeds_rates_and_durations_must_be_positive() {
+        assert_eq!(positive("2.5"), Ok(2.5));
+        assert!(positive("0").is_err() && positive("-1").is_err() && positive("x").is_err());
+    }
+
+    #[test]
     fn vectors_parse_and_refuse_what_is_not_three_finite_numbers() {
         assert_eq!(vector3("1, -2,3.5"), Ok([1.0, -2.0, 3.5]));
         assert!(

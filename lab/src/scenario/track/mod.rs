@@ -26,6 +26,7 @@ use nalgebra::Vector3;
 use rtik_shared_types::{monotonic_ns, ControllerState, JointCommand, Target, TickGaps};
 use serde_json::json;
 
+use super::streams::positive;
 use super::{Common, Cores};
 use crate::measure::{check_stream, latency_histogram, non_finite, record};
 use crate::plot::{Curve, Level, Shaded};
@@ -93,15 +94,6 @@ pub struct Params {
     /// the seed arm, scaled to the model's reach on others.
     pub max_error: Option<f64>,
     pub cores: Cores,
-}
-
-/// A number above zero (`--speed`, `--rate`, `--duration`).
-fn positive(s: &str) -> Result<f64, String> {
-    match s.parse::<f64>() {
-        Ok(v) if v > 0.0 => Ok(v),
-        Ok(_) => Err("must be positive".into()),
-        Err(e) => Err(format!("{e}")),
-    }
 }
 
 /// A streamed trajectory at `rate` Hz and `speed` units/s for `duration`:
@@ -365,15 +357,4 @@ pub fn run(conn: &mut Connection, params: &Params, out: &Path) -> Result<Report,
 /// Room for one sample per command at up to 1.1 kHz.
 fn series_capacity(duration_s: f64) -> usize {
     (duration_s * 1100.0) as usize + 16
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn speeds_rates_and_durations_must_be_positive() {
-        assert_eq!(positive("2.5"), Ok(2.5));
-        assert!(positive("0").is_err() && positive("-1").is_err() && positive("x").is_err());
-    }
 }
