@@ -18,6 +18,7 @@
 //! unchanged; each side refuses one of the wrong size or layout version
 //! ([`payload`]) with a message that says what to do.
 
+pub mod access;
 pub mod mirror;
 pub mod net;
 pub mod payload;

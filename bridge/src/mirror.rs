@@ -15,7 +15,7 @@ use zenoh::qos::{CongestionControl, Priority};
 use zenoh::Wait;
 
 use crate::key;
-use crate::net::{check_prefix, BridgeError, Link};
+use crate::net::{check_prefix, BridgeError, Link, Security};
 use crate::payload::decode;
 use crate::watch::{Change, Refusals};
 use rtik_shared_types::TickGaps;
@@ -30,6 +30,11 @@ pub struct Args {
     /// The local instance to make (no controller may serve it).
     #[arg(long)]
     pub instance: String,
+    /// The serving bridge's identity (its certificate's common name): the
+    /// one peer whose commands, status and model are taken, and the one
+    /// the targets go to. Needed with mutual TLS.
+    #[arg(long, value_name = "CN")]
+    pub serving_bridge: Option<String>,
     #[command(flatten)]
     pub link: Link,
 }
@@ -47,6 +52,8 @@ pub struct Counts {
     pub models: u64,
     /// Payloads from Zenoh refused (wrong size or layout).
     pub refused: u64,
+    /// Models refused: another hash than the first one taken.
+    pub models_refused: u64,
     /// Local targets put on Zenoh.
     pub targets: u64,
     /// Local targets refused (another layout).
@@ -59,9 +66,26 @@ impl std::fmt::Display for Counts {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(
             f,
-            "{} command(s) ({} tick(s) missed), {} status, {} model(s) in, {} refused; {} target(s) out, {} refused; {} put error(s)",
-            self.commands, self.missed_ticks, self.status, self.models, self.refused, self.targets, self.targets_refused, self.put_errors
+            "{} command(s) ({} tick(s) missed), {} status, {} model(s) in, {} refused, {} model(s) of another hash refused; {} target(s) out, {} refused; {} put error(s)",
+            self.commands, self.missed_ticks, self.status, self.models, self.refused, self.models_refused, self.targets, self.targets_refused, self.put_errors
         )
+    }
+}
+
+/// The access list of a mirror: none under `--insecure`, else only the
+/// serving bridge it names.
+fn access(args: &Args) -> Result<Option<serde_json::Value>, BridgeError> {
+    match (args.link.net.security()?, &args.serving_bridge) {
+        (Security::Insecure, None) => Ok(None),
+        (Security::Insecure, Some(_)) => Err(BridgeError::Config(
+            "--serving-bridge names a certificate identity: it needs mutual TLS (--ca, --cert, --key), not --insecure".into(),
+        )),
+        (Security::MutualTls { .. }, None) => Err(BridgeError::Config(
+            "no --serving-bridge: name the serving bridge's identity (the common name of its certificate), the one peer this mirror takes the arm from".into(),
+        )),
+        (Security::MutualTls { .. }, Some(cn)) => {
+            crate::access::mirror(&args.prefix, cn).map(Some)
+        }
     }
 }
 
@@ -74,6 +98,9 @@ pub fn run(args: &Args, stop: &dyn Fn() -> bool) -> Result<Counts, BridgeError> 
     check_prefix(prefix)?;
     rtik_shared_types::check_instance(&args.instance)
         .map_err(|e| BridgeError::Config(e.to_string()))?;
+    // The links' flags, certificates and access, before anything is opened.
+    let access = access(args)?;
+    args.link.net.config(access.as_ref())?;
     set_log_level_from_env_or(LogLevel::Error);
     let instance = args.instance.as_str();
     let node = node(Some(&format!("rtik-bridge.mirror.{instance}")))?;
@@ -81,7 +108,16 @@ pub fn run(args: &Args, stop: &dyn Fn() -> bool) -> Result<Counts, BridgeError> 
     // commands, status and model, the subscriber of targets.
     let local = ControllerPorts::open(&node, instance)?;
 
-    let session = args.link.net.open()?;
+    if let Some(w) = args.link.net.warning() {
+        eprintln!("rtik-bridge mirror: {w}");
+    }
+    let session = args.link.net.open(access.as_ref())?;
+    eprintln!("rtik-bridge mirror: {}", args.link.net.describe());
+    if let Some(cn) = &args.serving_bridge {
+        eprintln!(
+            "rtik-bridge mirror: takes the arm only from serving bridge `{cn}`, and sends targets only to it"
+        );
+    }
     let z = |e: zenoh::Error| BridgeError::Zenoh(format!("Zenoh, on `{prefix}`: {e}"));
     // Once running, a Zenoh failure is a failure while running (exit 1).
     let lost = |e: zenoh::Error| BridgeError::Transport(format!("Zenoh, on `{prefix}`: {e}"));
@@ -203,18 +239,36 @@ pub fn run(args: &Args, stop: &dyn Fn() -> bool) -> Result<Counts, BridgeError> 
         }
         for bytes in models {
             match decode::<ModelInfo>(&k_model, &bytes) {
-                Ok(m) => {
-                    if model.is_none_or(|old| old.hash != m.hash) {
+                Ok(m) => match model {
+                    None => {
                         local.model.send_copy(m).map_err(|e| send("the model", e))?;
                         counts.models += 1;
                         eprintln!(
-                            "rtik-bridge mirror: model `{}` ({} joints) from `{prefix}` published on `{instance}/model`",
+                            "rtik-bridge mirror: model `{}` ({} joints, hash {:016x}) from `{prefix}` published on `{instance}/model`",
                             m.name(),
-                            m.joint_count
+                            m.joint_count,
+                            m.hash
                         );
+                        model = Some(m);
                     }
-                    model = Some(m);
-                }
+                    Some(old) if old.hash == m.hash => {}
+                    // The clients of this instance were told the first
+                    // model; another would move the arm by other joints.
+                    Some(old) => {
+                        counts.models_refused += 1;
+                        if counts.models_refused.is_power_of_two() {
+                            eprintln!(
+                                "rtik-bridge mirror: refused a model `{}` ({} joints, hash {:016x}) on `{k_model}`: this mirror serves model `{}` (hash {:016x}), the first it took; restart the mirror to take another ({} refused so far)",
+                                m.name(),
+                                m.joint_count,
+                                m.hash,
+                                old.name(),
+                                old.hash,
+                                counts.models_refused
+                            );
+                        }
+                    }
+                },
                 Err(r) => refuse(&mut refusals, r),
             }
         }

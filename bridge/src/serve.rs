@@ -10,7 +10,7 @@ use zenoh::handlers::FifoChannel;
 use zenoh::qos::{CongestionControl, Priority};
 use zenoh::Wait;
 
-use crate::net::{check_prefix, BridgeError, Link};
+use crate::net::{check_prefix, BridgeError, Link, Security};
 use crate::payload::decode;
 use crate::watch::{Change, Refusals};
 use crate::{default_prefix, key};
@@ -25,8 +25,34 @@ pub struct Args {
     /// The Zenoh key prefix [default: rtik/<instance>].
     #[arg(long)]
     pub prefix: Option<String>,
+    /// An identity (a peer certificate's common name) that may send
+    /// targets, and watch (repeatable).
+    #[arg(long, value_name = "CN")]
+    pub allow_drive: Vec<String>,
+    /// An identity that may only watch: commands, status and the model
+    /// (repeatable).
+    #[arg(long, value_name = "CN")]
+    pub allow_watch: Vec<String>,
     #[command(flatten)]
     pub link: Link,
+}
+
+/// The access list of a serving bridge: none under `--insecure` (no
+/// identities), else who may drive and who may watch.
+fn access(args: &Args, prefix: &str) -> Result<Option<serde_json::Value>, BridgeError> {
+    let named = !args.allow_drive.is_empty() || !args.allow_watch.is_empty();
+    match args.link.net.security()? {
+        Security::Insecure if named => Err(BridgeError::Config(
+            "--allow-drive and --allow-watch name certificate identities: they need mutual TLS (--ca, --cert, --key), not --insecure".into(),
+        )),
+        Security::Insecure => Ok(None),
+        Security::MutualTls { .. } if !named => Err(BridgeError::Config(
+            "nobody may use this bridge: name who may send targets (--allow-drive CN) and who may only watch (--allow-watch CN), CN being the common name of the peer's certificate".into(),
+        )),
+        Security::MutualTls { .. } => {
+            crate::access::serve(prefix, &args.allow_drive, &args.allow_watch).map(Some)
+        }
+    }
 }
 
 /// What a serving bridge forwarded and refused.
@@ -68,6 +94,9 @@ pub fn run(args: &Args, stop: &dyn Fn() -> bool) -> Result<Counts, BridgeError> 
     check_prefix(&prefix)?;
     rtik_shared_types::check_instance(&args.instance)
         .map_err(|e| BridgeError::Config(e.to_string()))?;
+    // The links' flags, certificates and access, before anything is opened.
+    let access = access(args, &prefix)?;
+    args.link.net.config(access.as_ref())?;
     set_log_level_from_env_or(LogLevel::Error);
     let instance = args.instance.as_str();
     let node = node(Some(&format!("rtik-bridge.serve.{instance}")))?;
@@ -90,7 +119,25 @@ pub fn run(args: &Args, stop: &dyn Fn() -> bool) -> Result<Counts, BridgeError> 
         })?;
     let ports = ObserverPorts::open(&node, instance)?;
 
-    let session = args.link.net.open()?;
+    if let Some(w) = args.link.net.warning() {
+        eprintln!("rtik-bridge serve: {w}");
+    }
+    let session = args.link.net.open(access.as_ref())?;
+    eprintln!("rtik-bridge serve: {}", args.link.net.describe());
+    if access.is_some() {
+        let list = |l: &[String]| {
+            if l.is_empty() {
+                "nobody".to_string()
+            } else {
+                l.join(", ")
+            }
+        };
+        eprintln!(
+            "rtik-bridge serve: may send targets: {}; may only watch: {}; everyone else is refused",
+            list(&args.allow_drive),
+            list(&args.allow_watch)
+        );
+    }
     let z = |e: zenoh::Error| BridgeError::Zenoh(format!("Zenoh, on `{prefix}`: {e}"));
     // Once running, a Zenoh failure is a failure while running (exit 1).
     let lost = |e: zenoh::Error| BridgeError::Transport(format!("Zenoh, on `{prefix}`: {e}"));

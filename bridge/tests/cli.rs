@@ -19,19 +19,27 @@ fn run(args: &[&str]) -> (Option<i32>, String) {
 #[test]
 fn bad_flags_exit_2_and_say_what_to_do() {
     let instance = format!("cli{}", std::process::id());
-    let cases: [(&[&str], &str); 5] = [
+    let cases: [(&[&str], &str); 9] = [
         (
             &[
                 "serve",
                 "--instance",
                 &instance,
+                "--insecure",
                 "--listen",
                 "udp/127.0.0.1:7447",
             ],
             "an endpoint is `tcp/HOST:PORT`",
         ),
         (
-            &["serve", "--instance", &instance, "--prefix", "rtik/*"],
+            &[
+                "serve",
+                "--instance",
+                &instance,
+                "--insecure",
+                "--prefix",
+                "rtik/*",
+            ],
             "no wildcards",
         ),
         (
@@ -41,6 +49,7 @@ fn bad_flags_exit_2_and_say_what_to_do() {
                 "rtik/x",
                 "--instance",
                 &instance,
+                "--insecure",
                 "--mode",
                 "router",
             ],
@@ -51,12 +60,58 @@ fn bad_flags_exit_2_and_say_what_to_do() {
                 "serve",
                 "--instance",
                 &instance,
+                "--insecure",
                 "--zenoh-config",
                 "/nonexistent/z.json5",
             ],
             "cannot read the Zenoh config `/nonexistent/z.json5`",
         ),
-        (&["serve", "--instance", "bad name"], "instance"),
+        (
+            &["serve", "--instance", "bad name", "--insecure"],
+            "instance",
+        ),
+        // Neither certificates nor --insecure: no plain link by default.
+        (
+            &["serve", "--instance", &instance],
+            "no --ca, --cert, --key: a bridge authenticates its peers by mutual TLS",
+        ),
+        // Plain TCP beyond loopback needs both flags.
+        (
+            &[
+                "serve",
+                "--instance",
+                &instance,
+                "--insecure",
+                "--listen",
+                "tcp/0.0.0.0:7447",
+            ],
+            "add --insecure-network if you mean it",
+        ),
+        (
+            &[
+                "mirror",
+                "--prefix",
+                "rtik/x",
+                "--instance",
+                &instance,
+                "--insecure-network",
+            ],
+            "--insecure",
+        ),
+        (
+            &[
+                "serve",
+                "--instance",
+                &instance,
+                "--ca",
+                "/nonexistent/ca.pem",
+                "--cert",
+                "/nonexistent/c.pem",
+                "--key",
+                "/nonexistent/k.pem",
+            ],
+            "--ca `/nonexistent/ca.pem`: cannot read it",
+        ),
     ];
     for (args, want) in cases {
         let (code, err) = run(args);

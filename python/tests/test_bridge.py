@@ -27,7 +27,7 @@ class Bridge:
     def __init__(self, *args):
         if not os.access(BRIDGE, os.X_OK):
             pytest.fail(f"{BRIDGE} is missing: build it first with `cargo build --release -p rtik-bridge`")
-        self.proc = subprocess.Popen([BRIDGE, *args, "--no-multicast-scouting"],
+        self.proc = subprocess.Popen([BRIDGE, *args, "--insecure"],
                                      stderr=subprocess.PIPE, text=True)
 
     def stop(self):
@@ -73,6 +73,6 @@ def test_a_python_client_on_a_mirror_drives_the_controller_behind_the_bridge(con
     finally:
         code, said = mirror.stop()
         assert code == 0, said
-        assert "0 refused; 1 target(s) out" in said, said
+        assert "0 refused, 0 model(s) of another hash refused; 1 target(s) out" in said, said
         code, said = serve.stop()
         assert code == 0, said

@@ -1,15 +1,21 @@
 //! The Zenoh bridge, real processes: a controller, `rtik-bridge serve`
 //! beside it and `rtik-bridge mirror` making a second local instance of it,
-//! the two bridges peers over TCP on this host (no multicast scouting).
+//! the two bridges peers over mutual TLS on this host (certificates made by
+//! the test; no scouting).
 //! Targets sent on the mirror reach the controller with their client id;
 //! commands come back byte for byte; the latency report measures the
 //! bridged path beside the shared-memory one; payloads of the wrong size or
 //! layout put on Zenoh are refused, named and counted; a silent peer is
 //! said, and the mirror serves again when it comes back; a held port or an
-//! instance a controller serves exits 2 with what to do (flag errors:
+//! instance a controller serves exits 2 with what to do; a peer whose
+//! certificate the CA did not sign, or that shows none, or that speaks
+//! plain TCP cannot connect; a bridge listens only where asked; only the
+//! identities the access list allows drive or watch, and only the serving
+//! bridge feeds a mirror; a model of another hash is refused (flag errors:
 //! `bridge/tests/cli.rs`).
 
 use std::collections::HashMap;
+use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use rtik_shared_types::{monotonic_ns, node, ObserverPorts, Target, WireBytes, LAYOUT_VERSION};
@@ -26,40 +32,123 @@ fn free_port() -> u16 {
 }
 
 fn endpoint(port: u16) -> String {
-    format!("tcp/127.0.0.1:{port}")
+    format!("tls/127.0.0.1:{port}")
 }
 
-/// `rtik-bridge serve` for `instance`, listening on `port`.
-fn serve(instance: &str, port: u16, extra: &[&str]) -> Proc {
-    let ep = endpoint(port);
-    let mut args = vec![
-        "serve",
-        "--instance",
-        instance,
-        "--listen",
-        &ep,
-        "--no-multicast-scouting",
-    ];
-    args.extend_from_slice(extra);
+/// Certificates made by the test: a CA, and leaves it signs by common name
+/// (each for `localhost` and `127.0.0.1`, for a server and a client).
+struct Pki {
+    dir: PathBuf,
+    ca: PathBuf,
+    issuer: rcgen::Issuer<'static, rcgen::KeyPair>,
+}
+
+impl Pki {
+    fn new(name: &str) -> Pki {
+        use rcgen::{BasicConstraints, CertificateParams, DnType, IsCa, Issuer, KeyPair};
+        let dir = out_dir(&format!("pki-{name}"));
+        std::fs::create_dir_all(&dir).expect("the certificates' folder");
+        let mut ca = CertificateParams::new(Vec::<String>::new()).expect("CA params");
+        ca.is_ca = IsCa::Ca(BasicConstraints::Unconstrained);
+        ca.distinguished_name
+            .push(DnType::CommonName, format!("rtik test CA {name}"));
+        let key = KeyPair::generate().expect("a CA key");
+        let cert = ca.self_signed(&key).expect("the CA certificate");
+        let ca_path = dir.join("ca.pem");
+        std::fs::write(&ca_path, cert.pem()).expect("write the CA");
+        Pki {
+            dir,
+            ca: ca_path,
+            issuer: Issuer::new(ca, key),
+        }
+    }
+
+    /// The certificate and key files of identity `cn`, signed by this CA.
+    fn leaf(&self, cn: &str) -> (PathBuf, PathBuf) {
+        use rcgen::{CertificateParams, DnType, ExtendedKeyUsagePurpose, KeyPair};
+        let (cert_path, key_path) = (
+            self.dir.join(format!("{cn}.pem")),
+            self.dir.join(format!("{cn}.key")),
+        );
+        if !cert_path.exists() {
+            let mut p = CertificateParams::new(vec!["localhost".into(), "127.0.0.1".into()])
+                .expect("leaf params");
+            p.distinguished_name.push(DnType::CommonName, cn);
+            p.extended_key_usages = vec![
+                ExtendedKeyUsagePurpose::ServerAuth,
+                ExtendedKeyUsagePurpose::ClientAuth,
+            ];
+            let key = KeyPair::generate().expect("a leaf key");
+            let cert = p.signed_by(&key, &self.issuer).expect("sign the leaf");
+            std::fs::write(&key_path, key.serialize_pem()).expect("write the key");
+            std::fs::write(&cert_path, cert.pem()).expect("write the certificate");
+        }
+        (cert_path, key_path)
+    }
+
+    /// `--ca`, `--cert`, `--key` for identity `cn`.
+    fn flags(&self, cn: &str) -> Vec<String> {
+        let (cert, key) = self.leaf(cn);
+        [("--ca", &self.ca), ("--cert", &cert), ("--key", &key)]
+            .into_iter()
+            .flat_map(|(f, p)| [f.to_string(), p.display().to_string()])
+            .collect()
+    }
+}
+
+/// The test's CA (one per test process).
+fn pki() -> &'static Pki {
+    static PKI: std::sync::OnceLock<Pki> = std::sync::OnceLock::new();
+    PKI.get_or_init(|| Pki::new("rtik"))
+}
+
+fn start_bridge(args: Vec<String>) -> Proc {
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
     Proc::start("rtik-bridge", &args)
 }
 
-/// `rtik-bridge mirror` of `rtik/<of>` as `instance`, connecting to `port`.
+/// `rtik-bridge serve` for `instance`, listening on `port`, as identity
+/// `serve`.
+fn serve(instance: &str, port: u16, extra: &[&str]) -> Proc {
+    let mut args: Vec<String> = ["serve", "--instance", instance, "--listen", &endpoint(port)]
+        .map(String::from)
+        .into();
+    args.extend(pki().flags("serve"));
+    // The mirror and the test's operator drive; its dashboard watches.
+    args.extend(
+        [
+            "--allow-drive",
+            "mirror",
+            "--allow-drive",
+            "operator",
+            "--allow-watch",
+            "dashboard",
+        ]
+        .map(String::from),
+    );
+    args.extend(extra.iter().map(|a| a.to_string()));
+    start_bridge(args)
+}
+
+/// `rtik-bridge mirror` of `rtik/<of>` as `instance`, connecting to `port`,
+/// as identity `mirror`.
 fn mirror(of: &str, instance: &str, port: u16, extra: &[&str]) -> Proc {
     let prefix = format!("rtik/{of}");
-    let ep = endpoint(port);
-    let mut args = vec![
+    let mut args: Vec<String> = [
         "mirror",
         "--prefix",
         &prefix,
         "--instance",
         instance,
         "--connect",
-        &ep,
-        "--no-multicast-scouting",
-    ];
-    args.extend_from_slice(extra);
-    Proc::start("rtik-bridge", &args)
+        &endpoint(port),
+    ]
+    .map(String::from)
+    .into();
+    args.extend(pki().flags("mirror"));
+    args.extend(["--serving-bridge", "serve"].map(String::from));
+    args.extend(extra.iter().map(|a| a.to_string()));
+    start_bridge(args)
 }
 
 /// Waits until `p` has said `what` on stderr (panics if it exits first).
@@ -81,15 +170,97 @@ fn said(p: &mut Proc, what: &str) {
     }
 }
 
-/// A Zenoh session of the test's own, a peer connected to `port`.
-fn zenoh_peer(port: u16) -> zenoh::Session {
+/// How a Zenoh session of the test's own shows itself to a bridge.
+enum PeerAs<'a> {
+    /// Mutual TLS with identity `cn`, its certificate signed by this CA.
+    Tls(&'a Pki, &'a str),
+    /// TLS that trusts the bridges' CA but shows no certificate.
+    NoCertificate,
+    /// Plain TCP to the bridge's port.
+    PlainTcp,
+}
+
+/// A Zenoh session of the test's own, a peer that connects to `port`.
+fn zenoh_peer(port: u16, how: PeerAs) -> zenoh::Session {
     let mut c = zenoh::Config::default();
-    c.insert_json5("mode", "\"peer\"").unwrap();
-    c.insert_json5("connect/endpoints", &format!("[\"{}\"]", endpoint(port)))
-        .unwrap();
-    c.insert_json5("scouting/multicast/enabled", "false")
-        .unwrap();
+    let set = |c: &mut zenoh::Config, k: &str, v: String| {
+        c.insert_json5(k, &v)
+            .unwrap_or_else(|e| panic!("{k} = {v}: {e}"))
+    };
+    set(&mut c, "mode", "\"peer\"".into());
+    set(&mut c, "listen/endpoints", "[]".into());
+    set(&mut c, "scouting/multicast/enabled", "false".into());
+    let q = |p: &std::path::Path| format!("{:?}", p.display().to_string());
+    let ep = match how {
+        PeerAs::Tls(signer, cn) => {
+            // It trusts the bridges' CA, so only its own certificate decides.
+            let (cert, key) = signer.leaf(cn);
+            set(
+                &mut c,
+                "transport/link/tls/root_ca_certificate",
+                q(&pki().ca),
+            );
+            set(&mut c, "transport/link/tls/connect_certificate", q(&cert));
+            set(&mut c, "transport/link/tls/connect_private_key", q(&key));
+            set(&mut c, "transport/link/tls/enable_mtls", "true".into());
+            endpoint(port)
+        }
+        PeerAs::NoCertificate => {
+            set(
+                &mut c,
+                "transport/link/tls/root_ca_certificate",
+                q(&pki().ca),
+            );
+            endpoint(port)
+        }
+        PeerAs::PlainTcp => format!("tcp/127.0.0.1:{port}"),
+    };
+    set(&mut c, "connect/endpoints", format!("[{ep:?}]"));
     zenoh::open(c).wait().expect("a Zenoh session")
+}
+
+/// Whether `z` is connected to a peer within `within` (polled).
+fn connects(z: &zenoh::Session, within: Duration) -> bool {
+    let t0 = Instant::now();
+    loop {
+        if z.info().peers_zid().wait().next().is_some() {
+            return true;
+        }
+        if t0.elapsed() > within {
+            return false;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+/// The TCP ports `pid` listens on (from `/proc/<pid>/net/tcp{,6}`, the
+/// sockets among its open files).
+fn listening_ports(pid: u32) -> Vec<u16> {
+    let inodes: std::collections::HashSet<String> = std::fs::read_dir(format!("/proc/{pid}/fd"))
+        .expect("its open files")
+        .flatten()
+        .filter_map(|e| std::fs::read_link(e.path()).ok())
+        .filter_map(|l| {
+            let l = l.to_string_lossy().into_owned();
+            l.strip_prefix("socket:[")?
+                .strip_suffix(']')
+                .map(String::from)
+        })
+        .collect();
+    let mut ports = Vec::new();
+    for table in ["tcp", "tcp6"] {
+        let text = std::fs::read_to_string(format!("/proc/{pid}/net/{table}")).unwrap_or_default();
+        for line in text.lines().skip(1) {
+            let f: Vec<&str> = line.split_whitespace().collect();
+            // local_address, st (0A: LISTEN), inode.
+            if f.len() > 9 && f[3] == "0A" && inodes.contains(f[9]) {
+                let port = f[1].rsplit(':').next().unwrap_or("0");
+                ports.push(u16::from_str_radix(port, 16).unwrap_or(0));
+            }
+        }
+    }
+    ports.sort();
+    ports
 }
 
 /// A controller on `name`, a serving bridge beside it and a mirror of it
@@ -103,10 +274,15 @@ struct Bridged {
 
 impl Bridged {
     fn start(name: &str, far: &str, bridge_flags: &[&str]) -> Bridged {
+        Bridged::start_with(name, far, bridge_flags, bridge_flags)
+    }
+
+    /// With flags of the serving bridge's and of the mirror's own.
+    fn start_with(name: &str, far: &str, serve_flags: &[&str], mirror_flags: &[&str]) -> Bridged {
         let port = free_port();
         let controller = Controller::start(name, &["--cpu", "1", "--duration", "300"]);
-        let mut serve = serve(name, port, bridge_flags);
-        let mut mirror = mirror(name, far, port, bridge_flags);
+        let mut serve = serve(name, port, serve_flags);
+        let mut mirror = mirror(name, far, port, mirror_flags);
         said(&mut serve, "publishes; forwarding");
         said(&mut mirror, "is served");
         Bridged {
@@ -232,36 +408,22 @@ fn targets_cross_two_bridges_commands_come_back_byte_for_byte_and_latency_is_rep
 fn payloads_of_the_wrong_size_or_layout_on_zenoh_are_refused_named_and_counted() {
     let _turn = rtik_tests::serial();
     let (name, far) = (instance("b-bad"), instance("b-bad-far"));
+    // The mirror listens too: a peer with the serving bridge's identity
+    // (another rtik version, say) connects to it directly.
+    let mirror_port = free_port();
     let Bridged {
         controller: _c,
         serve: mut s,
         mirror: mut m,
         port,
-    } = Bridged::start(&name, &far, &[]);
-    let z = zenoh_peer(port);
+    } = Bridged::start_with(&name, &far, &[], &["--listen", &endpoint(mirror_port)]);
+    let z = zenoh_peer(port, PeerAs::Tls(pki(), "operator"));
     let prefix = format!("rtik/{name}");
     // Give the test's session time to learn the bridges' subscriptions.
     let near = Client::new(&name);
+    served(&z, &prefix, &near, 9_001, 0x600D);
     let mut ok = Target::position(9_001, monotonic_ns(), [20.0, 1.0, 30.0]);
     ok.client_id = 0x600D;
-    let t0 = Instant::now();
-    loop {
-        z.put(format!("{prefix}/target"), ok.as_bytes())
-            .wait()
-            .unwrap();
-        std::thread::sleep(Duration::from_millis(50));
-        let mut got = false;
-        while let Ok(Some(st)) = near.status.receive() {
-            got |= st.target_client_id == ok.client_id;
-        }
-        if got {
-            break;
-        }
-        assert!(
-            t0.elapsed() < PATIENCE,
-            "a good target put on Zenoh was served"
-        );
-    }
     // A short payload, then a Target of another layout version.
     z.put(format!("{prefix}/target"), &ok.as_bytes()[..100])
         .wait()
@@ -286,11 +448,25 @@ fn payloads_of_the_wrong_size_or_layout_on_zenoh_are_refused_named_and_counted()
             LAYOUT_VERSION + 1
         ),
     );
-    // And a bad command toward the mirror: refused there, while the good
-    // ones still come through.
-    z.put(format!("{prefix}/command"), &[1u8, 2, 3, 4, 5, 6, 7][..])
-        .wait()
-        .unwrap();
+    // And a bad command from the serving bridge's identity: refused at the
+    // mirror, while the good ones still come through.
+    let serving = zenoh_peer(mirror_port, PeerAs::Tls(pki(), "serve"));
+    assert!(
+        connects(&serving, PATIENCE),
+        "the serving identity connects to the mirror"
+    );
+    let t0 = Instant::now();
+    while !m.stderr().contains("refused a 7-byte payload") {
+        serving
+            .put(format!("{prefix}/command"), &[1u8, 2, 3, 4, 5, 6, 7][..])
+            .wait()
+            .unwrap();
+        std::thread::sleep(Duration::from_millis(50));
+        assert!(
+            t0.elapsed() < PATIENCE,
+            "the mirror refused the bad command"
+        );
+    }
     said(
         &mut m,
         &format!("refused a 7-byte payload on `{prefix}/command`"),
@@ -298,13 +474,34 @@ fn payloads_of_the_wrong_size_or_layout_on_zenoh_are_refused_named_and_counted()
     let far_client = Client::new(&far);
     let before = far_client.latest_command().tick;
     far_client.command_until("after the refusal, on the mirror", |c| c.tick > before + 10);
+    // A model of another hash, even from the serving identity, is refused:
+    // the mirror's clients keep the model it took first.
+    let first = model_of(&far_client);
+    let mut other_model = first;
+    other_model.joint_count = 1;
+    other_model.hash ^= 0xE5;
+    serving
+        .put(format!("{prefix}/model"), other_model.as_bytes())
+        .wait()
+        .unwrap();
+    said(
+        &mut m,
+        &format!(
+            "refused a model `{}` (1 joints, hash {:016x}) on `{prefix}/model`: this mirror serves model `{}` (hash {:016x}), the first it took",
+            first.name(),
+            other_model.hash,
+            first.name(),
+            first.hash
+        ),
+    );
+    assert_eq!(model_of(&Client::new(&far)).hash, first.hash);
     // The controller never saw the bad targets: nothing was rejected.
     let st = near.status_until("any", |_| true);
     assert_eq!(
         st.targets_rejected, 0,
         "the bad payloads stopped at the bridge: {st:?}"
     );
-    drop(z);
+    drop((z, serving));
     let (code, err) = stop(s);
     assert_eq!(code, Some(0), "{err}");
     assert!(err.contains(" refused; "), "{err}");
@@ -316,7 +513,15 @@ fn payloads_of_the_wrong_size_or_layout_on_zenoh_are_refused_named_and_counted()
     assert!(counted.contains("2 refused"), "{counted}");
     let (code, err) = stop(m);
     assert_eq!(code, Some(0), "{err}");
-    assert!(err.contains("1 refused; "), "{err}");
+    // One bad command or more (the puts until the first was refused).
+    let refused: u64 = err
+        .split("model(s) in, ")
+        .nth(1)
+        .and_then(|r| r.split(' ').next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("{err}"));
+    assert!(refused >= 1, "{err}");
+    assert!(err.contains("1 model(s) of another hash refused"), "{err}");
 }
 
 #[test]
@@ -356,23 +561,21 @@ fn a_silent_peer_is_said_and_the_mirror_serves_again_when_it_comes_back() {
 fn a_held_port_or_a_served_instance_exits_2_and_says_what_to_do() {
     let _turn = rtik_tests::serial();
     let name = instance("b-setup");
-    // A port another process holds.
+    // A port another process holds (plain TCP on loopback: it warns).
     let held = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
-    let ep = endpoint(held.local_addr().unwrap().port());
+    let ep = format!("tcp/127.0.0.1:{}", held.local_addr().unwrap().port());
     let o = rtik_tests::run(
         "rtik-bridge",
-        &[
-            "serve",
-            "--instance",
-            &name,
-            "--listen",
-            &ep,
-            "--no-multicast-scouting",
-        ],
+        &["serve", "--instance", &name, "--listen", &ep, "--insecure"],
     );
     assert_eq!(o.code, Some(2), "{}", o.stderr);
     assert!(
         o.stderr.contains("cannot open a Zenoh session"),
+        "{}",
+        o.stderr
+    );
+    assert!(
+        o.stderr.contains("warning: --insecure: plain TCP"),
         "{}",
         o.stderr
     );
@@ -387,7 +590,7 @@ fn a_held_port_or_a_served_instance_exits_2_and_says_what_to_do() {
             "rtik/x",
             "--instance",
             &name,
-            "--no-multicast-scouting",
+            "--insecure",
         ],
     );
     assert_eq!(o.code, Some(2), "{}", o.stderr);
@@ -398,4 +601,268 @@ fn a_held_port_or_a_served_instance_exits_2_and_says_what_to_do() {
         "{}",
         o.stderr
     );
+}
+
+#[test]
+fn strangers_cannot_connect_and_a_bridge_listens_only_where_asked() {
+    let _turn = rtik_tests::serial();
+    let (name, far) = (instance("b-tls"), instance("b-tls-far"));
+    let Bridged {
+        controller: _c,
+        serve: mut s,
+        mirror: mut m,
+        port,
+    } = Bridged::start(&name, &far, &[]);
+    // The banners list every endpoint, and the mirror listens on none.
+    said(
+        &mut s,
+        &format!(
+            "listens on: {}; connects to: none; scouting: off; links: mutual TLS",
+            endpoint(port)
+        ),
+    );
+    said(
+        &mut m,
+        &format!(
+            "listens on: none; connects to: {}; scouting: off; links: mutual TLS",
+            endpoint(port)
+        ),
+    );
+    assert_eq!(
+        listening_ports(m.pid() as u32),
+        Vec::<u16>::new(),
+        "the mirror listens"
+    );
+    assert_eq!(
+        listening_ports(s.pid() as u32),
+        vec![port],
+        "the serving bridge listens"
+    );
+
+    // A peer the CA signed connects (the control), and its target is
+    // served; strangers do not connect, and their targets go nowhere.
+    let near = Client::new(&name);
+    let friend = zenoh_peer(port, PeerAs::Tls(pki(), "operator"));
+    assert!(connects(&friend, PATIENCE), "a peer the CA signed connects");
+    let other_ca = Pki::new("stranger");
+    let strangers = [
+        (
+            "a certificate another CA signed",
+            zenoh_peer(port, PeerAs::Tls(&other_ca, "operator")),
+        ),
+        ("no certificate", zenoh_peer(port, PeerAs::NoCertificate)),
+        ("plain TCP", zenoh_peer(port, PeerAs::PlainTcp)),
+    ];
+    let prefix = format!("rtik/{name}");
+    for (k, (why, z)) in strangers.iter().enumerate() {
+        // As long as the friend took to connect, and longer.
+        assert!(
+            !connects(z, Duration::from_secs(2)),
+            "a peer with {why} connected"
+        );
+        let mut t = Target::position(40_000 + k as u64, monotonic_ns(), [20.0, 3.0, 30.0]);
+        t.client_id = 0xBAD0 + k as u64;
+        for _ in 0..20 {
+            z.put(format!("{prefix}/target"), t.as_bytes())
+                .wait()
+                .unwrap();
+        }
+    }
+    let seen = served(&friend, &prefix, &near, 41_000, 0x600D);
+    assert!(
+        !seen.iter().any(|id| (0xBAD0..0xBAD3).contains(id)),
+        "a stranger's target reached the controller: {seen:x?}"
+    );
+    drop((strangers, friend));
+    let (code, err) = stop(s);
+    assert_eq!(code, Some(0), "{err}");
+    assert!(err.contains("target(s) in, 0 refused"), "{err}");
+    let _ = stop(m);
+}
+
+/// Puts a target from `z` until the controller's Status names it; every
+/// target client id a Status named meanwhile.
+fn served(
+    z: &zenoh::Session,
+    prefix: &str,
+    near: &Client,
+    sequence: u64,
+    client_id: u64,
+) -> Vec<u64> {
+    let mut t = Target::position(sequence, monotonic_ns(), [20.0, 1.0, 30.0]);
+    t.client_id = client_id;
+    let t0 = Instant::now();
+    let mut seen = Vec::new();
+    loop {
+        z.put(format!("{prefix}/target"), t.as_bytes())
+            .wait()
+            .unwrap();
+        std::thread::sleep(Duration::from_millis(50));
+        while let Ok(Some(st)) = near.status.receive() {
+            seen.push(st.target_client_id);
+        }
+        if seen.contains(&client_id) {
+            return seen;
+        }
+        assert!(
+            t0.elapsed() < PATIENCE,
+            "a target put on Zenoh by an allowed peer was served"
+        );
+    }
+}
+
+/// The model a client of an instance is told (its history).
+fn model_of(c: &Client) -> rtik_shared_types::ModelInfo {
+    let t0 = Instant::now();
+    loop {
+        if let Ok(Some(m)) = c.model.receive() {
+            return *m.payload();
+        }
+        assert!(t0.elapsed() < PATIENCE, "no model");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
+/// The test's session subscribed to `key`: what came within `within`.
+fn heard(z: &zenoh::Session, key: &str, within: Duration) -> usize {
+    let sub = z.declare_subscriber(key).wait().expect("subscribe");
+    let t0 = Instant::now();
+    let mut n = 0;
+    while t0.elapsed() < within {
+        while let Ok(Some(_)) = sub.try_recv() {
+            n += 1;
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    n
+}
+
+#[test]
+fn only_allowed_identities_drive_or_watch_and_only_the_serving_bridge_feeds_a_mirror() {
+    let _turn = rtik_tests::serial();
+    let (name, far) = (instance("b-acl"), instance("b-acl-far"));
+    let mirror_port = free_port();
+    let mirror_ep = endpoint(mirror_port);
+    // The mirror also listens, so that a peer can try to feed it directly.
+    let Bridged {
+        controller: _c,
+        serve: s,
+        mirror: mut m,
+        port,
+    } = Bridged::start_with(&name, &far, &[], &["--listen", &mirror_ep]);
+    said(&mut m, "published on");
+    let prefix = format!("rtik/{name}");
+    let near = Client::new(&name);
+
+    // A watcher hears the arm, and its targets go nowhere; so do those of
+    // an identity the CA signed that the bridge does not name.
+    let watcher = zenoh_peer(port, PeerAs::Tls(pki(), "dashboard"));
+    let nobody = zenoh_peer(port, PeerAs::Tls(pki(), "nobody"));
+    assert!(connects(&watcher, PATIENCE) && connects(&nobody, PATIENCE));
+    assert!(
+        heard(
+            &watcher,
+            &format!("{prefix}/command"),
+            Duration::from_secs(1)
+        ) > 100,
+        "the watcher hears the commands"
+    );
+    assert_eq!(
+        heard(
+            &nobody,
+            &format!("{prefix}/command"),
+            Duration::from_secs(1)
+        ),
+        0,
+        "an identity not named hears the commands"
+    );
+    for (k, z) in [&watcher, &nobody].into_iter().enumerate() {
+        let mut t = Target::position(50_000 + k as u64, monotonic_ns(), [20.0, 3.0, 30.0]);
+        t.client_id = 0xBAD0 + k as u64;
+        for _ in 0..20 {
+            z.put(format!("{prefix}/target"), t.as_bytes())
+                .wait()
+                .unwrap();
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    }
+
+    // A driver's target is served: the control, and the end of the wait
+    // for the others'.
+    let operator = zenoh_peer(port, PeerAs::Tls(pki(), "operator"));
+    let seen = served(&operator, &prefix, &near, 51_000, 0x600D);
+    assert!(
+        !seen.iter().any(|id| (0xBAD0..0xBAD2).contains(id)),
+        "a watcher's or a stranger's target reached the controller: {seen:x?}"
+    );
+
+    // The operator, allowed to drive, forges the arm at the mirror: a
+    // command of its own, a fault, a model of one joint. None reaches the
+    // mirror's clients.
+    let forger = zenoh_peer(mirror_port, PeerAs::Tls(pki(), "operator"));
+    assert!(
+        connects(&forger, PATIENCE),
+        "the operator connects to the mirror"
+    );
+    let far_client = Client::new(&far);
+    let model_before = model_of(&far_client);
+    let forged = rtik_shared_types::JointCommand {
+        tick: u64::MAX / 2,
+        ..rtik_shared_types::JointCommand::default()
+    };
+    let status = rtik_shared_types::Status {
+        state: rtik_shared_types::ControllerState::Fault as u32,
+        ..rtik_shared_types::Status::default()
+    };
+    let mut evil = model_before;
+    evil.joint_count = 1;
+    evil.hash ^= 0xE5;
+    for _ in 0..50 {
+        forger
+            .put(format!("{prefix}/command"), forged.as_bytes())
+            .wait()
+            .unwrap();
+        forger
+            .put(format!("{prefix}/status"), status.as_bytes())
+            .wait()
+            .unwrap();
+        forger
+            .put(format!("{prefix}/model"), evil.as_bytes())
+            .wait()
+            .unwrap();
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let before = far_client.latest_command().tick;
+    let mut ticks = Vec::new();
+    far_client.command_until("true commands, after the forgeries", |c| {
+        ticks.push(c.tick);
+        c.tick > before + 200
+    });
+    assert!(
+        !ticks.contains(&forged.tick),
+        "a forged command reached the mirror's clients"
+    );
+    let mut states = Vec::new();
+    while let Ok(Some(st)) = far_client.status.receive() {
+        states.push(st.state);
+    }
+    assert!(!states.is_empty(), "the true status came through");
+    assert!(
+        !states.contains(&(rtik_shared_types::ControllerState::Fault as u32)),
+        "a forged fault reached the mirror's clients: {states:?}"
+    );
+    assert_eq!(
+        model_of(&Client::new(&far)).hash,
+        model_before.hash,
+        "a forged model replaced the arm's"
+    );
+    drop((watcher, nobody, operator, forger));
+    let (code, err) = stop(m);
+    assert_eq!(code, Some(0), "{err}");
+    // Refused by the access list, before the mirror's own checks.
+    assert!(
+        err.contains("1 model(s) in, 0 refused, 0 model(s) of another hash refused"),
+        "{err}"
+    );
+    let _ = stop(s);
 }
