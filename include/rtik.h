@@ -26,7 +26,7 @@ extern "C" {
 
 /* ---- versions and sizes ------------------------------------------------- */
 /* Version of the byte layout of every payload; a receiver refuses another. */
-#define RTIK_LAYOUT_VERSION 14u
+#define RTIK_LAYOUT_VERSION 15u
 /* The iceoryx2 version every process must use: services refuse others. */
 #define RTIK_ICEORYX2_VERSION "0.10.0"
 /* Joint slots in the per-joint arrays; joint_count says how many are used. */
@@ -192,6 +192,7 @@ typedef enum rtik_reject_reason {
     RTIK_REJECT_NO_STATE = 16,
     RTIK_REJECT_NO_SEQUENCE = 17,
     RTIK_REJECT_CANNOT_STOP = 18,
+    RTIK_REJECT_UNREACHABLE = 19,
 } rtik_reject_reason;
 
 /* Feedback (docs/protocol.md, "Feedback"), in Status.feedback (a uint32_t). */

@@ -19,6 +19,7 @@
 //! ([`payload`]) with a message that says what to do.
 
 pub mod access;
+pub mod loops;
 pub mod mirror;
 pub mod net;
 pub mod payload;

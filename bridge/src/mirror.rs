@@ -8,13 +8,15 @@ use std::time::Duration;
 use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
 use rtik_shared_types::{
-    monotonic_ns, node, ControllerPorts, JointCommand, ModelInfo, Status, Target, WireBytes,
+    monotonic_ns, node, ControllerPorts, JointCommand, ModelInfo, RejectReason, Status, Target,
+    WireBytes,
 };
 use zenoh::handlers::FifoChannel;
 use zenoh::qos::{CongestionControl, Priority};
 use zenoh::Wait;
 
 use crate::key;
+use crate::loops::{self, Role};
 use crate::net::{check_prefix, BridgeError, Link, Security};
 use crate::payload::decode;
 use crate::watch::{Change, Refusals};
@@ -58,6 +60,9 @@ pub struct Counts {
     pub targets: u64,
     /// Local targets refused (another layout).
     pub targets_refused: u64,
+    /// Local targets (halts too) not sent: no serving bridge was reachable.
+    /// Each is told to its sender in a Status of the mirror's own.
+    pub targets_unreachable: u64,
     /// Puts Zenoh failed.
     pub put_errors: u64,
 }
@@ -66,8 +71,8 @@ impl std::fmt::Display for Counts {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(
             f,
-            "{} command(s) ({} tick(s) missed), {} status, {} model(s) in, {} refused, {} model(s) of another hash refused; {} target(s) out, {} refused; {} put error(s)",
-            self.commands, self.missed_ticks, self.status, self.models, self.refused, self.models_refused, self.targets, self.targets_refused, self.put_errors
+            "{} command(s) ({} tick(s) missed), {} status, {} model(s) in, {} refused, {} model(s) of another hash refused; {} target(s) out, {} refused, {} not sent (no serving bridge); {} put error(s)",
+            self.commands, self.missed_ticks, self.status, self.models, self.refused, self.models_refused, self.targets, self.targets_refused, self.targets_unreachable, self.put_errors
         )
     }
 }
@@ -103,7 +108,8 @@ pub fn run(args: &Args, stop: &dyn Fn() -> bool) -> Result<Counts, BridgeError> 
     args.link.net.config(access.as_ref())?;
     set_log_level_from_env_or(LogLevel::Error);
     let instance = args.instance.as_str();
-    let node = node(Some(&format!("rtik-bridge.mirror.{instance}")))?;
+    let node = node(Some(&loops::node_name(Role::Mirror, instance)))?;
+    loops::refuse_a_loop(&node, Role::Mirror, instance)?;
     // The controller's side of the local instance: the sole publisher of
     // commands, status and model, the subscriber of targets.
     let local = ControllerPorts::open(&node, instance)?;
@@ -164,6 +170,10 @@ pub fn run(args: &Args, stop: &dyn Fn() -> bool) -> Result<Counts, BridgeError> 
     let mut silence = args.link.silence();
     let mut gaps = TickGaps::default();
     let mut model: Option<ModelInfo> = None;
+    // The last Status from the serving bridge: what a refusal of the
+    // mirror's own is told on top of.
+    let mut last_status: Option<Status> = None;
+    let mut unreachable: Vec<Target> = Vec::new();
     let mut query: Option<zenoh::handlers::FifoChannelHandler<zenoh::query::Reply>> = None;
     let (mut last_query_ns, mut said_no_model) = (0u64, false);
     let send = |what: &str, e: iceoryx2::port::SendError| {
@@ -207,6 +217,7 @@ pub fn run(args: &Args, stop: &dyn Fn() -> bool) -> Result<Counts, BridgeError> 
             match decode::<Status>(&k_status, &sample.payload().to_bytes()) {
                 Ok(s) => {
                     local.status.send_copy(s).map_err(|e| send("a status", e))?;
+                    last_status = Some(s);
                     counts.status += 1;
                 }
                 Err(r) => refuse(&mut refusals, r),
@@ -305,11 +316,24 @@ pub fn run(args: &Args, stop: &dyn Fn() -> bool) -> Result<Counts, BridgeError> 
         while let Some(s) = local.halts.receive().map_err(receive_error)? {
             intake.hold(s.payload());
         }
-        let mut forward = |t: &Target| match targets_out.put(t.as_bytes()).wait() {
-            Ok(()) => counts.targets += 1,
-            Err(e) => {
-                counts.put_errors += 1;
-                eprintln!("rtik-bridge mirror: put a target on `{k_target}`: {e}");
+        // A target goes out only when a serving bridge's subscription is
+        // there to take it (it is down, out of reach, or its access list
+        // does not let this mirror drive: the target is not sent).
+        let mut forward = |t: &Target| {
+            let reachable = targets_out
+                .matching_status()
+                .wait()
+                .is_ok_and(|m| m.matching());
+            if !reachable {
+                unreachable.push(*t);
+                return;
+            }
+            match targets_out.put(t.as_bytes()).wait() {
+                Ok(()) => counts.targets += 1,
+                Err(e) => {
+                    counts.put_errors += 1;
+                    eprintln!("rtik-bridge mirror: put a target on `{k_target}`: {e}");
+                }
             }
         };
         while let Some(s) = local.targets.receive().map_err(receive_error)? {
@@ -321,6 +345,28 @@ pub fn run(args: &Args, stop: &dyn Fn() -> bool) -> Result<Counts, BridgeError> 
         }
         intake.end_tick(&mut forward);
         counts.targets_refused = local_refusals.count;
+        // Each target not sent is told to its sender as a rejection, in a
+        // Status of the mirror's own on top of the last true one.
+        for t in unreachable.drain(..) {
+            counts.targets_unreachable += 1;
+            if counts.targets_unreachable.is_power_of_two() {
+                eprintln!(
+                    "rtik-bridge mirror: no serving bridge reachable on `{k_target}`: a target of client {:#x} (sequence {}) was not sent, and its sender is told `unreachable` ({} so far): check the serving bridge, the network and its --allow-drive",
+                    t.client_id, t.sequence, counts.targets_unreachable
+                );
+            }
+            let mut st = last_status.unwrap_or_default();
+            st.targets_rejected += 1;
+            st.last_reject_reason = RejectReason::Unreachable as u32;
+            st.rejected_client_id = t.client_id;
+            st.rejected_sequence = t.sequence;
+            st.time_ns = monotonic_ns();
+            local
+                .status
+                .send_copy(st)
+                .map_err(|e| send("a status", e))?;
+            last_status = Some(st);
+        }
         if silence.check(monotonic_ns()) == Some(Change::Stopped) {
             eprintln!(
                 "rtik-bridge mirror: no command from `{prefix}` for {} ms: its controller, its bridge or the network is down; clients of `{instance}` see a silent controller; waiting",

@@ -10,6 +10,7 @@ use zenoh::handlers::FifoChannel;
 use zenoh::qos::{CongestionControl, Priority};
 use zenoh::Wait;
 
+use crate::loops::{self, Role};
 use crate::net::{check_prefix, BridgeError, Link, Security};
 use crate::payload::decode;
 use crate::watch::{Change, Refusals};
@@ -99,7 +100,8 @@ pub fn run(args: &Args, stop: &dyn Fn() -> bool) -> Result<Counts, BridgeError> 
     args.link.net.config(access.as_ref())?;
     set_log_level_from_env_or(LogLevel::Error);
     let instance = args.instance.as_str();
-    let node = node(Some(&format!("rtik-bridge.serve.{instance}")))?;
+    let node = node(Some(&loops::node_name(Role::Serve, instance)))?;
+    loops::refuse_a_loop(&node, Role::Serve, instance)?;
     let targets_out = open_target_service(&node, instance)
         .map_err(PortsError::from)?
         .publisher_builder()

@@ -44,6 +44,7 @@ REJECT_ADVICE = {
     RejectReason.NO_STATE: "no fresh valid joint state: start the robot driver",
     RejectReason.NO_SEQUENCE: "sequence 0 means none: number targets from 1",
     RejectReason.CANNOT_STOP: "the measured state cannot be brought to rest within the limits: bring the arm inside them, then reset()",
+    RejectReason.UNREACHABLE: "the mirror reaches no serving bridge, so the target was not sent: check the serving bridge, the network and the access list",
 }
 
 

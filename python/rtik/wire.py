@@ -12,7 +12,7 @@ from ctypes import c_double, c_uint8, c_uint32, c_uint64
 from dataclasses import dataclass
 
 #: Version of the byte layout of every payload; a receiver refuses another.
-LAYOUT_VERSION = 14
+LAYOUT_VERSION = 15
 #: Joint slots in the per-joint arrays; `joint_count` says how many are used.
 MAX_JOINTS = 16
 #: Bytes of `Status.model_name` and `ModelInfo.name` (UTF-8, NUL-padded).
@@ -147,6 +147,7 @@ class RejectReason(_WireEnum):
     NO_STATE = 16
     NO_SEQUENCE = 17
     CANNOT_STOP = 18
+    UNREACHABLE = 19
 
 
 class Feedback(_WireEnum):

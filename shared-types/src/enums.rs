@@ -215,6 +215,10 @@ wire_enum! {
         /// within the limits (beyond a position limit, or moving toward one
         /// too fast to stop before it): bring the arm inside them first.
         CannotStop = 18 => "cannot_stop",
+        /// Said by a bridge's mirror, not the controller: no serving bridge
+        /// was reachable, so the target was not sent (a halt too). Check
+        /// the serving bridge, the network and the access list.
+        Unreachable = 19 => "unreachable",
     }
 }
 
@@ -306,6 +310,7 @@ impl RejectReason {
             R::NoState => "no fresh valid joint state: start the robot driver (or wait for its states)",
             R::NoSequence => "sequence 0 means none: number targets from 1",
             R::CannotStop => "the measured state cannot be brought to rest within the limits: bring the arm inside them, then reset",
+            R::Unreachable => "the mirror reaches no serving bridge, so the target was not sent: check the serving bridge, the network and the access list",
         }
     }
 }

@@ -18,7 +18,9 @@ use std::collections::HashMap;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
-use rtik_shared_types::{monotonic_ns, node, ObserverPorts, Target, WireBytes, LAYOUT_VERSION};
+use rtik_shared_types::{
+    monotonic_ns, node, Kind, ObserverPorts, RejectReason, Target, WireBytes, LAYOUT_VERSION,
+};
 use rtik_tests::scenario::{
     assert_limits_kept, assert_passed_or_stalled, client, out_dir, summary,
 };
@@ -396,7 +398,8 @@ fn targets_cross_two_bridges_commands_come_back_byte_for_byte_and_latency_is_rep
     let (code, err) = stop(m);
     assert_eq!(code, Some(0), "{err}");
     assert!(
-        err.contains("0 refused; ") && err.contains("target(s) out"),
+        err.contains("0 refused, 0 model(s) of another hash refused; ")
+            && err.contains("target(s) out, 0 refused, 0 not sent"),
         "{err}"
     );
     let (code, err) = stop(s);
@@ -513,6 +516,7 @@ fn payloads_of_the_wrong_size_or_layout_on_zenoh_are_refused_named_and_counted()
     assert!(counted.contains("2 refused"), "{counted}");
     let (code, err) = stop(m);
     assert_eq!(code, Some(0), "{err}");
+    assert!(err.contains("0 not sent (no serving bridge)"), "{err}");
     // One bad command or more (the puts until the first was refused).
     let refused: u64 = err
         .split("model(s) in, ")
@@ -541,6 +545,26 @@ fn a_silent_peer_is_said_and_the_mirror_serves_again_when_it_comes_back() {
         &mut m,
         &format!("no command from `rtik/{name}` for 300 ms: its controller, its bridge or the network is down"),
     );
+    // A target and a halt sent through the mirror meanwhile are not sent,
+    // and their sender is told so, not left to wait.
+    let far_client = Client::new(&far);
+    let mut t = Target::position(77_001, monotonic_ns(), [20.0, 2.0, 30.0]);
+    t.client_id = 0x7A6E;
+    let mut h = Target::of_kind(Kind::Halt, 77_002, monotonic_ns());
+    h.client_id = t.client_id;
+    for x in [t, h] {
+        far_client.send(x);
+        let st = far_client.status_until("telling the target was not sent", |st| {
+            st.rejected_client_id == x.client_id && st.rejected_sequence == x.sequence
+        });
+        assert_eq!(
+            st.last_reject_reason,
+            RejectReason::Unreachable as u32,
+            "{st:?}"
+        );
+    }
+    said(&mut m, "no serving bridge reachable on");
+    drop(far_client);
     // A new one on the same port: the mirror's peer link comes back.
     let mut s2 = serve(&name, port, &["--silence-ms", "300"]);
     said(&mut s2, "publishes; forwarding");
@@ -579,6 +603,66 @@ fn a_held_port_or_a_served_instance_exits_2_and_says_what_to_do() {
         "{}",
         o.stderr
     );
+    // A serving bridge and a mirror on one instance would relay every
+    // command round in a loop: the second to start is refused.
+    let looped = instance("b-loop");
+    let mut s = start_bridge(
+        ["serve", "--instance", &looped, "--insecure"]
+            .map(String::from)
+            .into(),
+    );
+    said(&mut s, "waiting for its controller");
+    let o = rtik_tests::run(
+        "rtik-bridge",
+        &[
+            "mirror",
+            "--prefix",
+            &format!("rtik/{looped}"),
+            "--instance",
+            &looped,
+            "--insecure",
+        ],
+    );
+    assert_eq!(o.code, Some(2), "{}", o.stderr);
+    assert!(
+        o.stderr.contains(&format!("serves instance `{looped}` onto Zenoh: a mirror onto it would send what it takes straight back out")),
+        "{}",
+        o.stderr
+    );
+    let _ = stop(s);
+    let mirrored = instance("b-loop2");
+    let mut mi = start_bridge(
+        [
+            "mirror",
+            "--prefix",
+            "rtik/elsewhere",
+            "--instance",
+            &mirrored,
+            "--insecure",
+        ]
+        .map(String::from)
+        .into(),
+    );
+    said(&mut mi, "asking for its model");
+    let o = rtik_tests::run(
+        "rtik-bridge",
+        &[
+            "serve",
+            "--instance",
+            &mirrored,
+            "--prefix",
+            "rtik/other",
+            "--insecure",
+        ],
+    );
+    assert_eq!(o.code, Some(2), "{}", o.stderr);
+    assert!(
+        o.stderr
+            .contains(&format!("instance `{mirrored}` is a mirror")),
+        "{}",
+        o.stderr
+    );
+    let _ = stop(mi);
     // A mirror onto an instance a controller serves.
     let _c = Controller::start(&name, &["--cpu", "1", "--duration", "300"]);
     Client::new(&name).command_until("from the controller", |_| true);
