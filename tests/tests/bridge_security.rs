@@ -1,0 +1,221 @@
+//! The bridge under attack, real processes as in `bridge.rs`: a peer whose
+//! certificate the CA did not sign, or that shows none, or that speaks
+//! plain TCP cannot connect; a bridge listens only where asked; only the
+//! identities the access list allows drive or watch, and only the serving
+//! bridge feeds a mirror its commands, status and model.
+
+mod bridging;
+
+use std::time::Duration;
+
+use bridging::*;
+use rtik_shared_types::{monotonic_ns, Target, WireBytes};
+use rtik_tests::{instance, Client, PATIENCE};
+use zenoh::Wait;
+
+#[test]
+fn strangers_cannot_connect_and_a_bridge_listens_only_where_asked() {
+    let _turn = rtik_tests::serial();
+    let (name, far) = (instance("b-tls"), instance("b-tls-far"));
+    let Bridged {
+        controller: _c,
+        serve: mut s,
+        mirror: mut m,
+        port,
+    } = Bridged::start(&name, &far, &[]);
+    // The banners list every endpoint, and the mirror listens on none.
+    said(
+        &mut s,
+        &format!(
+            "listens on: {}; connects to: none; scouting: off; links: mutual TLS",
+            endpoint(port)
+        ),
+    );
+    said(
+        &mut m,
+        &format!(
+            "listens on: none; connects to: {}; scouting: off; links: mutual TLS",
+            endpoint(port)
+        ),
+    );
+    assert_eq!(
+        listening_ports(m.pid() as u32),
+        Vec::<u16>::new(),
+        "the mirror listens"
+    );
+    assert_eq!(
+        listening_ports(s.pid() as u32),
+        vec![port],
+        "the serving bridge listens"
+    );
+
+    // A peer the CA signed connects (the control), and its target is
+    // served; strangers do not connect, and their targets go nowhere.
+    let near = Client::new(&name);
+    let friend = zenoh_peer(port, PeerAs::Tls(pki(), "operator"));
+    assert!(connects(&friend, PATIENCE), "a peer the CA signed connects");
+    let other_ca = Pki::new("stranger");
+    let strangers = [
+        (
+            "a certificate another CA signed",
+            zenoh_peer(port, PeerAs::Tls(&other_ca, "operator")),
+        ),
+        ("no certificate", zenoh_peer(port, PeerAs::NoCertificate)),
+        ("plain TCP", zenoh_peer(port, PeerAs::PlainTcp)),
+    ];
+    let prefix = format!("rtik/{name}");
+    for (k, (why, z)) in strangers.iter().enumerate() {
+        // As long as the friend took to connect, and longer.
+        assert!(
+            !connects(z, Duration::from_secs(2)),
+            "a peer with {why} connected"
+        );
+        let mut t = Target::position(40_000 + k as u64, monotonic_ns(), [20.0, 3.0, 30.0]);
+        t.client_id = 0xBAD0 + k as u64;
+        for _ in 0..20 {
+            z.put(format!("{prefix}/target"), t.as_bytes())
+                .wait()
+                .unwrap();
+        }
+    }
+    let seen = served(&friend, &prefix, &near, 41_000, 0x600D);
+    assert!(
+        !seen.iter().any(|id| (0xBAD0..0xBAD3).contains(id)),
+        "a stranger's target reached the controller: {seen:x?}"
+    );
+    drop((strangers, friend));
+    let (code, err) = stop(s);
+    assert_eq!(code, Some(0), "{err}");
+    assert!(err.contains("target(s) in, 0 refused"), "{err}");
+    let _ = stop(m);
+}
+
+#[test]
+fn only_allowed_identities_drive_or_watch_and_only_the_serving_bridge_feeds_a_mirror() {
+    let _turn = rtik_tests::serial();
+    let (name, far) = (instance("b-acl"), instance("b-acl-far"));
+    let mirror_port = free_port();
+    let mirror_ep = endpoint(mirror_port);
+    // The mirror also listens, so that a peer can try to feed it directly.
+    let Bridged {
+        controller: _c,
+        serve: s,
+        mirror: mut m,
+        port,
+    } = Bridged::start_with(&name, &far, &[], &["--listen", &mirror_ep]);
+    said(&mut m, "published on");
+    let prefix = format!("rtik/{name}");
+    let near = Client::new(&name);
+
+    // A watcher hears the arm, and its targets go nowhere; so do those of
+    // an identity the CA signed that the bridge does not name.
+    let watcher = zenoh_peer(port, PeerAs::Tls(pki(), "dashboard"));
+    let nobody = zenoh_peer(port, PeerAs::Tls(pki(), "nobody"));
+    assert!(connects(&watcher, PATIENCE) && connects(&nobody, PATIENCE));
+    assert!(
+        heard(
+            &watcher,
+            &format!("{prefix}/command"),
+            Duration::from_secs(1)
+        ) > 100,
+        "the watcher hears the commands"
+    );
+    assert_eq!(
+        heard(
+            &nobody,
+            &format!("{prefix}/command"),
+            Duration::from_secs(1)
+        ),
+        0,
+        "an identity not named hears the commands"
+    );
+    for (k, z) in [&watcher, &nobody].into_iter().enumerate() {
+        let mut t = Target::position(50_000 + k as u64, monotonic_ns(), [20.0, 3.0, 30.0]);
+        t.client_id = 0xBAD0 + k as u64;
+        for _ in 0..20 {
+            z.put(format!("{prefix}/target"), t.as_bytes())
+                .wait()
+                .unwrap();
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    }
+
+    // A driver's target is served: the control, and the end of the wait
+    // for the others'.
+    let operator = zenoh_peer(port, PeerAs::Tls(pki(), "operator"));
+    let seen = served(&operator, &prefix, &near, 51_000, 0x600D);
+    assert!(
+        !seen.iter().any(|id| (0xBAD0..0xBAD2).contains(id)),
+        "a watcher's or a stranger's target reached the controller: {seen:x?}"
+    );
+
+    // The operator, allowed to drive, forges the arm at the mirror: a
+    // command of its own, a fault, a model of one joint. None reaches the
+    // mirror's clients.
+    let forger = zenoh_peer(mirror_port, PeerAs::Tls(pki(), "operator"));
+    assert!(
+        connects(&forger, PATIENCE),
+        "the operator connects to the mirror"
+    );
+    let far_client = Client::new(&far);
+    let model_before = model_of(&far_client);
+    let forged = rtik_shared_types::JointCommand {
+        tick: u64::MAX / 2,
+        ..rtik_shared_types::JointCommand::default()
+    };
+    let status = rtik_shared_types::Status {
+        state: rtik_shared_types::ControllerState::Fault as u32,
+        ..rtik_shared_types::Status::default()
+    };
+    let mut evil = model_before;
+    evil.joint_count = 1;
+    evil.hash ^= 0xE5;
+    for _ in 0..50 {
+        forger
+            .put(format!("{prefix}/command"), forged.as_bytes())
+            .wait()
+            .unwrap();
+        forger
+            .put(format!("{prefix}/status"), status.as_bytes())
+            .wait()
+            .unwrap();
+        forger
+            .put(format!("{prefix}/model"), evil.as_bytes())
+            .wait()
+            .unwrap();
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let before = far_client.latest_command().tick;
+    let mut ticks = Vec::new();
+    far_client.command_until("true commands, after the forgeries", |c| {
+        ticks.push(c.tick);
+        c.tick > before + 200
+    });
+    assert!(
+        !ticks.contains(&forged.tick),
+        "a forged command reached the mirror's clients"
+    );
+    let mut states = Vec::new();
+    while let Ok(Some(st)) = far_client.status.receive() {
+        states.push(st.state);
+    }
+    assert!(!states.is_empty(), "the true status came through");
+    assert!(
+        !states.contains(&(rtik_shared_types::ControllerState::Fault as u32)),
+        "a forged fault reached the mirror's clients: {states:?}"
+    );
+    assert_eq!(
+        model_of(&Client::new(&far)).hash,
+        model_before.hash,
+        "a forged model replaced the arm's"
+    );
+    drop((watcher, nobody, operator, forger));
+    let (code, err) = stop(m);
+    assert_eq!(code, Some(0), "{err}");
+    // Refused by the access list, before the mirror's own checks.
+    assert!(
+        err.contains("1 model(s) in, 0 refused, 0 model(s) of another hash refused"),
+        "{err}"
+    );
+    let _ = stop(s);
+}
