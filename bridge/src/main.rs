@@ -8,6 +8,9 @@ use clap::{Parser, Subcommand};
 use rtik_bridge::{mirror, serve, BridgeError};
 use rtik_shared_types::stop;
 
+/// What of Zenoh's log a bridge prints unless `RUST_LOG` says otherwise.
+const ZENOH_LOG: &str = "error,zenoh::net::routing::interceptor::access_control=info";
+
 #[derive(Parser)]
 #[command(
     name = "rtik-bridge",
@@ -31,6 +34,9 @@ enum Cmd {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    // Zenoh's own log, on stdout: its errors, and each peer its access
+    // list finds no identity for, by Zenoh id. RUST_LOG overrides.
+    zenoh::init_log_from_env_or(ZENOH_LOG);
     stop::install();
     let started = std::time::Instant::now();
     let (role, result) = match &cli.command {

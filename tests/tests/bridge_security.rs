@@ -120,6 +120,18 @@ fn only_allowed_identities_drive_or_watch_and_only_the_serving_bridge_feeds_a_mi
         ) > 100,
         "the watcher hears the commands"
     );
+    // The serving bridge logs (Zenoh's log, on its stdout) the peer its
+    // access list names no one for, by its Zenoh id.
+    let logged = format!("{} did not match any configured ACL subject", nobody.zid());
+    let t0 = std::time::Instant::now();
+    while !s.stdout().contains(&logged) {
+        assert!(
+            t0.elapsed() < PATIENCE,
+            "not logged: {logged}\n{}",
+            s.stdout()
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
     assert_eq!(
         heard(
             &nobody,
