@@ -21,7 +21,6 @@ pub fn serve(prefix: &str, drive: &[String], watch: &[String]) -> Result<Value, 
     names("--allow-drive", drive)?;
     names("--allow-watch", watch)?;
     let (target, command, status, model) = keys(prefix);
-    let rule = |id: &str, messages: &[&str], flow: &str, keys: &[&String]| json!({ "id": id, "messages": messages, "flows": [flow], "permission": "allow", "key_exprs": keys });
     let rules = vec![
         // Drivers put targets in; this bridge's subscription goes out to
         // them so that they route their puts here.
@@ -48,6 +47,7 @@ pub fn serve(prefix: &str, drive: &[String], watch: &[String]) -> Result<Value, 
             "egress",
             &[&model],
         ),
+        admin_space_declared(),
     ];
     let everyone: Vec<&String> = drive.iter().chain(watch).collect();
     let mut subjects = Vec::new();
@@ -61,7 +61,7 @@ pub fn serve(prefix: &str, drive: &[String], watch: &[String]) -> Result<Value, 
         policies.push(json!({
             "id": "watch",
             "subjects": ["watch"],
-            "rules": ["arm_out", "arm_subscriptions_in", "model_asked", "model_answered"]
+            "rules": ["arm_out", "arm_subscriptions_in", "model_asked", "model_answered", ADMIN_SPACE_DECLARED]
         }));
     }
     Ok(acl(rules, subjects, policies))
@@ -72,7 +72,6 @@ pub fn serve(prefix: &str, drive: &[String], watch: &[String]) -> Result<Value, 
 pub fn mirror(prefix: &str, serving: &str) -> Result<Value, BridgeError> {
     names("--serving-bridge", &[serving.to_string()])?;
     let (target, command, status, model) = keys(prefix);
-    let rule = |id: &str, messages: &[&str], flow: &str, keys: &[&String]| json!({ "id": id, "messages": messages, "flows": [flow], "permission": "allow", "key_exprs": keys });
     let rules = vec![
         rule("arm_in", &["put"], "ingress", &[&command, &status, &model]),
         rule(
@@ -95,11 +94,34 @@ pub fn mirror(prefix: &str, serving: &str) -> Result<Value, BridgeError> {
             "ingress",
             &[&target],
         ),
+        admin_space_declared(),
     ];
     let ids: Vec<Value> = rules.iter().map(|r| r["id"].clone()).collect();
     let subjects = vec![json!({ "id": "serving", "cert_common_names": [serving] })];
     let policies = vec![json!({ "id": "serving", "subjects": ["serving"], "rules": ids })];
     Ok(acl(rules, subjects, policies))
+}
+
+/// A rule that allows `messages` on `keys` in one direction.
+fn rule(id: &str, messages: &[&str], flow: &str, keys: &[&String]) -> Value {
+    json!({ "id": id, "messages": messages, "flows": [flow], "permission": "allow", "key_exprs": keys })
+}
+
+const ADMIN_SPACE_DECLARED: &str = "admin_space_declared";
+
+/// A bridge's admin space (`crate::peers` reads its own: a queryable, and
+/// a subscriber on its `config/**`) is declared to and by the identities
+/// it deals with, so that neither side counts it as refused on every
+/// healthy link; asking it or putting to it stays denied, and is counted
+/// as refused when a peer tries.
+fn admin_space_declared() -> Value {
+    json!({
+        "id": ADMIN_SPACE_DECLARED,
+        "messages": ["declare_queryable", "declare_subscriber"],
+        "flows": ["egress", "ingress"],
+        "permission": "allow",
+        "key_exprs": ["@/**"],
+    })
 }
 
 fn keys(prefix: &str) -> (String, String, String, String) {
@@ -166,6 +188,19 @@ mod tests {
         assert_eq!(targets_in["key_exprs"], json!(["rtik/arm/target"]));
         assert_eq!(targets_in["flows"], json!(["ingress"]));
         assert!(!policy_rules(&acl, "watch").contains(&"targets_in".to_string()));
+        // The admin space is declared, not answered.
+        let admin = acl["rules"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|r| r["key_exprs"].as_array().unwrap().contains(&json!("@/**")))
+            .collect::<Vec<_>>();
+        assert_eq!(admin.len(), 1);
+        assert_eq!(
+            admin[0]["messages"],
+            json!(["declare_queryable", "declare_subscriber"])
+        );
+        assert_eq!(admin[0]["flows"], json!(["egress", "ingress"]));
         // Nobody named: nobody allowed anything.
         let none = serve("rtik/arm", &[], &[]).unwrap();
         assert_eq!(none["policies"], json!([]));
@@ -182,7 +217,7 @@ mod tests {
             acl["rules"][0]["key_exprs"],
             json!(["rtik/arm/command", "rtik/arm/status", "rtik/arm/model"])
         );
-        assert_eq!(policy_rules(&acl, "serving").len(), 6);
+        assert_eq!(policy_rules(&acl, "serving").len(), 7);
         let e = mirror("rtik/arm", " x").unwrap_err().to_string();
         assert!(e.contains("common name"), "{e}");
     }

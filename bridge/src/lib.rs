@@ -23,7 +23,9 @@ pub mod loops;
 pub mod mirror;
 pub mod net;
 pub mod payload;
+pub mod peers;
 pub mod serve;
+pub mod stamp;
 pub mod watch;
 
 pub use net::{BridgeError, Link, Net};

@@ -52,7 +52,8 @@ pub struct Counts {
     pub status: u64,
     /// Models published locally.
     pub models: u64,
-    /// Payloads from Zenoh refused (wrong size or layout).
+    /// Samples from Zenoh refused: of the wrong size or layout, or not
+    /// stamped by the serving bridge (crate::stamp).
     pub refused: u64,
     /// Models refused: another hash than the first one taken.
     pub models_refused: u64,
@@ -65,14 +66,16 @@ pub struct Counts {
     pub targets_unreachable: u64,
     /// Puts Zenoh failed.
     pub put_errors: u64,
+    /// Messages Zenoh's access list refused, from and to every peer.
+    pub access_refused: u64,
 }
 
 impl std::fmt::Display for Counts {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(
             f,
-            "{} command(s) ({} tick(s) missed), {} status, {} model(s) in, {} refused, {} model(s) of another hash refused; {} target(s) out, {} refused, {} not sent (no serving bridge); {} put error(s)",
-            self.commands, self.missed_ticks, self.status, self.models, self.refused, self.models_refused, self.targets, self.targets_refused, self.targets_unreachable, self.put_errors
+            "{} command(s) ({} tick(s) missed), {} status, {} model(s) in, {} refused, {} model(s) of another hash refused; {} target(s) out, {} refused, {} not sent (no serving bridge); {} put error(s); {} message(s) refused by the access list",
+            self.commands, self.missed_ticks, self.status, self.models, self.refused, self.models_refused, self.targets, self.targets_refused, self.targets_unreachable, self.put_errors, self.access_refused
         )
     }
 }
@@ -163,6 +166,11 @@ pub fn run(args: &Args, stop: &dyn Fn() -> bool) -> Result<Counts, BridgeError> 
     );
 
     let poll = args.link.poll();
+    let own = session.zid().to_string();
+    let stamp = crate::stamp::of(&own);
+    let mut peers = crate::peers::Watcher::new(&session, &args.link.net.mode);
+    let watch_peers = access.is_some();
+    let mut trust = crate::stamp::Trust::new(&own, args.serving_bridge.as_deref());
     let mut counts = Counts::default();
     let mut refusals = Refusals::default();
     let mut local_refusals = Refusals::default();
@@ -190,7 +198,9 @@ pub fn run(args: &Args, stop: &dyn Fn() -> bool) -> Result<Counts, BridgeError> 
         // Commands, at the controller's rate: wait for one up to `poll`.
         let mut next = commands_in.recv_timeout(poll).map_err(lost)?;
         while let Some(sample) = next {
-            match decode::<JointCommand>(&k_command, &sample.payload().to_bytes()) {
+            let taken = trusted(&mut trust, &k_command, &sample, &mut peers, &session)
+                .and_then(|()| decode::<JointCommand>(&k_command, &sample.payload().to_bytes()));
+            match taken {
                 Ok(c) => {
                     gaps.see(c.tick);
                     match silence.seen(monotonic_ns()) {
@@ -214,7 +224,9 @@ pub fn run(args: &Args, stop: &dyn Fn() -> bool) -> Result<Counts, BridgeError> 
         }
         counts.missed_ticks = gaps.missed;
         while let Some(sample) = status_in.try_recv().map_err(lost)? {
-            match decode::<Status>(&k_status, &sample.payload().to_bytes()) {
+            let taken = trusted(&mut trust, &k_status, &sample, &mut peers, &session)
+                .and_then(|()| decode::<Status>(&k_status, &sample.payload().to_bytes()));
+            match taken {
                 Ok(s) => {
                     local.status.send_copy(s).map_err(|e| send("a status", e))?;
                     last_status = Some(s);
@@ -227,12 +239,18 @@ pub fn run(args: &Args, stop: &dyn Fn() -> bool) -> Result<Counts, BridgeError> 
         // (asked once a second until one comes).
         let mut models = Vec::new();
         while let Some(sample) = model_in.try_recv().map_err(lost)? {
-            models.push(sample.payload().to_bytes().into_owned());
+            models.push(
+                trusted(&mut trust, &k_model, &sample, &mut peers, &session)
+                    .map(|()| sample.payload().to_bytes().into_owned()),
+            );
         }
         if let Some(q) = &query {
             match q.try_recv() {
                 Ok(Some(reply)) => match reply.result() {
-                    Ok(sample) => models.push(sample.payload().to_bytes().into_owned()),
+                    Ok(sample) => models.push(
+                        trusted(&mut trust, &k_model, sample, &mut peers, &session)
+                            .map(|()| sample.payload().to_bytes().into_owned()),
+                    ),
                     Err(e) => {
                         if !said_no_model {
                             eprintln!(
@@ -249,7 +267,7 @@ pub fn run(args: &Args, stop: &dyn Fn() -> bool) -> Result<Counts, BridgeError> 
             }
         }
         for bytes in models {
-            match decode::<ModelInfo>(&k_model, &bytes) {
+            match bytes.and_then(|b| decode::<ModelInfo>(&k_model, &b)) {
                 Ok(m) => match model {
                     None => {
                         local.model.send_copy(m).map_err(|e| send("the model", e))?;
@@ -328,7 +346,11 @@ pub fn run(args: &Args, stop: &dyn Fn() -> bool) -> Result<Counts, BridgeError> 
                 unreachable.push(*t);
                 return;
             }
-            match targets_out.put(t.as_bytes()).wait() {
+            match targets_out
+                .put(t.as_bytes())
+                .attachment(stamp.as_str())
+                .wait()
+            {
                 Ok(()) => counts.targets += 1,
                 Err(e) => {
                     counts.put_errors += 1;
@@ -367,6 +389,12 @@ pub fn run(args: &Args, stop: &dyn Fn() -> bool) -> Result<Counts, BridgeError> 
                 .map_err(|e| send("a status", e))?;
             last_status = Some(st);
         }
+        if watch_peers {
+            for line in peers.poll(&session) {
+                eprintln!("rtik-bridge mirror: {line}");
+            }
+            counts.access_refused = peers.watch.refused_total;
+        }
         if silence.check(monotonic_ns()) == Some(Change::Stopped) {
             eprintln!(
                 "rtik-bridge mirror: no command from `{prefix}` for {} ms: its controller, its bridge or the network is down; clients of `{instance}` see a silent controller; waiting",
@@ -374,5 +402,28 @@ pub fn run(args: &Args, stop: &dyn Fn() -> bool) -> Result<Counts, BridgeError> 
             );
         }
     }
+    // The last word on what the access list refused.
+    if watch_peers {
+        for line in peers.last_word(&session) {
+            eprintln!("rtik-bridge mirror: {line}");
+        }
+        counts.access_refused = peers.watch.refused_total;
+    }
     Ok(counts)
+}
+
+/// Whether `sample` on `from` was put by the serving bridge this mirror
+/// trusts ([`crate::stamp::Trust`]); what the peers' metrics say on the way
+/// is logged.
+fn trusted(
+    trust: &mut crate::stamp::Trust,
+    from: &str,
+    sample: &zenoh::sample::Sample,
+    peers: &mut crate::peers::Watcher,
+    session: &zenoh::Session,
+) -> Result<(), crate::payload::Refused> {
+    let attachment = sample.attachment().map(|a| a.to_bytes());
+    trust.check(from, attachment.as_deref(), peers, session, &mut |line| {
+        eprintln!("rtik-bridge mirror: {line}")
+    })
 }

@@ -238,6 +238,15 @@ impl Net {
             )?;
             if let Some(a) = access {
                 set(&mut c, "access_control", a.to_string(), "the access list")?;
+                // The admin space, read by this bridge's own session for what
+                // its access list refused (crate::peers): no rule lets a peer
+                // ask it, so the default deny keeps it to this process.
+                set(
+                    &mut c,
+                    "adminspace",
+                    r#"{"enabled": true, "permissions": {"read": true, "write": false}}"#.into(),
+                    "the admin space",
+                )?;
             }
         }
         Ok(c)

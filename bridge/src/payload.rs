@@ -48,6 +48,41 @@ pub enum Refused {
         /// The payload's `layout_version`.
         theirs: u32,
     },
+    /// A sample with no bridge's stamp where only a bridge may put.
+    #[error("refused a sample on `{from}` with no bridge's stamp: it was not put by an rtik bridge (a Zenoh program of its own, or another rtik version); only the serving bridge feeds a mirror")]
+    Unstamped {
+        /// Where it came from.
+        from: String,
+    },
+    /// A sample this bridge put itself, come back.
+    #[error("dropped a sample on `{from}` that this bridge put itself: it came back round (a relay or a loop in the Zenoh network); find what forwards `{from}` and stop it")]
+    Echo {
+        /// Where it came from.
+        from: String,
+    },
+    /// A sample stamped by a peer that is not the one trusted.
+    #[error("refused a sample on `{from}` from {peer}: this mirror takes the arm only from serving bridge `{trusted}`, on a link of its own; connect the mirror to it directly")]
+    Stranger {
+        /// Where it came from.
+        from: String,
+        /// Who stamped it, as far as this bridge knows.
+        peer: String,
+        /// The identity trusted.
+        trusted: String,
+    },
+}
+
+impl Refused {
+    /// Where it came from, and which check refused it.
+    pub fn kind(&self) -> (&str, u8) {
+        match self {
+            Refused::Length { from, .. } => (from, 0),
+            Refused::Layout { from, .. } => (from, 1),
+            Refused::Unstamped { from } => (from, 2),
+            Refused::Echo { from } => (from, 3),
+            Refused::Stranger { from, .. } => (from, 4),
+        }
+    }
 }
 
 /// The payload in `bytes`, if it is a `T` of this layout version.

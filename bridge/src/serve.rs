@@ -74,14 +74,16 @@ pub struct Counts {
     pub models: u64,
     /// Puts Zenoh failed (a closed session).
     pub put_errors: u64,
+    /// Messages Zenoh's access list refused, from and to every peer.
+    pub access_refused: u64,
 }
 
 impl std::fmt::Display for Counts {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(
             f,
-            "{} target(s) in, {} refused; {} command(s), {} status, {} model(s) out; {} tick(s) missed, {} put error(s)",
-            self.targets, self.refused, self.commands, self.status, self.models, self.missed_ticks, self.put_errors
+            "{} target(s) in, {} refused; {} command(s), {} status, {} model(s) out; {} tick(s) missed, {} put error(s); {} message(s) refused by the access list",
+            self.targets, self.refused, self.commands, self.status, self.models, self.missed_ticks, self.put_errors, self.access_refused
         )
     }
 }
@@ -187,6 +189,11 @@ pub fn run(args: &Args, stop: &dyn Fn() -> bool) -> Result<Counts, BridgeError> 
     );
 
     let poll = args.link.poll();
+    let own = session.zid().to_string();
+    let stamp = crate::stamp::of(&own);
+    let mut peers = access
+        .is_some()
+        .then(|| crate::peers::Watcher::new(&session, &args.link.net.mode));
     let mut counts = Counts::default();
     let mut refusals = Refusals::default();
     let mut silence = args.link.silence();
@@ -206,7 +213,17 @@ pub fn run(args: &Args, stop: &dyn Fn() -> bool) -> Result<Counts, BridgeError> 
         // take the rest at once.
         let mut next = targets_in.recv_timeout(poll).map_err(lost)?;
         while let Some(sample) = next {
-            match decode::<Target>(&k_target, &sample.payload().to_bytes()) {
+            let echo =
+                crate::stamp::origin(sample.attachment().map(|a| a.to_bytes()).as_deref(), &own)
+                    == crate::stamp::Origin::Itself;
+            let target = if echo {
+                Err(crate::payload::Refused::Echo {
+                    from: k_target.clone(),
+                })
+            } else {
+                decode::<Target>(&k_target, &sample.payload().to_bytes())
+            };
+            match target {
                 Ok(t) => {
                     send_target(&targets_out, &halts_out, &t).map_err(|e| {
                         BridgeError::Transport(format!(
@@ -240,7 +257,11 @@ pub fn run(args: &Args, stop: &dyn Fn() -> bool) -> Result<Counts, BridgeError> 
                 ),
                 _ => {}
             }
-            match commands_out.put(c.as_bytes()).wait() {
+            match commands_out
+                .put(c.as_bytes())
+                .attachment(stamp.as_str())
+                .wait()
+            {
                 Ok(()) => counts.commands += 1,
                 Err(e) => put_err(&mut counts, "a command", e),
             }
@@ -248,7 +269,11 @@ pub fn run(args: &Args, stop: &dyn Fn() -> bool) -> Result<Counts, BridgeError> 
         counts.missed_ticks = gaps.missed;
         while let Some(s) = ports.status.receive().map_err(recv)? {
             let st: &Status = s.payload();
-            match status_out.put(st.as_bytes()).wait() {
+            match status_out
+                .put(st.as_bytes())
+                .attachment(stamp.as_str())
+                .wait()
+            {
                 Ok(()) => counts.status += 1,
                 Err(e) => put_err(&mut counts, "a status", e),
             }
@@ -256,7 +281,11 @@ pub fn run(args: &Args, stop: &dyn Fn() -> bool) -> Result<Counts, BridgeError> 
         while let Some(s) = ports.model.receive().map_err(recv)? {
             let m: ModelInfo = *s.payload();
             if model.is_none_or(|old| old.hash != m.hash) {
-                match model_out.put(m.as_bytes()).wait() {
+                match model_out
+                    .put(m.as_bytes())
+                    .attachment(stamp.as_str())
+                    .wait()
+                {
                     Ok(()) => counts.models += 1,
                     Err(e) => put_err(&mut counts, "the model", e),
                 }
@@ -265,7 +294,10 @@ pub fn run(args: &Args, stop: &dyn Fn() -> bool) -> Result<Counts, BridgeError> 
         }
         while let Some(q) = model_queries.try_recv().map_err(lost)? {
             let answer = match &model {
-                Some(m) => q.reply(&k_model, m.as_bytes()).wait(),
+                Some(m) => q
+                    .reply(&k_model, m.as_bytes())
+                    .attachment(stamp.as_str())
+                    .wait(),
                 None => q
                     .reply_err(format!(
                         "no controller has announced a model on instance `{instance}` yet"
@@ -278,12 +310,25 @@ pub fn run(args: &Args, stop: &dyn Fn() -> bool) -> Result<Counts, BridgeError> 
                 Err(e) => put_err(&mut counts, "a model reply", e),
             }
         }
+        if let Some(w) = &mut peers {
+            for line in w.poll(&session) {
+                eprintln!("rtik-bridge serve: {line}");
+            }
+            counts.access_refused = w.watch.refused_total;
+        }
         if silence.check(monotonic_ns()) == Some(Change::Stopped) {
             eprintln!(
                 "rtik-bridge serve: no command from the controller on `{instance}` for {} ms: it stopped or stalls; the bridge waits and forwards again when it publishes",
                 args.link.silence_ms
             );
         }
+    }
+    // The last word on what the access list refused.
+    if let Some(w) = &mut peers {
+        for line in w.last_word(&session) {
+            eprintln!("rtik-bridge serve: {line}");
+        }
+        counts.access_refused = w.watch.refused_total;
     }
     Ok(counts)
 }

@@ -11,7 +11,7 @@ pub struct Refusals {
     pub count: u64,
     next_log: u64,
     /// The kinds (where from, which check) logged already.
-    kinds: Vec<(String, bool)>,
+    kinds: Vec<(String, u8)>,
 }
 
 impl Refusals {
@@ -19,10 +19,8 @@ impl Refusals {
     /// (where from, which check), and for the 10th, 100th, ... in all.
     pub fn refuse(&mut self, r: &Refused) -> Option<String> {
         self.count += 1;
-        let kind = match r {
-            Refused::Length { from, .. } => (from.clone(), true),
-            Refused::Layout { from, .. } => (from.clone(), false),
-        };
+        let (from, check) = r.kind();
+        let kind = (from.to_string(), check);
         let new_kind = !self.kinds.contains(&kind);
         if new_kind && self.kinds.len() < 64 {
             self.kinds.push(kind);

@@ -1,6 +1,6 @@
 //! `rtik-bridge`'s set-up errors, the binary itself: each exits 2 and says
 //! what to do. (The bridges at work, with a controller, are in
-//! `tests/tests/bridge.rs`; this file also makes cargo build the binary
+//! `tests/tests/bridge/`; this file also makes cargo build the binary
 //! those tests run.)
 
 use std::process::Command;

@@ -9,14 +9,12 @@
 //! meanwhile are told they were not sent, and the mirror serves again when
 //! it comes back; a held port, an instance a controller serves and a
 //! serve/mirror loop exit 2 with what to do (flag errors:
-//! `bridge/tests/cli.rs`; attacks: `bridge_security.rs`).
-
-mod bridging;
+//! `bridge/tests/cli.rs`; attacks: `security.rs`).
 
 use std::collections::HashMap;
 use std::time::{Duration, Instant};
 
-use bridging::*;
+use crate::bridging::*;
 use rtik_shared_types::{
     monotonic_ns, node, Kind, ObserverPorts, RejectReason, Target, WireBytes, LAYOUT_VERSION,
 };
@@ -181,10 +179,15 @@ fn payloads_of_the_wrong_size_or_layout_on_zenoh_are_refused_named_and_counted()
         connects(&serving, PATIENCE),
         "the serving identity connects to the mirror"
     );
+    // It stamps what it puts as a bridge does: the mirror checks that the
+    // stamp's peer shows the serving bridge's certificate on its link, and
+    // then the payload.
+    let stamp = format!("rtik-bridge/1 {}", serving.zid());
     let t0 = Instant::now();
     while !m.stderr().contains("refused a 7-byte payload") {
         serving
             .put(format!("{prefix}/command"), &[1u8, 2, 3, 4, 5, 6, 7][..])
+            .attachment(stamp.as_str())
             .wait()
             .unwrap();
         std::thread::sleep(Duration::from_millis(50));
@@ -197,9 +200,25 @@ fn payloads_of_the_wrong_size_or_layout_on_zenoh_are_refused_named_and_counted()
         &mut m,
         &format!("refused a 7-byte payload on `{prefix}/command`"),
     );
+    // Without the stamp, even the serving identity's command is refused.
     let far_client = Client::new(&far);
-    let before = far_client.latest_command().tick;
-    far_client.command_until("after the refusal, on the mirror", |c| c.tick > before + 10);
+    let unstamped = rtik_shared_types::JointCommand {
+        tick: u64::MAX / 2,
+        ..rtik_shared_types::JointCommand::default()
+    };
+    serving
+        .put(format!("{prefix}/command"), unstamped.as_bytes())
+        .wait()
+        .unwrap();
+    said(
+        &mut m,
+        &format!("refused a sample on `{prefix}/command` with no bridge's stamp"),
+    );
+    let ticks = ticks_for(&far_client, 10);
+    assert!(
+        !ticks.contains(&unstamped.tick),
+        "an unstamped command reached the mirror's clients"
+    );
     // A model of another hash, even from the serving identity, is refused:
     // the mirror's clients keep the model it took first.
     let first = model_of(&far_client);
@@ -208,6 +227,7 @@ fn payloads_of_the_wrong_size_or_layout_on_zenoh_are_refused_named_and_counted()
     other_model.hash ^= 0xE5;
     serving
         .put(format!("{prefix}/model"), other_model.as_bytes())
+        .attachment(stamp.as_str())
         .wait()
         .unwrap();
     said(

@@ -53,10 +53,24 @@ impl Pki {
 
     /// The certificate and key files of identity `cn`, signed by this CA.
     pub fn leaf(&self, cn: &str) -> (PathBuf, PathBuf) {
+        self.leaf_of(cn, false)
+    }
+
+    /// As [`Pki::leaf`], but valid only in 2020.
+    pub fn expired_leaf(&self, cn: &str) -> (PathBuf, PathBuf) {
+        self.leaf_of(cn, true)
+    }
+
+    fn leaf_of(&self, cn: &str, expired: bool) -> (PathBuf, PathBuf) {
         use rcgen::{CertificateParams, DnType, ExtendedKeyUsagePurpose, KeyPair};
+        let name = if expired {
+            format!("{cn}-expired")
+        } else {
+            cn.to_string()
+        };
         let (cert_path, key_path) = (
-            self.dir.join(format!("{cn}.pem")),
-            self.dir.join(format!("{cn}.key")),
+            self.dir.join(format!("{name}.pem")),
+            self.dir.join(format!("{name}.key")),
         );
         if !cert_path.exists() {
             let mut p = CertificateParams::new(vec!["localhost".into(), "127.0.0.1".into()])
@@ -66,6 +80,10 @@ impl Pki {
                 ExtendedKeyUsagePurpose::ServerAuth,
                 ExtendedKeyUsagePurpose::ClientAuth,
             ];
+            if expired {
+                p.not_before = rcgen::date_time_ymd(2020, 1, 1);
+                p.not_after = rcgen::date_time_ymd(2021, 1, 1);
+            }
             let key = KeyPair::generate().expect("a leaf key");
             let cert = p.signed_by(&key, &self.issuer).expect("sign the leaf");
             std::fs::write(&key_path, key.serialize_pem()).expect("write the key");
@@ -158,10 +176,60 @@ pub fn said(p: &mut Proc, what: &str) {
     }
 }
 
+/// A publisher of `z` on `key`, once a subscriber is there to take what
+/// it puts.
+pub fn matched(z: &zenoh::Session, key: String) -> zenoh::pubsub::Publisher<'static> {
+    let p = z.declare_publisher(key).wait().expect("a publisher");
+    let t0 = Instant::now();
+    while !p.matching_status().wait().is_ok_and(|m| m.matching()) {
+        assert!(t0.elapsed() < PATIENCE, "no subscriber matches");
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    p
+}
+
+/// The ticks of every command buffered for `c` (up to a second of them at
+/// 1 kHz) and of the next `more`: what a client of the instance saw since
+/// it connected.
+pub fn ticks_for(c: &Client, more: usize) -> Vec<u64> {
+    let mut ticks = Vec::new();
+    while let Ok(Some(s)) = c.commands.receive() {
+        ticks.push(s.payload().tick);
+    }
+    let mut n = 0;
+    c.command_until("the next commands", |cmd| {
+        ticks.push(cmd.tick);
+        n += 1;
+        n > more
+    });
+    ticks
+}
+
+/// The Zenoh id a bridge's banner gives, `(zid X)`.
+pub fn zid_of(p: &mut Proc) -> String {
+    said(p, "(zid ");
+    let err = p.stderr();
+    let at = err.find("(zid ").unwrap() + 5;
+    err[at..].split(')').next().unwrap().to_string()
+}
+
+/// The number `N` in `N what` of a bridge's last words (`what` as in its
+/// counts, e.g. `message(s) refused by the access list`).
+pub fn count_in(last_words: &str, what: &str) -> u64 {
+    let at = last_words
+        .rfind(&format!(" {what}"))
+        .unwrap_or_else(|| panic!("no `{what}` in:\n{last_words}"));
+    let n = last_words[..at].rsplit([' ', '(']).next().unwrap();
+    n.parse()
+        .unwrap_or_else(|e| panic!("`{n}` before `{what}`: {e}"))
+}
+
 /// How a Zenoh session of the test's own shows itself to a bridge.
 pub enum PeerAs<'a> {
     /// Mutual TLS with identity `cn`, its certificate signed by this CA.
     Tls(&'a Pki, &'a str),
+    /// As `Tls`, with a certificate that expired.
+    Expired(&'a Pki, &'a str),
     /// TLS that trusts the bridges' CA but shows no certificate.
     NoCertificate,
     /// Plain TCP to the bridge's port.
@@ -180,9 +248,12 @@ pub fn zenoh_peer(port: u16, how: PeerAs) -> zenoh::Session {
     set(&mut c, "scouting/multicast/enabled", "false".into());
     let q = |p: &std::path::Path| format!("{:?}", p.display().to_string());
     let ep = match how {
-        PeerAs::Tls(signer, cn) => {
+        PeerAs::Tls(signer, cn) | PeerAs::Expired(signer, cn) => {
             // It trusts the bridges' CA, so only its own certificate decides.
-            let (cert, key) = signer.leaf(cn);
+            let (cert, key) = match how {
+                PeerAs::Expired(..) => signer.expired_leaf(cn),
+                _ => signer.leaf(cn),
+            };
             set(
                 &mut c,
                 "transport/link/tls/root_ca_certificate",
