@@ -1,7 +1,9 @@
 //! Criterion benches of the kinematics hot paths on the seed arm: FK, the
 //! Jacobians, one step of each method, one full iteration of the default
 //! method (FK + Jacobian + step), and whole solves; and one iteration,
-//! position and pose, on every shipped arm (6, 7 and 8 joints).
+//! position and pose, on every shipped arm (6, 7 and 8 joints); and the
+//! signed distances of the collision shapes (capsule to capsule, plane and
+//! box), alone and as the pass over an arm of 10 capsules would make it.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::Vector3;
@@ -11,6 +13,8 @@ use rtik_kinematics::{
     SolveOptions, StepOptions, UrdfChain,
 };
 use std::hint::black_box;
+
+mod cell;
 
 fn benches(c: &mut Criterion) {
     let arm = Model::seed_arm();
@@ -130,9 +134,28 @@ fn per_arm(c: &mut Criterion) {
     }
 }
 
+fn distances(c: &mut Criterion) {
+    use rtik_kinematics::geometry::{capsule_capsule, capsule_cuboid, capsule_plane};
+    let (capsules, floor, table) = cell::cell();
+    let mut g = c.benchmark_group("distance");
+    g.bench_function("capsule_capsule", |b| {
+        b.iter(|| capsule_capsule(black_box(&capsules[0]), black_box(&capsules[1])).0)
+    });
+    g.bench_function("capsule_plane", |b| {
+        b.iter(|| capsule_plane(black_box(&capsules[0]), black_box(&floor)).0)
+    });
+    g.bench_function("capsule_cuboid", |b| {
+        b.iter(|| capsule_cuboid(black_box(&capsules[0]), black_box(&table)).0)
+    });
+    g.bench_function("arm_of_10_in_a_cell", |b| {
+        b.iter(|| cell::pass(black_box(&capsules), &floor, &table))
+    });
+    g.finish();
+}
+
 criterion_group! {
     name = kinematics;
     config = Criterion::default().warm_up_time(std::time::Duration::from_millis(500)).measurement_time(std::time::Duration::from_secs(2));
-    targets = benches, per_arm
+    targets = benches, per_arm, distances
 }
 criterion_main!(kinematics);

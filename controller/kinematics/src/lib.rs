@@ -10,6 +10,7 @@
 
 pub mod fk;
 pub mod frame;
+pub mod geometry;
 pub mod linalg;
 pub mod model;
 pub mod model_file;
