@@ -7,11 +7,13 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::Vector3;
+use rtik_kinematics::geometry::{Cuboid, Plane};
 use rtik_kinematics::rng::SplitMix64;
 use rtik_kinematics::{
     evaluate, evaluate_into, solve, step, ChainState, Evaluation, Goal, Method, Model,
     SolveOptions, StepOptions, UrdfChain,
 };
+use rtik_kinematics::{Frame, Obstacle, MAX_JOINTS};
 use std::hint::black_box;
 
 mod cell;
@@ -128,6 +130,41 @@ fn per_arm(c: &mut Criterion) {
                     evaluate_into(&arm, black_box(&goal), &qq, &mut ev);
                     step(&arm, &goal, &ev, &mut qq, &opts);
                     qq
+                })
+            });
+        }
+        if !arm.collision().is_empty() {
+            // The pass a tick makes: every body's frame, the shapes placed,
+            // the closest pair of the arm and of the arm and a floor and a box.
+            let (_, floor, table) = cell::cell();
+            let scale = arm.length_scale();
+            let obstacles = [
+                Obstacle::Plane(Plane {
+                    offset: floor.offset - 0.05 * scale,
+                    ..floor
+                }),
+                Obstacle::Cuboid(Cuboid {
+                    centre: table.centre * scale,
+                    half: table.half * scale,
+                    ..table
+                }),
+            ];
+            let name = format!(
+                "collision_pass_{}_{}shapes_{}pairs",
+                arm.name,
+                arm.collision().shapes().len(),
+                arm.collision().pairs().count()
+            );
+            let mut state = ChainState::default();
+            let mut bodies = [Frame::IDENTITY; MAX_JOINTS + 1];
+            let mut world = arm.world_shapes(&q);
+            c.bench_function(&name, |b| {
+                b.iter(|| {
+                    arm.forward_bodies_into(black_box(&q), &mut state, &mut bodies);
+                    arm.collision().place(&bodies, &mut world);
+                    arm.collision()
+                        .closest(&world, &obstacles)
+                        .map(|c| c.distance)
                 })
             });
         }

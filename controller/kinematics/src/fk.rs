@@ -49,10 +49,35 @@ fn rotate_columns(r: &mut Matrix3<f64>, a: usize, b: usize, c: f64, s: f64) {
     }
 }
 
+/// The frame of every body of a chain: `[0]` the base, `[i]` the body that
+/// joint `i` moves (its frame after the joint's motion), up to `[dof]`.
+pub type BodyFrames = [Frame; MAX_JOINTS + 1];
+
 impl Model {
     /// Forward kinematics of every joint frame, into `out`.
     pub fn forward_into(&self, q: &JointVector, out: &mut ChainState) {
+        self.walk(q, out, None);
+    }
+
+    /// Forward kinematics into `out`, and every body's frame into `bodies`
+    /// (entries past `dof` are left as they were).
+    pub fn forward_bodies_into(
+        &self,
+        q: &JointVector,
+        out: &mut ChainState,
+        bodies: &mut BodyFrames,
+    ) {
+        self.walk(q, out, Some(bodies));
+    }
+
+    /// The one pass over the chain, writing each body's frame (the base
+    /// first) where `bodies` is given.
+    #[inline(always)]
+    fn walk(&self, q: &JointVector, out: &mut ChainState, mut bodies: Option<&mut BodyFrames>) {
         let mut t = self.base.frame();
+        if let Some(b) = bodies.as_deref_mut() {
+            b[0] = t;
+        }
         out.dof = self.dof();
         for (i, j) in self.joints.iter().enumerate() {
             match j.origin {
@@ -82,6 +107,9 @@ impl Model {
                     }
                 }
                 JointKind::Prismatic => t.p += axis_world * x,
+            }
+            if let Some(b) = bodies.as_deref_mut() {
+                b[i + 1] = t;
             }
         }
         out.tip = t.then(&self.tool);

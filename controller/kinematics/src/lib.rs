@@ -8,6 +8,7 @@
 // Kinematics reads best with explicit joint indices.
 #![allow(clippy::needless_range_loop)]
 
+pub mod collision;
 pub mod fk;
 pub mod frame;
 pub mod geometry;
@@ -16,13 +17,15 @@ pub mod model;
 pub mod model_file;
 pub mod name;
 pub mod rng;
+pub mod scene;
 pub mod solver;
 pub mod table1;
 pub mod trig;
 pub mod urdf;
 pub mod wire;
 
-pub use fk::{ChainState, PoseJacobian, PositionJacobian};
+pub use collision::{Closest, Collision, LinkShape, Obstacle, Other, WorldShapes, MAX_SHAPES};
+pub use fk::{BodyFrames, ChainState, PoseJacobian, PositionJacobian};
 pub use frame::{Elementary, Frame};
 pub use model::{
     Axis, DhRow, Joint, JointKind, JointSpec, JointVector, Model, ModelBuilder, ModelError,
@@ -30,6 +33,7 @@ pub use model::{
 };
 pub use model_file::ModelFileError;
 pub use name::UnknownName;
+pub use scene::{Scene, SceneError, MAX_OBSTACLES};
 pub use solver::{
     evaluate, evaluate_into, smallest_singular_value, solve, step, validate, validate_target,
     Evaluation, Goal, InvalidInput, Method, NullSpace, Objective, Search, Solution, SolveOptions,

@@ -30,7 +30,9 @@ use std::path::{Path, PathBuf};
 use nalgebra::Vector3;
 use serde::Deserialize;
 
+use super::collision::LinkShape;
 use super::frame::{compose, Elementary, Frame};
+use super::geometry::Capsule;
 use super::model::{DhJoint, DhRow, JointKind, JointSpec, Model, ModelBuilder, ModelError};
 use super::name::UnknownName;
 
@@ -68,7 +70,23 @@ struct FileModel {
     /// The ready posture, one value per joint (angles in `angle_unit`).
     #[serde(default)]
     ready: Option<Vec<f64>>,
+    /// Link pairs allowed to touch, by the shapes' `link` names.
+    #[serde(default)]
+    allowed_collisions: Vec<[String; 2]>,
     joints: Vec<FileJoint>,
+    #[serde(default)]
+    collision: Vec<FileShape>,
+}
+
+/// A capsule on a body: `link` is `"base"` or the name of the joint that
+/// moves the body; `a`, `b` the ends of its axis in that body's frame.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FileShape {
+    link: String,
+    a: [f64; 3],
+    b: [f64; 3],
+    radius: f64,
 }
 
 #[derive(Deserialize)]
@@ -331,7 +349,46 @@ fn build(file: FileModel) -> Result<Model, ModelError> {
             .collect();
         b = b.ready(&q);
     }
-    b.build()
+    let model = b.build()?;
+    let names: Vec<String> = model.joints().iter().map(|j| j.name.clone()).collect();
+    let mut shapes = Vec::with_capacity(file.collision.len());
+    for (i, c) in file.collision.into_iter().enumerate() {
+        let body = match names.iter().position(|n| *n == c.link) {
+            Some(j) => j + 1,
+            None if c.link == "base" => 0,
+            None => {
+                return Err(invalid(
+                    format!("collision[{i}].link"),
+                    format!("\"{}\"", c.link),
+                    &format!(
+                        "\"base\" or a joint's name (the body it moves): {}",
+                        names
+                            .iter()
+                            .map(|n| format!("\"{n}\""))
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    ),
+                ))
+            }
+        };
+        shapes.push(LinkShape {
+            link: c.link,
+            body,
+            capsule: Capsule {
+                a: c.a.into(),
+                b: c.b.into(),
+                radius: c.radius,
+            },
+        });
+    }
+    if shapes.is_empty() && !file.allowed_collisions.is_empty() {
+        return Err(invalid(
+            "allowed_collisions".into(),
+            "given",
+            "pairs of links that have [[collision]] shapes; this file has none",
+        ));
+    }
+    model.with_collision(shapes, file.allowed_collisions)
 }
 
 impl Model {

@@ -9,7 +9,18 @@
 //! - `<limit lower upper velocity>`: position limits (a `continuous` joint
 //!   gets [-2 pi, 2 pi]), velocity where above 0;
 //! - `mimic`, `floating`, `planar` and `spherical` joints on the chain are
-//!   refused; off the chain (a gripper finger) they are ignored.
+//!   refused; off the chain (a gripper finger) they are ignored;
+//! - `<collision>` primitives of the chain's links, and of links fixed to
+//!   them, become capsules on the body they ride on (see [`capsules_of`]):
+//!   a capsule as it is, a cylinder as the capsule around it (with its two
+//!   end spheres, as franka_description writes a capsule, it is that
+//!   capsule), a sphere as a capsule of zero length, a box as the capsule
+//!   around it along its longest side. Meshes are not read: their links are
+//!   listed in [`Collision::unread`](crate::Collision::unread);
+//! - pairs of links allowed to touch: neighbours (one joint between them),
+//!   links that touch at the zero posture (MoveIt's "Default"), and the
+//!   `<disable_collisions link1 link2>` of a MoveIt SRDF beside the file
+//!   (`panda.srdf` for `panda.urdf`), where there is one.
 //!
 //! The chain runs from `base_link` to `tip_link`. Either may be left out:
 //! the base is then the tree's one root, and the tip the one leaf below the
@@ -34,7 +45,9 @@ use std::path::Path;
 
 use nalgebra::Vector3;
 
+use crate::collision::LinkShape;
 use crate::frame::Frame;
+use crate::geometry::Capsule;
 use crate::model::{JointKind, JointSpec, Model, ModelBuilder, ModelError};
 use crate::model_file::ModelFileError;
 
@@ -89,7 +102,16 @@ impl Model {
             path: path.to_path_buf(),
             error,
         })?;
-        Self::from_urdf_str(&text, path, chain)
+        let srdf = path.with_extension("srdf");
+        let allowed = match std::fs::read_to_string(&srdf) {
+            Ok(text) => disabled_collisions(&text).map_err(|message| ModelFileError::Syntax {
+                path: srdf.clone(),
+                message,
+            })?,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => Vec::new(),
+            Err(error) => return Err(ModelFileError::Io { path: srdf, error }),
+        };
+        Self::from_urdf_parts(&text, path, chain, &allowed)
     }
 
     /// Loads the chain `chain` of a URDF document; `path` names it in errors.
@@ -97,6 +119,16 @@ impl Model {
         text: &str,
         path: &Path,
         chain: &UrdfChain,
+    ) -> Result<Model, ModelFileError> {
+        Self::from_urdf_parts(text, path, chain, &[])
+    }
+
+    /// A URDF document and the link pairs an SRDF allows to touch.
+    fn from_urdf_parts(
+        text: &str,
+        path: &Path,
+        chain: &UrdfChain,
+        allowed: &[[String; 2]],
     ) -> Result<Model, ModelFileError> {
         if let Err((depth, line)) = xml_depth_within(text, MAX_XML_DEPTH) {
             return Err(ModelFileError::Syntax {
@@ -110,10 +142,53 @@ impl Model {
             path: path.to_path_buf(),
             message: format!("not a valid URDF document: {e}"),
         })?;
-        build(&robot, chain).map_err(|error| ModelFileError::Invalid {
+        build(&robot, chain, allowed).map_err(|error| ModelFileError::Invalid {
             path: path.to_path_buf(),
             error,
         })
+    }
+}
+
+/// The `<disable_collisions link1 link2>` pairs of a MoveIt SRDF.
+pub fn disabled_collisions(text: &str) -> Result<Vec<[String; 2]>, String> {
+    use quick_xml::events::Event;
+    if let Err((depth, line)) = xml_depth_within(text, MAX_XML_DEPTH) {
+        return Err(format!(
+            "elements nested {depth} deep at line {line}: an SRDF nests a few levels; at most {MAX_XML_DEPTH} are read"
+        ));
+    }
+    let mut reader = quick_xml::Reader::from_str(text);
+    let mut pairs = Vec::new();
+    loop {
+        let at = reader.buffer_position();
+        match reader.read_event() {
+            Err(e) => return Err(format!("not a valid SRDF document (at byte {at}): {e}")),
+            Ok(Event::Eof) => return Ok(pairs),
+            Ok(Event::Start(e) | Event::Empty(e)) if e.name().as_ref() == b"disable_collisions" => {
+                let mut link = [None, None];
+                for a in e.attributes() {
+                    let a = a.map_err(|e| format!("a <disable_collisions> at byte {at}: {e}"))?;
+                    let k = match a.key.as_ref() {
+                        b"link1" => 0,
+                        b"link2" => 1,
+                        _ => continue,
+                    };
+                    let v = a
+                        .unescape_value()
+                        .map_err(|e| format!("a <disable_collisions> at byte {at}: {e}"))?;
+                    link[k] = Some(v.into_owned());
+                }
+                match link {
+                    [Some(a), Some(b)] => pairs.push([a, b]),
+                    _ => {
+                        return Err(format!(
+                            "the <disable_collisions> at byte {at} needs both link1 and link2"
+                        ))
+                    }
+                }
+            }
+            Ok(_) => {}
+        }
     }
 }
 
@@ -218,7 +293,11 @@ fn list(names: &BTreeSet<&str>) -> String {
         .join(", ")
 }
 
-fn build(robot: &urdf_rs::Robot, chain: &UrdfChain) -> Result<Model, ModelError> {
+fn build(
+    robot: &urdf_rs::Robot,
+    chain: &UrdfChain,
+    allowed: &[[String; 2]],
+) -> Result<Model, ModelError> {
     let links: BTreeSet<&str> = robot.links.iter().map(|l| l.name.as_str()).collect();
     if links.len() != robot.links.len() {
         return Err(invalid(
@@ -374,7 +453,7 @@ fn build(robot: &urdf_rs::Robot, chain: &UrdfChain) -> Result<Model, ModelError>
         &robot.name
     });
     let mut pending = Frame::IDENTITY;
-    for j in path {
+    for &j in &path {
         let field = |f: &str| format!("joint `{}` {f}", j.name);
         let kind = match j.joint_type {
             urdf_rs::JointType::Fixed => {
@@ -436,7 +515,139 @@ fn build(robot: &urdf_rs::Robot, chain: &UrdfChain) -> Result<Model, ModelError>
         });
         pending = Frame::IDENTITY;
     }
-    builder.tool(pending).build()
+    let model = builder.tool(pending).build()?;
+    with_collision(model, robot, &path, base, allowed)
+}
+
+/// Which body each link rides on, and its frame in that body's: the chain's
+/// links, and every link fixed to one of them (off the chain too).
+fn bodies_of<'a>(
+    robot: &'a urdf_rs::Robot,
+    path: &[&'a urdf_rs::Joint],
+    base: &'a str,
+) -> Vec<(&'a str, usize, Frame)> {
+    let mut placed: Vec<(&str, usize, Frame)> = vec![(base, 0, Frame::IDENTITY)];
+    let mut body = 0;
+    let mut offset = Frame::IDENTITY;
+    for j in path {
+        if j.joint_type == urdf_rs::JointType::Fixed {
+            offset = offset.then(&pose(&j.origin));
+        } else {
+            body += 1;
+            offset = Frame::IDENTITY;
+        }
+        placed.push((j.child.link.as_str(), body, offset));
+    }
+    // Links fixed to a placed one, off the chain (a hand below the flange).
+    let mut k = 0;
+    while k < placed.len() {
+        let (link, body, at) = placed[k];
+        for j in &robot.joints {
+            if j.parent.link == link
+                && j.joint_type == urdf_rs::JointType::Fixed
+                && !placed.iter().any(|p| p.0 == j.child.link)
+            {
+                placed.push((j.child.link.as_str(), body, at.then(&pose(&j.origin))));
+            }
+        }
+        k += 1;
+    }
+    placed
+}
+
+/// The capsules of one link's `<collision>` primitives, in its body's frame
+/// (`at` the link's frame there); `false` when a mesh was left unread.
+pub fn capsules_of(link: &urdf_rs::Link, at: &Frame) -> (Vec<Capsule>, bool) {
+    let mut capsules = Vec::new();
+    let mut spheres = Vec::new();
+    let mut all_read = true;
+    for c in &link.collision {
+        let f = at.then(&pose(&c.origin));
+        let along = |half: f64, axis: Vector3<f64>, radius: f64| Capsule {
+            a: f.p - f.r * axis * half,
+            b: f.p + f.r * axis * half,
+            radius,
+        };
+        match &c.geometry {
+            urdf_rs::Geometry::Capsule { radius, length }
+            | urdf_rs::Geometry::Cylinder { radius, length } => {
+                capsules.push(along(0.5 * length, Vector3::z(), *radius))
+            }
+            urdf_rs::Geometry::Sphere { radius } => spheres.push(along(0.0, Vector3::z(), *radius)),
+            urdf_rs::Geometry::Box { size } => {
+                let s = Vector3::from(size.0);
+                let long = s.imax();
+                let mut axis = Vector3::zeros();
+                axis[long] = 1.0;
+                let mut rest = s;
+                rest[long] = 0.0;
+                capsules.push(along(0.5 * s[long], axis, 0.5 * rest.norm()));
+            }
+            urdf_rs::Geometry::Mesh { .. } => all_read = false,
+        }
+    }
+    // A sphere at an end of a capsule of its radius is that capsule's cap.
+    let near = |x: &Vector3<f64>, y: &Vector3<f64>, r: f64| (x - y).norm() <= 1e-9 * r.max(1.0);
+    spheres.retain(|s| {
+        !capsules.iter().any(|c| {
+            (s.radius - c.radius).abs() <= 1e-9 * c.radius.max(1.0)
+                && (near(&s.a, &c.a, c.radius) || near(&s.a, &c.b, c.radius))
+        })
+    });
+    capsules.extend(spheres);
+    (capsules, all_read)
+}
+
+/// The model with the collision shapes of its links; neighbours, links that
+/// touch at the zero posture, and the SRDF's pairs are allowed to touch.
+fn with_collision(
+    model: Model,
+    robot: &urdf_rs::Robot,
+    path: &[&urdf_rs::Joint],
+    base: &str,
+    srdf: &[[String; 2]],
+) -> Result<Model, ModelError> {
+    let mut shapes = Vec::new();
+    let mut unread = Vec::new();
+    for (name, body, at) in bodies_of(robot, path, base) {
+        let Some(link) = robot.links.iter().find(|l| l.name == name) else {
+            continue;
+        };
+        let (capsules, all_read) = capsules_of(link, &at);
+        if !all_read {
+            unread.push(name.to_string());
+        }
+        shapes.extend(capsules.into_iter().map(|capsule| LinkShape {
+            link: name.to_string(),
+            body,
+            capsule,
+        }));
+    }
+    // The SRDF's pairs of links this chain has shapes on; a name that is no
+    // link of the file is a mistake.
+    let mut allowed = Vec::new();
+    for (k, pair) in srdf.iter().enumerate() {
+        for name in pair {
+            if !robot.links.iter().any(|l| &l.name == name) {
+                return Err(invalid(
+                    format!("SRDF disable_collisions[{k}]"),
+                    format!("`{name}`"),
+                    "a link of the URDF beside it",
+                ));
+            }
+        }
+        if pair
+            .iter()
+            .all(|n| shapes.iter().any(|s: &LinkShape| &s.link == n))
+        {
+            allowed.push(pair.clone());
+        }
+    }
+    let model = model.with_collision(shapes.clone(), allowed.clone())?;
+    allowed.extend(model.touching_at(&model.home()));
+    let mut model = model.with_collision(shapes, allowed)?;
+    model.collision.unread = unread;
+    Ok(model)
 }
 
 #[cfg(test)]

@@ -388,3 +388,53 @@ fn errors_of_a_file_in_degrees_show_degrees() {
     let msg = err(&CHAIN.replacen("limits = [-170, 170]", "limits = [170, -170]", 1));
     assert_mentions(&msg, &["[170, -170] deg", "lower < upper"]);
 }
+
+#[test]
+fn malformed_collision_shapes_are_refused_with_what_is_allowed() {
+    let arm = |extra: &str, shapes: &str| {
+        format!(
+            "name = \"x\"\nconvention = \"chain\"\n{extra}\n[[joints]]\nname = \"j1\"\naxis = \"z\"\nlimits = [-1, 1]\n[[joints]]\nname = \"j2\"\norigin = [{{ tz = 1 }}]\naxis = \"x\"\nlimits = [-1, 1]\n{shapes}"
+        )
+    };
+    let shape = |link: &str, radius: &str| {
+        format!(
+            "[[collision]]\nlink = \"{link}\"\na = [0, 0, 0]\nb = [0, 0, 1]\nradius = {radius}\n"
+        )
+    };
+    let ok = parse(&arm(
+        "",
+        &format!("{}{}", shape("base", "0.1"), shape("j2", "0.1")),
+    ));
+    assert_eq!(ok.collision().shapes()[1].body, 2);
+    assert_eq!(ok.collision().pairs().collect::<Vec<_>>(), vec![(0, 1)]);
+    let msg = err(&arm("", &shape("j3", "0.1")));
+    assert_mentions(
+        &msg,
+        &[
+            "collision[0].link",
+            "\"j3\"",
+            "\"base\" or a joint's name",
+            "\"j1\", \"j2\"",
+        ],
+    );
+    let msg = err(&arm("", &shape("j1", "-0.1")));
+    assert_mentions(
+        &msg,
+        &["collision[0] (link `j1`) radius", "-0.1", "above 0"],
+    );
+    let msg = err(&arm("", &shape("j1", "0.1").replace("radius", "radius_m")));
+    assert_mentions(&msg, &["radius_m"]);
+    let msg = err(&arm("allowed_collisions = [[\"j1\", \"j2\"]]", ""));
+    assert_mentions(&msg, &["allowed_collisions", "has none"]);
+    let msg = err(&arm(
+        "allowed_collisions = [[\"base\", \"j9\"]]",
+        &format!("{}{}", shape("base", "0.1"), shape("j2", "0.1")),
+    ));
+    assert_mentions(&msg, &["allowed_collisions[0]", "`j9`", "`base`, `j2`"]);
+    // Allowed, the pair is not checked.
+    let m = parse(&arm(
+        "allowed_collisions = [[\"j2\", \"base\"]]",
+        &format!("{}{}", shape("base", "0.1"), shape("j2", "0.1")),
+    ));
+    assert_eq!(m.collision().pairs().count(), 0);
+}

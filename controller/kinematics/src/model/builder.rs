@@ -29,6 +29,7 @@ use super::{
     JointVector, Model, LIMIT_RANGE_ACCELERATION, LIMIT_RANGE_JERK, LIMIT_RANGE_VELOCITY,
     MAX_JOINTS,
 };
+use crate::collision::Collision;
 use crate::frame::Frame;
 
 /// Assembles a [`Model`] from joints in any of the three conventions and
@@ -308,6 +309,7 @@ impl ModelBuilder {
             max_acceleration,
             max_jerk,
             ready,
+            collision: Collision::default(),
         })
     }
 }

@@ -29,6 +29,7 @@ mod seed_arm;
 
 use nalgebra::{SVector, Vector3};
 
+use crate::collision::{Collision, LinkShape};
 use crate::frame::Frame;
 use crate::rng::SplitMix64;
 
@@ -71,6 +72,8 @@ pub struct Model {
     pub(crate) max_acceleration: JointVector,
     pub(crate) max_jerk: JointVector,
     pub(crate) ready: JointVector,
+    /// Its collision shapes (empty: not known, nothing checked).
+    pub(crate) collision: Collision,
 }
 
 impl Model {
@@ -84,6 +87,21 @@ impl Model {
     /// The model's ready posture (home unless the model names one).
     pub fn ready(&self) -> JointVector {
         self.ready
+    }
+
+    /// Its collision geometry; empty when the model has none.
+    pub fn collision(&self) -> &Collision {
+        &self.collision
+    }
+
+    /// Gives the model its collision geometry, checked against its chain.
+    pub fn with_collision(
+        mut self,
+        shapes: Vec<LinkShape>,
+        allowed: Vec<[String; 2]>,
+    ) -> Result<Model, ModelError> {
+        self.collision = Collision::new(self.dof(), shapes, allowed)?;
+        Ok(self)
     }
 
     pub fn dof(&self) -> usize {

@@ -6,7 +6,12 @@ use nalgebra::Vector3;
 use super::builder::ModelBuilder;
 use super::joint::{JointKind, JointSpec};
 use super::{JointVector, Model};
+use crate::collision::LinkShape;
 use crate::frame::Frame;
+use crate::geometry::Capsule;
+
+/// The length of each module's rod.
+const LINK: f64 = 14.0;
 
 impl Model {
     /// The 8-joint arm of the seed paper, as an elementary-transform chain
@@ -15,7 +20,6 @@ impl Model {
     /// Cone joints (odd) are limited to +-180 deg, sphere joints (even) to
     /// +-120 deg. `models/seed-arm.toml` is the same arm in modified DH form.
     pub fn seed_arm() -> Model {
-        const LINK: f64 = 14.0;
         let cone = std::f64::consts::PI;
         let sphere = 120f64.to_radians();
         let mut b = ModelBuilder::new("seed-arm");
@@ -58,6 +62,7 @@ impl Model {
         b.tool(Frame::translation(Vector3::new(0.0, 0.0, LINK)))
             .ready(&ready)
             .build()
+            .and_then(|m| m.with_collision(seed_shapes(), seed_allowed()))
             .expect("the built-in seed arm is a valid model")
     }
 
@@ -66,4 +71,51 @@ impl Model {
     pub fn seed_ready() -> JointVector {
         Model::seed_arm().ready
     }
+}
+
+/// The radius of a module's motor, a sphere at its joints (as drawn in
+/// `models/seed-arm.xml`: 3 cm).
+pub const SEED_MOTOR_RADIUS: f64 = 3.0;
+/// The radius of a link, a rod from one module to the next (2.5 cm).
+pub const SEED_ROD_RADIUS: f64 = 2.5;
+
+/// The seed arm's shapes: each module's motor, a sphere at its joints, on
+/// the body its cone joint moves (the first on the base: it never moves),
+/// and its rod, on the body its sphere joint moves.
+fn seed_shapes() -> Vec<LinkShape> {
+    let ball = |link: String, body: usize| LinkShape {
+        link,
+        body,
+        capsule: Capsule {
+            a: Vector3::zeros(),
+            b: Vector3::zeros(),
+            radius: SEED_MOTOR_RADIUS,
+        },
+    };
+    let mut shapes = vec![ball("base".into(), 0)];
+    for m in 1..=4 {
+        if m > 1 {
+            shapes.push(ball(format!("cone{m}"), 2 * m - 1));
+        }
+        shapes.push(LinkShape {
+            link: format!("sphere{m}"),
+            body: 2 * m,
+            capsule: Capsule {
+                a: Vector3::zeros(),
+                b: Vector3::new(0.0, 0.0, LINK),
+                radius: SEED_ROD_RADIUS,
+            },
+        });
+    }
+    shapes
+}
+
+/// Pairs that always touch: each rod and the next (they meet at a joint),
+/// and the first rod and the base's motor.
+fn seed_allowed() -> Vec<[String; 2]> {
+    let mut allowed = vec![["base".to_string(), "sphere1".to_string()]];
+    for m in 1..4 {
+        allowed.push([format!("sphere{m}"), format!("sphere{}", m + 1)]);
+    }
+    allowed
 }
