@@ -18,7 +18,7 @@ use nalgebra::Vector3;
 use crate::fk::{BodyFrames, ChainState};
 use crate::frame::Frame;
 use crate::geometry::{capsule_capsule, capsule_cuboid, capsule_plane, Capsule, Cuboid, Plane};
-use crate::model::{JointVector, Model, ModelError, MAX_JOINTS, MAX_REACH};
+use crate::model::{JointKind, JointVector, Model, ModelError, MAX_JOINTS, MAX_REACH};
 
 /// The most shapes an arm may have: the world shapes live in a stack array
 /// of this size in the tick.
@@ -118,6 +118,9 @@ pub struct Closest {
     /// The unit direction from `point` toward the other: motion of `point`
     /// along it shrinks the distance.
     pub toward: Vector3<f64>,
+    /// The other's closest point: of its axis for a shape, of its surface
+    /// for an obstacle.
+    pub other_point: Vector3<f64>,
 }
 
 /// An arm's collision geometry: its shapes, the pairs of them that are
@@ -274,36 +277,95 @@ impl Collision {
     /// shape to every obstacle; `None` when nothing is checked.
     pub fn closest(&self, world: &WorldShapes, obstacles: &[Obstacle]) -> Option<Closest> {
         let mut best: Option<Closest> = None;
-        let mut keep = |c: Closest| {
+        self.each(world, obstacles, |c| {
             if best.is_none_or(|b| c.distance < b.distance) {
                 best = Some(c);
             }
-        };
+        });
+        best
+    }
+
+    /// The pairs closer than `within`, nearest first, as many as `out`
+    /// holds (the nearest of them); how many were written.
+    pub fn near_into(
+        &self,
+        world: &WorldShapes,
+        obstacles: &[Obstacle],
+        within: f64,
+        out: &mut [Closest],
+    ) -> usize {
+        let mut n = 0;
+        self.each(world, obstacles, |c| {
+            if c.distance >= within || out.is_empty() {
+                return;
+            }
+            // Insert in order; the farthest falls off a full list.
+            let mut k = n.min(out.len() - 1);
+            if n == out.len() && c.distance >= out[k].distance {
+                return;
+            }
+            while k > 0 && out[k - 1].distance > c.distance {
+                out[k] = out[k - 1];
+                k -= 1;
+            }
+            out[k] = c;
+            n = (n + 1).min(out.len());
+        });
+        n
+    }
+
+    /// Every checked pair, in no promised order.
+    fn each(&self, world: &WorldShapes, obstacles: &[Obstacle], mut f: impl FnMut(Closest)) {
         for p in &self.pairs {
             let (i, j) = (p[0] as usize, p[1] as usize);
             let (d, x, y) = capsule_capsule(&world[i], &world[j]);
-            keep(Closest {
+            f(Closest {
                 distance: d,
                 shape: i,
                 other: Other::Shape(j),
                 point: x,
                 toward: unit_or_z(y - x),
+                other_point: y,
             });
         }
         for &i in &self.moving {
             let i = i as usize;
             for (k, o) in obstacles.iter().enumerate() {
                 let (d, x, toward) = o.distance(&world[i]);
-                keep(Closest {
+                f(Closest {
                     distance: d,
                     shape: i,
                     other: Other::Obstacle(k),
                     point: x,
                     toward,
+                    other_point: x + toward * (d + world[i].radius),
                 });
             }
         }
-        best
+    }
+
+    /// How a pair's distance changes with each joint at the posture `state`
+    /// was computed at (its closest points held on their bodies, which is
+    /// exact to first order while the axes are apart; an axis inside a box
+    /// has a depth with kinks): `d(q + dq) ~ d + gradient . dq`.
+    pub fn gradient(&self, state: &ChainState, c: &Closest) -> JointVector {
+        let mut g = JointVector::zeros();
+        // The point's velocity per joint, for a point on `body`: the joints
+        // before it move it.
+        let mut add = |body: usize, p: &Vector3<f64>, sign: f64| {
+            for j in 0..body.min(state.dof) {
+                let v = match state.kinds[j] {
+                    JointKind::Revolute => state.axes[j].cross(&(p - state.origins[j])),
+                    JointKind::Prismatic => state.axes[j],
+                };
+                g[j] += sign * c.toward.dot(&v);
+            }
+        };
+        add(self.shapes[c.shape].body, &c.point, -1.0);
+        if let Other::Shape(o) = c.other {
+            add(self.shapes[o].body, &c.other_point, 1.0);
+        }
+        g
     }
 }
 

@@ -4,7 +4,8 @@
 mod common;
 
 use nalgebra::Vector3;
-use rtik_kinematics::{ChainState, Frame, Model, Other, UrdfChain, MAX_JOINTS};
+use rtik_kinematics::geometry::{capsule_capsule, Capsule, Cuboid, Plane};
+use rtik_kinematics::{ChainState, Frame, Model, Obstacle, Other, UrdfChain, MAX_JOINTS};
 
 fn urdf(file: &str, tip: &str) -> Model {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -254,5 +255,112 @@ fn the_seed_arm_file_places_the_same_shapes_as_the_built_in_arm() {
             built.collision().closest(&wb, &[]).unwrap(),
         );
         assert!((cf.distance - cb.distance).abs() < 1e-9);
+    }
+}
+
+fn cell() -> Vec<Obstacle> {
+    vec![
+        Obstacle::Plane(Plane {
+            normal: Vector3::z(),
+            offset: -0.02,
+        }),
+        Obstacle::Cuboid(Cuboid {
+            centre: Vector3::new(0.5, 0.1, 0.3),
+            r: Frame::rotation(&Vector3::new(0.2, 0.5, 1.0).normalize(), 0.5).r,
+            half: Vector3::new(0.15, 0.2, 0.1),
+        }),
+        Obstacle::Capsule(Capsule {
+            a: Vector3::new(-0.3, 0.4, 0.0),
+            b: Vector3::new(-0.3, 0.4, 0.8),
+            radius: 0.05,
+        }),
+    ]
+}
+
+#[test]
+fn distance_gradients_match_central_differences() {
+    let arm = urdf("panda.urdf", "panda_hand_tcp");
+    let obstacles = cell();
+    let mut rng = rtik_kinematics::rng::SplitMix64::new(5);
+    let mut out = [arm
+        .collision()
+        .closest(&arm.world_shapes(&arm.ready()), &[])
+        .unwrap(); 64];
+    let mut checked = 0;
+    for _ in 0..100 {
+        let q = arm.random_configuration(&mut rng);
+        let state = arm.forward(&q);
+        let n =
+            arm.collision()
+                .near_into(&arm.world_shapes(&q), &obstacles, f64::INFINITY, &mut out);
+        for c in &out[..n] {
+            // An axis inside the other (deeper than the radii) has no
+            // smooth distance: the depth of a segment in a box turns at
+            // kinks. The guard acts long before.
+            let radii = arm.collision().shapes()[c.shape].capsule.radius
+                + match c.other {
+                    Other::Shape(j) => arm.collision().shapes()[j].capsule.radius,
+                    Other::Obstacle(_) => 0.0,
+                };
+            if c.distance + radii <= 1e-3 {
+                continue;
+            }
+            // The same pair's distance a little either way along each joint.
+            let pair_at = |q: &rtik_kinematics::JointVector| {
+                let w = arm.world_shapes(q);
+                match c.other {
+                    Other::Shape(j) => capsule_capsule(&w[c.shape], &w[j]).0,
+                    Other::Obstacle(k) => obstacles[k].distance(&w[c.shape]).0,
+                }
+            };
+            let g = arm.collision().gradient(&state, c);
+            let h = 1e-6;
+            for j in 0..arm.dof() {
+                let (mut qp, mut qm) = (q, q);
+                qp[j] += h;
+                qm[j] -= h;
+                let fd = (pair_at(&qp) - pair_at(&qm)) / (2.0 * h);
+                // Where two capsules' axes are parallel the closest points
+                // jump; elsewhere the distance is smooth.
+                assert!(
+                    (g[j] - fd).abs() < 1e-5 * (1.0 + fd.abs()),
+                    "joint {j}: {} vs {fd} for {c:?}",
+                    g[j]
+                );
+            }
+            checked += 1;
+        }
+    }
+    assert!(checked > 3000, "{checked}");
+}
+
+#[test]
+fn near_pairs_are_the_nearest_in_order() {
+    let arm = urdf("panda.urdf", "panda_hand_tcp");
+    let obstacles = cell();
+    let mut rng = rtik_kinematics::rng::SplitMix64::new(9);
+    let blank = arm
+        .collision()
+        .closest(&arm.world_shapes(&arm.ready()), &[])
+        .unwrap();
+    for _ in 0..200 {
+        let q = arm.random_configuration(&mut rng);
+        let w = arm.world_shapes(&q);
+        let mut all = [blank; 64];
+        let n_all = arm
+            .collision()
+            .near_into(&w, &obstacles, f64::INFINITY, &mut all);
+        // Every checked pair: 24 of the arm, 11 moving shapes x 3 obstacles.
+        assert_eq!(n_all, 24 + 11 * 3);
+        let mut want: Vec<f64> = all[..n_all].iter().map(|c| c.distance).collect();
+        want.sort_by(f64::total_cmp);
+        let within = want[10];
+        let mut few = [blank; 4];
+        let n = arm.collision().near_into(&w, &obstacles, within, &mut few);
+        assert_eq!(n, 4);
+        let got: Vec<f64> = few.iter().map(|c| c.distance).collect();
+        assert_eq!(got, want[..4].to_vec());
+        let closest = arm.collision().closest(&w, &obstacles).unwrap();
+        assert_eq!(closest.distance, want[0]);
     }
 }
