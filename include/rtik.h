@@ -26,7 +26,7 @@ extern "C" {
 
 /* ---- versions and sizes ------------------------------------------------- */
 /* Version of the byte layout of every payload; a receiver refuses another. */
-#define RTIK_LAYOUT_VERSION 15u
+#define RTIK_LAYOUT_VERSION 16u
 /* The iceoryx2 version every process must use: services refuse others. */
 #define RTIK_ICEORYX2_VERSION "0.10.0"
 /* Joint slots in the per-joint arrays; joint_count says how many are used. */
@@ -169,7 +169,15 @@ typedef enum rtik_slowing {
     RTIK_SLOWING_OVERRIDE = 3,
     RTIK_SLOWING_HALT = 4,
     RTIK_SLOWING_TIMEOUT = 5,
+    RTIK_SLOWING_COLLISION = 6,
 } rtik_slowing;
+
+/* Closest kind (docs/protocol.md, "Closest kind"), in JointCommand.closest_kind, Status.closest_kind (a uint32_t). */
+typedef enum rtik_closest_kind {
+    RTIK_CLOSEST_NONE = 0,
+    RTIK_CLOSEST_SHAPE = 1,
+    RTIK_CLOSEST_OBSTACLE = 2,
+} rtik_closest_kind;
 
 /* Reject reason (docs/protocol.md, "Reject reason"), in Status.last_reject_reason (a uint32_t). */
 typedef enum rtik_reject_reason {
@@ -254,7 +262,7 @@ typedef struct rtik_target {
     uint64_t client_id;                      /* who sent it: a number the sender picks, the same for all its targets (0 = not said); ... */
 } rtik_target;
 
-/* rtik::JointCommand, 544 bytes, alignment 8 (docs/protocol.md, "JointCommand"). */
+/* rtik::JointCommand, 568 bytes, alignment 8 (docs/protocol.md, "JointCommand"). */
 typedef struct rtik_joint_command {
 #ifdef __cplusplus
     /* the iceoryx2 C++ bindings read the payload's type name from here */
@@ -284,6 +292,11 @@ typedef struct rtik_joint_command {
     uint64_t targets_taken;                  /* targets taken from I/target since start (valid or not), this tick's included */
     uint64_t states_taken;                   /* joint states taken from I/joint_state since start, this tick's included */
     uint64_t target_client_id;               /* client_id of the target served (0 = none yet, or not said) */
+    double closest_distance;                 /* signed distance of the closest pair at q, length units (< 0: a contact's depth; 0 with closest_kind none) */
+    uint32_t closest_shape;                  /* the arm's shape of that pair (index into the model's collision shapes) */
+    uint32_t closest_other;                  /* the other: a shape's or an obstacle's index, by closest_kind */
+    uint32_t closest_kind;                   /* rtik_closest_kind */
+    uint32_t reserved_closest;               /* 0 */
 } rtik_joint_command;
 
 /* rtik::Percentiles, 32 bytes, alignment 8 (docs/protocol.md, "Percentiles"). */
@@ -298,7 +311,7 @@ typedef struct rtik_percentiles {
     uint64_t max_ns;                         /* maximum, ns */
 } rtik_percentiles;
 
-/* rtik::Status, 480 bytes, alignment 8 (docs/protocol.md, "Status"). */
+/* rtik::Status, 536 bytes, alignment 8 (docs/protocol.md, "Status"). */
 typedef struct rtik_status {
 #ifdef __cplusplus
     /* the iceoryx2 C++ bindings read the payload's type name from here */
@@ -355,6 +368,16 @@ typedef struct rtik_status {
     uint64_t targets_lost;                   /* targets missing by their senders' sequence numbers (client_id 0 excluded) */
     uint64_t halts_recovered;                /* halts and resumes taken from their copy on I/halt (the original was overwritten) */
     uint64_t wakeups_ignored;                /* clock = robot: wake-ups that were not ticks */
+    double closest_distance;                 /* the closest pair at the commanded posture, as in rtik_joint_command */
+    double stop_distance;                    /* the collision guard's stop distance (0 = guard off) */
+    uint64_t collision_stops;                /* times the guard braked the arm short of a contact */
+    uint64_t scene_version;                  /* the cell's version: 0 with none, from 1 with each scene taken */
+    uint32_t closest_shape;                  /* as in rtik_joint_command */
+    uint32_t closest_other;                  /* as in rtik_joint_command */
+    uint32_t closest_kind;                   /* rtik_closest_kind */
+    uint32_t collision_shapes;               /* collision shapes the guard checks (0 = guard off, or none) */
+    uint32_t obstacles;                      /* the cell's obstacles */
+    uint32_t reserved_collision;             /* 0 */
 } rtik_status;
 
 /* rtik::ModelInfo, 4032 bytes, alignment 8 (docs/protocol.md, "ModelInfo"). */
@@ -413,9 +436,9 @@ typedef struct rtik_joint_state {
 #define RTIK_STATIC_ASSERT(c, m) _Static_assert(c, m)
 #endif
 RTIK_STATIC_ASSERT(sizeof(rtik_target) == 304, "rtik_target: 304 bytes");
-RTIK_STATIC_ASSERT(sizeof(rtik_joint_command) == 544, "rtik_joint_command: 544 bytes");
+RTIK_STATIC_ASSERT(sizeof(rtik_joint_command) == 568, "rtik_joint_command: 568 bytes");
 RTIK_STATIC_ASSERT(sizeof(rtik_percentiles) == 32, "rtik_percentiles: 32 bytes");
-RTIK_STATIC_ASSERT(sizeof(rtik_status) == 480, "rtik_status: 480 bytes");
+RTIK_STATIC_ASSERT(sizeof(rtik_status) == 536, "rtik_status: 536 bytes");
 RTIK_STATIC_ASSERT(sizeof(rtik_model_info) == 4032, "rtik_model_info: 4032 bytes");
 RTIK_STATIC_ASSERT(sizeof(rtik_joint_state) == 416, "rtik_joint_state: 416 bytes");
 

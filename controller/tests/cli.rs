@@ -496,3 +496,41 @@ fn loop_timing_checks_its_flags_before_measuring() {
         assert!(stderr(&o).contains(says), "{args:?}: {}", stderr(&o));
     }
 }
+
+#[test]
+fn a_scene_that_is_malformed_or_runs_through_the_arm_is_refused_before_starting() {
+    let dir = std::env::temp_dir().join(format!("rtik-cli-scene-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let run = |name: &str, text: &str| {
+        let path = dir.join(name);
+        std::fs::write(&path, text).unwrap();
+        let instance = format!("cli-scene-{}-{name}", std::process::id());
+        rtik(&[
+            "run",
+            "--instance",
+            &instance,
+            "--scene",
+            path.to_str().unwrap(),
+            "--duration",
+            "1",
+        ])
+    };
+    let o = run("cone.toml", "[[obstacles]]\ntype = \"cone\"\n");
+    assert_ne!(o.status.code(), Some(0));
+    let e = stderr(&o);
+    assert!(
+        e.contains("cone.toml") && e.contains("obstacles[0].type"),
+        "{e}"
+    );
+    // A floor at 10 (seed units) runs through the first rod at home.
+    let o = run("high.toml", "floor = 10\n");
+    assert_ne!(o.status.code(), Some(0));
+    let e = stderr(&o);
+    assert!(
+        e.contains("obstacle `floor` overlaps link `sphere1` at the home posture"),
+        "{e}"
+    );
+    let o = run("fine.toml", "floor = -3\n");
+    assert!(o.status.success(), "{}", stderr(&o));
+    std::fs::remove_dir_all(&dir).unwrap();
+}

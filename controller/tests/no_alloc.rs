@@ -240,6 +240,77 @@ fn a_tick_of_the_control_core_in_every_mode_does_not_allocate() {
     );
 }
 
+/// The collision guard on, in a cell (a floor and a ball the motions run
+/// into, and the arm folding onto itself): ticks that slow, brake and hold
+/// short of contact allocate nothing either.
+#[test]
+fn a_tick_with_the_collision_guard_acting_does_not_allocate() {
+    use rtik_control::{CollisionConfig, ControlCore, CoreConfig, Nanos, Tick};
+    use rtik_kinematics::geometry::{Capsule, Plane};
+    use rtik_kinematics::{Obstacle, Scene};
+    use rtik_shared_types::{Frame, Slowing, Target, Task};
+    let arm = Model::seed_arm();
+    let cfg = CoreConfig {
+        collision: CollisionConfig {
+            enabled: true,
+            stop_distance: None,
+        },
+        ..CoreConfig::default()
+    };
+    let mut core = ControlCore::new(arm.clone(), cfg, arm.ready());
+    let cell = Scene::from_obstacles(&[
+        Obstacle::Plane(Plane {
+            normal: Vector3::z(),
+            offset: -3.0,
+        }),
+        Obstacle::Capsule(Capsule {
+            a: Vector3::new(15.0, 0.0, 30.0),
+            b: Vector3::new(15.0, 0.0, 30.0),
+            radius: 4.0,
+        }),
+    ]);
+    core.set_scene(&cell).unwrap();
+    let mut fold = arm.home();
+    fold[3] = 2.0;
+    fold[5] = 2.0;
+    let script: Vec<(u64, Target)> = vec![
+        (0, Target::position(1, 0, [30.0, 0.0, -2.0])), // in the floor
+        (
+            1500,
+            Target::twist(
+                2,
+                0,
+                Task::Position,
+                Frame::Base,
+                [20.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+                0,
+            ),
+        ),
+        (2500, Target::joints(3, 0, &fold.as_slice()[..8])), // onto itself
+        (
+            4000,
+            Target::jog(4, 0, &[0.0, 3.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0], 500_000_000),
+        ),
+    ];
+    let mut next = 0;
+    let mut slowed = 0;
+    let n = allocations_during(|| {
+        for k in 0..5000u64 {
+            let now = Nanos::from_millis(1) * k;
+            while next < script.len() && script[next].0 == k {
+                let _ = core.offer(&script[next].1, now);
+                next += 1;
+            }
+            core.tick(&Tick::at(k, now));
+            if core.slowing() == Slowing::Collision {
+                slowed += 1;
+            }
+        }
+    });
+    assert_eq!(n, 0);
+    assert!(slowed > 100, "the guard acted in {slowed} ticks");
+}
+
 /// With joint-state feedback: the wait, the first state, motion, a fault
 /// (a silent driver), its braking, a refused and a taken reset, and motion
 /// again: neither `offer`, `offer_state` nor `tick` allocates.

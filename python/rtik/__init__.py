@@ -15,7 +15,7 @@ from .wire import (  # noqa: F401
     LAYOUT_VERSION, MAX_JOINTS, ICEORYX2_VERSION, DEFAULT_INSTANCE, PAYLOADS, ENUMS,
     SERVICES, EVENT_SERVICES, Qos, EventQos, Target, JointCommand, Percentiles, Status,
     ModelInfo, JointState, State, Kind, Task, Frame, Mode, Slowing, RejectReason,
-    Feedback, Clock, FaultReason, JointKind, check_instance, service_name,
+    Feedback, Clock, FaultReason, JointKind, ClosestKind, check_instance, service_name,
 )
 from .client import (  # noqa: F401
     Client, Model, RtikError, NoController, LayoutMismatch, PortError, ControllerGone,

@@ -12,7 +12,7 @@ from ctypes import c_double, c_uint8, c_uint32, c_uint64
 from dataclasses import dataclass
 
 #: Version of the byte layout of every payload; a receiver refuses another.
-LAYOUT_VERSION = 15
+LAYOUT_VERSION = 16
 #: Joint slots in the per-joint arrays; `joint_count` says how many are used.
 MAX_JOINTS = 16
 #: Bytes of `Status.model_name` and `ModelInfo.name` (UTF-8, NUL-padded).
@@ -124,6 +124,14 @@ class Slowing(_WireEnum):
     OVERRIDE = 3
     HALT = 4
     TIMEOUT = 5
+    COLLISION = 6
+
+
+class ClosestKind(_WireEnum):
+    """What the closest pair is, in `JointCommand.closest_kind` and `Status.closest_kind`."""
+    NONE = 0
+    SHAPE = 1
+    OBSTACLE = 2
 
 
 class RejectReason(_WireEnum):
@@ -193,6 +201,7 @@ ENUMS = {
     "Frame": Frame,
     "Mode": Mode,
     "Slowing": Slowing,
+    "Closest kind": ClosestKind,
     "Reject reason": RejectReason,
     "Feedback": Feedback,
     "Clock": Clock,
@@ -288,6 +297,11 @@ class JointCommand(_Payload):
         ("targets_taken", c_uint64),
         ("states_taken", c_uint64),
         ("target_client_id", c_uint64),
+        ("closest_distance", c_double),
+        ("closest_shape", c_uint32),
+        ("closest_other", c_uint32),
+        ("closest_kind", c_uint32),
+        ("reserved_closest", c_uint32),
     ]
 
     @staticmethod
@@ -368,6 +382,16 @@ class Status(_Payload):
         ("targets_lost", c_uint64),
         ("halts_recovered", c_uint64),
         ("wakeups_ignored", c_uint64),
+        ("closest_distance", c_double),
+        ("stop_distance", c_double),
+        ("collision_stops", c_uint64),
+        ("scene_version", c_uint64),
+        ("closest_shape", c_uint32),
+        ("closest_other", c_uint32),
+        ("closest_kind", c_uint32),
+        ("collision_shapes", c_uint32),
+        ("obstacles", c_uint32),
+        ("reserved_collision", c_uint32),
     ]
 
     @staticmethod

@@ -159,6 +159,9 @@ wire_enum! {
         /// A twist or jog stream stopped (its timeout passed): ramping to
         /// rest.
         Timeout = 5 => "timeout",
+        /// Near a contact (the arm with itself or with the cell): the
+        /// motion toward it is slowed, or the arm brakes short of it.
+        Collision = 6 => "collision",
     }
 }
 
@@ -321,5 +324,19 @@ impl RejectReason {
 impl Default for Clock {
     fn default() -> Self {
         Clock::Own
+    }
+}
+
+wire_enum! {
+    /// What the closest pair is, in `JointCommand::closest_kind` and
+    /// `Status::closest_kind`.
+    ClosestKind, field "closest_kind" {
+        /// Nothing is checked: the model has no collision shapes, or the
+        /// guard is off.
+        None = 0 => "none",
+        /// Two of the arm's own shapes (`closest_shape`, `closest_other`).
+        Shape = 1 => "shape",
+        /// A shape and an obstacle of the cell (`closest_other` its index).
+        Obstacle = 2 => "obstacle",
     }
 }

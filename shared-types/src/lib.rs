@@ -40,7 +40,8 @@ mod target;
 mod ticks;
 pub use bytes::WireBytes;
 pub use enums::{
-    Clock, ControllerState, FaultReason, Feedback, Frame, Kind, Mode, RejectReason, Slowing, Task,
+    Clock, ClosestKind, ControllerState, FaultReason, Feedback, Frame, Kind, Mode, RejectReason,
+    Slowing, Task,
 };
 pub use intake::{Intake, INTAKE_CLIENTS, INTAKE_HALTS};
 pub use joint_state::*;
@@ -59,7 +60,7 @@ pub use services::*;
 
 /// Version of the byte layout of every payload below. A receiver refuses a
 /// payload whose version differs.
-pub const LAYOUT_VERSION: u32 = 15;
+pub const LAYOUT_VERSION: u32 = 16;
 
 /// Joint slots in [`JointCommand`]: the controller's model has at most this
 /// many joints; `joint_count` says how many are used.
@@ -155,6 +156,19 @@ pub struct JointCommand {
     /// a sender that gave none): sequence numbers are per client, so this
     /// and `target_sequence` name the target.
     pub target_client_id: u64,
+    /// The signed distance of the closest pair at `q` (the arm with itself,
+    /// or with the cell), length units: negative is a contact's depth; 0
+    /// when `closest_kind` is `none`.
+    pub closest_distance: f64,
+    /// The arm's shape of that pair (an index into the model's collision
+    /// shapes).
+    pub closest_shape: u32,
+    /// The other: a shape's index, or an obstacle's (by `closest_kind`).
+    pub closest_other: u32,
+    /// A [`ClosestKind`] value.
+    pub closest_kind: u32,
+    /// Zero; keeps the payload 8-byte sized.
+    pub reserved_closest: u32,
 }
 
 impl JointCommand {
@@ -177,6 +191,11 @@ impl JointCommand {
     /// The decoded [`Slowing`].
     pub fn slowing(&self) -> Result<Slowing, UnknownValue> {
         Slowing::try_from(self.slowing)
+    }
+
+    /// The decoded [`ClosestKind`].
+    pub fn closest_kind(&self) -> Result<ClosestKind, UnknownValue> {
+        ClosestKind::try_from(self.closest_kind)
     }
 }
 
@@ -207,6 +226,11 @@ impl Default for JointCommand {
             targets_taken: 0,
             states_taken: 0,
             target_client_id: 0,
+            closest_distance: 0.0,
+            closest_shape: 0,
+            closest_other: 0,
+            closest_kind: ClosestKind::None as u32,
+            reserved_closest: 0,
         }
     }
 }
@@ -358,6 +382,27 @@ pub struct Status {
     /// new joint state, a state stamped too soon, or one ahead of the wall
     /// clock).
     pub wakeups_ignored: u64,
+    /// The closest pair at the commanded posture, as in [`JointCommand`].
+    pub closest_distance: f64,
+    /// The guard's stop distance: no pair comes nearer (0: guard off).
+    pub stop_distance: f64,
+    /// Times the guard braked the arm short of a contact.
+    pub collision_stops: u64,
+    /// The cell's version: 0 with none, counting up from 1 with each one
+    /// taken.
+    pub scene_version: u64,
+    /// The arm's shape of the closest pair, as in [`JointCommand`].
+    pub closest_shape: u32,
+    /// The other of the closest pair, as in [`JointCommand`].
+    pub closest_other: u32,
+    /// A [`ClosestKind`] value.
+    pub closest_kind: u32,
+    /// The model's collision shapes the guard checks (0: guard off, or none).
+    pub collision_shapes: u32,
+    /// The cell's obstacles.
+    pub obstacles: u32,
+    /// Zero; keeps the payload 8-byte sized.
+    pub reserved_collision: u32,
 }
 
 impl Default for Status {
@@ -414,6 +459,16 @@ impl Default for Status {
             targets_lost: 0,
             halts_recovered: 0,
             wakeups_ignored: 0,
+            closest_distance: 0.0,
+            stop_distance: 0.0,
+            collision_stops: 0,
+            scene_version: 0,
+            closest_shape: 0,
+            closest_other: 0,
+            closest_kind: ClosestKind::None as u32,
+            collision_shapes: 0,
+            obstacles: 0,
+            reserved_collision: 0,
         }
     }
 }

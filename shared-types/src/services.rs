@@ -44,8 +44,8 @@ pub struct Qos {
 
 /// Subscribers a service takes at once, beside the controller's own: 32
 /// observers (monitors, recorders, dashboards) and room for the clients
-/// that drive it. A command subscriber's buffer is 1024 samples of 544
-/// bytes, so each costs about 0.5 MiB of shared memory (21 MiB for 40).
+/// that drive it. A command subscriber's buffer is 1024 samples of 568
+/// bytes, so each costs about 0.5 MiB of shared memory (23 MiB for 40).
 pub const MAX_OBSERVERS: usize = 40;
 
 /// Processes (iceoryx2 nodes) that may open one service at once.

@@ -84,7 +84,8 @@ fn payloads() -> Vec<Payload> {
             fields!(JointCommand: layout_version, state, tick, deadline_ns, publish_ns,
                 target_sequence, target_send_ns, joint_count, reserved, q, qdot, position_error,
                 orientation_error, sigma_min, tip, qddot, trajectory_time_ns, mode, slowing,
-                speed_override, wake_ns, targets_taken, states_taken, target_client_id),
+                speed_override, wake_ns, targets_taken, states_taken, target_client_id,
+                closest_distance, closest_shape, closest_other, closest_kind, reserved_closest),
         ),
         payload::<Percentiles>(
             "rtik_percentiles",
@@ -101,7 +102,9 @@ fn payloads() -> Vec<Payload> {
                 states_rejected, state_age_ns, state_error, feedback, clock, fault_reason,
                 reserved, faults, resets, states_missed, state_sequence, state_delay_ns,
                 target_client_id, rejected_client_id, rejected_sequence, stalls, targets_lost,
-                halts_recovered, wakeups_ignored),
+                halts_recovered, wakeups_ignored, closest_distance, stop_distance,
+                collision_stops, scene_version, closest_shape, closest_other, closest_kind,
+                collision_shapes, obstacles, reserved_collision),
         ),
         payload::<ModelInfo>(
             "rtik_model_info",
@@ -138,6 +141,7 @@ fn enums() -> Vec<Enum> {
         e!("rtik_frame", "RTIK_FRAME_", Frame),
         e!("rtik_mode", "RTIK_MODE_", Mode),
         e!("rtik_slowing", "RTIK_SLOWING_", Slowing),
+        e!("rtik_closest_kind", "RTIK_CLOSEST_", ClosestKind),
         e!("rtik_reject_reason", "RTIK_REJECT_", RejectReason),
         e!("rtik_feedback", "RTIK_FEEDBACK_", Feedback),
         e!("rtik_clock", "RTIK_CLOCK_", Clock),

@@ -121,7 +121,9 @@ fn payload_sizes_alignments_and_offsets_are_those_the_document_states() {
         sigma_min: "f64", tip: "[f64; 3]",
         qddot: "[f64; 16]", trajectory_time_ns: "u64",
         mode: "u32", slowing: "u32", speed_override: "f64",
-        wake_ns: "u64", targets_taken: "u64", states_taken: "u64", target_client_id: "u64"),
+        wake_ns: "u64", targets_taken: "u64", states_taken: "u64", target_client_id: "u64",
+        closest_distance: "f64", closest_shape: "u32", closest_other: "u32", closest_kind: "u32",
+        reserved_closest: "u32"),
     );
     check::<JointState>(
         &d,
@@ -153,7 +155,10 @@ fn payload_sizes_alignments_and_offsets_are_those_the_document_states() {
         feedback: "u32", clock: "u32", fault_reason: "u32", reserved: "u32", faults: "u64",
         resets: "u64", states_missed: "u64", state_sequence: "u64", state_delay_ns: "u64",
         target_client_id: "u64", rejected_client_id: "u64", rejected_sequence: "u64",
-        stalls: "u64", targets_lost: "u64", halts_recovered: "u64", wakeups_ignored: "u64"),
+        stalls: "u64", targets_lost: "u64", halts_recovered: "u64", wakeups_ignored: "u64",
+        closest_distance: "f64", stop_distance: "f64", collision_stops: "u64",
+        scene_version: "u64", closest_shape: "u32", closest_other: "u32", closest_kind: "u32",
+        collision_shapes: "u32", obstacles: "u32", reserved_collision: "u32"),
     );
     check::<ModelInfo>(
         &d,
@@ -227,6 +232,11 @@ fn qos_version_and_enumerations_are_those_the_document_states() {
     enumeration(&d, "Frame", &Frame::ALL.map(|e| (e as u32, e.name())));
     enumeration(&d, "Mode", &Mode::ALL.map(|e| (e as u32, e.name())));
     enumeration(&d, "Slowing", &Slowing::ALL.map(|e| (e as u32, e.name())));
+    enumeration(
+        &d,
+        "Closest kind",
+        &ClosestKind::ALL.map(|e| (e as u32, e.name())),
+    );
     enumeration(&d, "Feedback", &Feedback::ALL.map(|e| (e as u32, e.name())));
     enumeration(&d, "Clock", &Clock::ALL.map(|e| (e as u32, e.name())));
     enumeration(

@@ -2,11 +2,14 @@
 //! the defaults: a streamed Cartesian goal (a new one every 10 ticks, as
 //! `track` sends them), a twist stream, a jog stream, and a halted arm. The
 //! tick is the whole per-period work of the core (path, IK, output stage,
-//! the command), without the transport.
+//! the command), without the transport; each with the collision guard off
+//! and on (the arm's 8 shapes against each other and a floor).
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use rtik_control::{ControlCore, CoreConfig, Nanos, Tick};
-use rtik_kinematics::Model;
+use nalgebra::Vector3;
+use rtik_control::{CollisionConfig, ControlCore, CoreConfig, Nanos, Tick};
+use rtik_kinematics::geometry::Plane;
+use rtik_kinematics::{Model, Obstacle, Scene};
 use rtik_shared_types::{Frame, Kind, Target, Task};
 
 fn bench(c: &mut Criterion) {
@@ -47,10 +50,23 @@ fn bench(c: &mut Criterion) {
             (k == 0).then(|| Target::of_kind(Kind::Halt, 1, now))
         }),
     ];
-    for (name, script) in modes {
-        let mut core = ControlCore::new(arm.clone(), CoreConfig::default(), arm.ready());
+    let floor = Scene::from_obstacles(&[Obstacle::Plane(Plane {
+        normal: Vector3::z(),
+        offset: -3.0,
+    })]);
+    for ((name, script), guard) in modes.iter().flat_map(|m| [(*m, false), (*m, true)]) {
+        let cfg = CoreConfig {
+            collision: CollisionConfig {
+                enabled: guard,
+                stop_distance: None,
+            },
+            ..CoreConfig::default()
+        };
+        let mut core = ControlCore::new(arm.clone(), cfg, arm.ready());
+        core.set_scene(&floor).expect("a floor below the base");
         let mut k = 0u64;
-        c.bench_function(&format!("tick_{name}_seed_arm"), |b| {
+        let suffix = if guard { "_guarded" } else { "" };
+        c.bench_function(&format!("tick_{name}_seed_arm{suffix}"), |b| {
             b.iter(|| {
                 // 1 kHz.
                 let now = Nanos::from_millis(1) * k;

@@ -34,8 +34,8 @@ mod time;
 mod velocity;
 
 pub use self::core::{
-    validate_wire_target, ControlCore, CoreConfig, Counters, FeedbackConfig, ShellFigures,
-    StateRefusal, Tick, TickOutput, OVERRIDE_RATE,
+    validate_wire_target, CollisionConfig, ControlCore, CoreConfig, Counters, FeedbackConfig,
+    GuardDistances, ShellFigures, StateRefusal, Tick, TickOutput, OVERRIDE_RATE,
 };
 pub use path::{Path, PathBounds, Progress};
 pub use schedule::{RobotClock, Schedule, WakeUp, ROBOT_CLOCK_BURST};

@@ -305,6 +305,16 @@ impl JointSmoother {
         }
     }
 
+    /// The commanded state (positions, velocities, accelerations).
+    pub(crate) fn snapshot(&self) -> [JointVector; 3] {
+        [self.q, self.qd, self.qdd]
+    }
+
+    /// Back to a state [`JointSmoother::snapshot`] took.
+    pub(crate) fn restore(&mut self, s: &[JointVector; 3]) {
+        [self.q, self.qd, self.qdd] = *s;
+    }
+
     /// Takes the commanded state to a measured one: positions clamped into
     /// the limits, velocities into the velocity limits, no acceleration (a
     /// resync: the command goes on from where the arm is, without a jump

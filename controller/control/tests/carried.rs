@@ -685,8 +685,10 @@ fn moving_fast(cfg: CoreConfig) -> Rig {
     let model = Model::seed_arm();
     let mut rig = Rig::new(&model, cfg, model.ready());
     rig.run(3);
+    // The cone joints turn: the arm sweeps round, folding no further onto
+    // itself (the collision guard would slow that).
     let mut goal = model.ready();
-    for i in 0..model.dof() {
+    for i in (0..model.dof()).step_by(2) {
         goal[i] -= 2.0;
     }
     model.clamp(&mut goal);

@@ -33,6 +33,16 @@ impl Run {
         Run::new(arm, ready)
     }
 
+    /// The seed arm without its collision shapes: what the joint limits
+    /// alone do (fast motion toward its own base would also be slowed).
+    fn seed_ready_without_shapes() -> Run {
+        let arm = Model::seed_arm()
+            .with_collision(Vec::new(), Vec::new())
+            .unwrap();
+        let ready = arm.ready();
+        Run::new(arm, ready)
+    }
+
     fn now(&self) -> Nanos {
         PERIOD * self.k
     }
@@ -328,7 +338,7 @@ fn a_twist_toward_a_singularity_slows_to_a_stop_and_says_so() {
 
 #[test]
 fn a_jog_beyond_the_limits_is_scaled_down_keeping_its_direction() {
-    let mut r = Run::seed_ready();
+    let mut r = Run::seed_ready_without_shapes();
     let vmax = r.core.smoother().limits().velocity;
     let mut jog = [0.0; 8];
     jog[0] = 3.0 * vmax[0];

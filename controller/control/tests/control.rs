@@ -141,8 +141,10 @@ fn the_tip_follows_the_straight_path_within_the_configured_speed() {
 
 #[test]
 fn from_the_singular_home_posture_targets_still_converge() {
+    // (The base's origin itself is no target: the tip would sit in the
+    // base's motor, and the collision guard stops the arm short of it.)
     for t in [
-        [0.0, 0.0, 0.0],
+        [20.0, 0.0, 10.0],
         [40.0, 13.0, 0.0],
         [0.0, 6.0, 32.0],
         [-50.0, 22.0, 5.0],

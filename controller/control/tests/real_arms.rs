@@ -2,7 +2,10 @@
 //! poses (FK of configurations uniform within the limits) all converge,
 //! within the joint limits and velocity limits at every tick. The same
 //! through the real controller over shared memory is
-//! `tests/tests/controller.rs`.
+//! `tests/tests/controller.rs`. The arms here have no collision shapes:
+//! these are the IK's figures (a random posture can be in contact with
+//! the arm itself, or reached only through one; `tests/collision.rs` has
+//! the guard).
 
 use rtik_control::{ControlCore, CoreConfig, Nanos, Tick};
 use rtik_kinematics::rng::SplitMix64;
@@ -19,7 +22,10 @@ fn arm(file: &str, tip: Option<&str>) -> Model {
         base_link: None,
         tip_link: tip.map(String::from),
     };
-    Model::from_file(&path, &chain).unwrap()
+    Model::from_file(&path, &chain)
+        .unwrap()
+        .with_collision(Vec::new(), Vec::new())
+        .unwrap()
 }
 
 /// Sends `n` random reachable poses one after another, each from where the

@@ -277,7 +277,7 @@ impl Collision {
     /// shape to every obstacle; `None` when nothing is checked.
     pub fn closest(&self, world: &WorldShapes, obstacles: &[Obstacle]) -> Option<Closest> {
         let mut best: Option<Closest> = None;
-        self.each(world, obstacles, |c| {
+        self.each(world, obstacles, &[], |c| {
             if best.is_none_or(|b| c.distance < b.distance) {
                 best = Some(c);
             }
@@ -286,16 +286,18 @@ impl Collision {
     }
 
     /// The pairs closer than `within`, nearest first, as many as `out`
-    /// holds (the nearest of them); how many were written.
+    /// holds (the nearest of them); how many were written. Shape `i` and
+    /// obstacle `k` are not a pair where bit `i` of `allowed[k]` is set.
     pub fn near_into(
         &self,
         world: &WorldShapes,
         obstacles: &[Obstacle],
+        allowed: &[u32],
         within: f64,
         out: &mut [Closest],
     ) -> usize {
         let mut n = 0;
-        self.each(world, obstacles, |c| {
+        self.each(world, obstacles, allowed, |c| {
             if c.distance >= within || out.is_empty() {
                 return;
             }
@@ -315,7 +317,13 @@ impl Collision {
     }
 
     /// Every checked pair, in no promised order.
-    fn each(&self, world: &WorldShapes, obstacles: &[Obstacle], mut f: impl FnMut(Closest)) {
+    fn each(
+        &self,
+        world: &WorldShapes,
+        obstacles: &[Obstacle],
+        allowed: &[u32],
+        mut f: impl FnMut(Closest),
+    ) {
         for p in &self.pairs {
             let (i, j) = (p[0] as usize, p[1] as usize);
             let (d, x, y) = capsule_capsule(&world[i], &world[j]);
@@ -331,6 +339,9 @@ impl Collision {
         for &i in &self.moving {
             let i = i as usize;
             for (k, o) in obstacles.iter().enumerate() {
+                if allowed.get(k).is_some_and(|m| m & (1 << i) != 0) {
+                    continue;
+                }
                 let (d, x, toward) = o.distance(&world[i]);
                 f(Closest {
                     distance: d,
@@ -382,6 +393,22 @@ impl Model {
         }; MAX_SHAPES];
         self.collision.place(&bodies, &mut world);
         world
+    }
+
+    /// For each obstacle, the shapes that touch it at `q` (bit `i` for shape
+    /// `i`): at home, the pairs a cell allows (a floor under the base).
+    pub fn touching_obstacles_at(&self, q: &JointVector, obstacles: &[Obstacle]) -> Vec<u32> {
+        let world = self.world_shapes(q);
+        obstacles
+            .iter()
+            .map(|o| {
+                self.collision
+                    .moving
+                    .iter()
+                    .filter(|&&i| o.distance(&world[i as usize]).0 <= 0.0)
+                    .fold(0u32, |m, &i| m | (1 << i))
+            })
+            .collect()
     }
 
     /// The link pairs that are checked and touch (distance 0 or less) at

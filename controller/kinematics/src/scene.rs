@@ -306,6 +306,17 @@ impl Scene {
         Self::from_toml_str(&text, path)
     }
 
+    /// A scene of these obstacles, named `obstacle<N>` (not checked: for
+    /// obstacles built in code).
+    pub fn from_obstacles(obstacles: &[Obstacle]) -> Scene {
+        Scene {
+            names: (0..obstacles.len())
+                .map(|i| format!("obstacle{i}"))
+                .collect(),
+            obstacles: obstacles.to_vec(),
+        }
+    }
+
     pub fn obstacles(&self) -> &[Obstacle] {
         &self.obstacles
     }

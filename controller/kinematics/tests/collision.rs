@@ -290,9 +290,13 @@ fn distance_gradients_match_central_differences() {
     for _ in 0..100 {
         let q = arm.random_configuration(&mut rng);
         let state = arm.forward(&q);
-        let n =
-            arm.collision()
-                .near_into(&arm.world_shapes(&q), &obstacles, f64::INFINITY, &mut out);
+        let n = arm.collision().near_into(
+            &arm.world_shapes(&q),
+            &obstacles,
+            &[],
+            f64::INFINITY,
+            &mut out,
+        );
         for c in &out[..n] {
             // An axis inside the other (deeper than the radii) has no
             // smooth distance: the depth of a segment in a box turns at
@@ -349,18 +353,47 @@ fn near_pairs_are_the_nearest_in_order() {
         let mut all = [blank; 64];
         let n_all = arm
             .collision()
-            .near_into(&w, &obstacles, f64::INFINITY, &mut all);
+            .near_into(&w, &obstacles, &[], f64::INFINITY, &mut all);
         // Every checked pair: 24 of the arm, 11 moving shapes x 3 obstacles.
         assert_eq!(n_all, 24 + 11 * 3);
         let mut want: Vec<f64> = all[..n_all].iter().map(|c| c.distance).collect();
         want.sort_by(f64::total_cmp);
         let within = want[10];
         let mut few = [blank; 4];
-        let n = arm.collision().near_into(&w, &obstacles, within, &mut few);
+        let n = arm
+            .collision()
+            .near_into(&w, &obstacles, &[], within, &mut few);
         assert_eq!(n, 4);
         let got: Vec<f64> = few.iter().map(|c| c.distance).collect();
         assert_eq!(got, want[..4].to_vec());
         let closest = arm.collision().closest(&w, &obstacles).unwrap();
         assert_eq!(closest.distance, want[0]);
     }
+}
+
+#[test]
+fn shapes_touching_an_obstacle_at_home_are_allowed_to_and_skipped() {
+    let arm = urdf("panda.urdf", "panda_hand_tcp");
+    // A floor at the base's foot: link1's capsule reaches 6 cm below it.
+    let floor = [Obstacle::Plane(Plane {
+        normal: Vector3::z(),
+        offset: 0.0,
+    })];
+    let allowed = arm.touching_obstacles_at(&arm.home(), &floor);
+    let names: Vec<&str> = (0..32)
+        .filter(|i| allowed[0] & (1 << i) != 0)
+        .map(|i| arm.collision().shapes()[i].link.as_str())
+        .collect();
+    assert_eq!(names, ["panda_link1"]);
+    let w = arm.world_shapes(&arm.ready());
+    let blank = arm.collision().closest(&w, &[]).unwrap();
+    let mut out = [blank; 64];
+    let all = arm
+        .collision()
+        .near_into(&w, &floor, &[], f64::INFINITY, &mut out);
+    let skipped = arm
+        .collision()
+        .near_into(&w, &floor, &allowed, f64::INFINITY, &mut out);
+    assert_eq!(all, skipped + 1);
+    assert!(out[..skipped].iter().all(|c| c.distance > 0.0));
 }

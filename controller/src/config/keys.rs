@@ -345,6 +345,19 @@ keys! {
     /// once instead of waiting for reset (in a file: auto_resync = true).
     auto_resync: Value<bool> = core().feedback.auto_resync,
         arg(num_args = 0, default_missing_value = "true");
+    /// Collision checks every tick, the arm against itself and the cell:
+    /// motion slows and stops short of contact (in a file: collision =
+    /// true).
+    collision: Value<bool> = core().collision.enabled,
+        arg(num_args = 0, default_missing_value = "true");
+    /// The cell: obstacles in a TOML scene file (docs/collision.md).
+    scene: Option<PathBuf> = None, unset("no obstacles"),
+        arg(value_name = "FILE");
+    /// No pair of the arm and the cell comes nearer than this, in the
+    /// model's length units.
+    stop_distance: Option<f64> = None, unset("a fiftieth of half the arm's reach"),
+        arg(value_name = "LENGTH"),
+        check(|c| c.stop_distance.map_or(Ok(()), |v| positive(v, " length units")));
     /// Status messages per second (plus one on every state change).
     status_hz: Value<f64> = 10.0,
         arg(),
@@ -396,6 +409,8 @@ mod tests {
             tip_link: Some("t".into()),
             cpu: Some(0),
             duration_s: Some(1.0),
+            scene: Some("cell.toml".into()),
+            stop_distance: Some(0.01),
             ..RunConfig::default()
         })
         .unwrap()
@@ -415,7 +430,15 @@ mod tests {
             .collect();
         assert_eq!(
             unset,
-            ["model", "base_link", "tip_link", "cpu", "duration_s"]
+            [
+                "model",
+                "base_link",
+                "tip_link",
+                "cpu",
+                "scene",
+                "stop_distance",
+                "duration_s"
+            ]
         );
     }
 }

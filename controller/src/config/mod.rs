@@ -306,6 +306,10 @@ impl RunConfig {
                 auto_resync: self.auto_resync,
                 ..rtik_control::FeedbackConfig::default()
             },
+            collision: rtik_control::CollisionConfig {
+                enabled: self.collision,
+                stop_distance: self.stop_distance,
+            },
             ..rtik_control::CoreConfig::default()
         }
     }

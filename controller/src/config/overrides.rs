@@ -297,7 +297,7 @@ pub(super) mod tests {
             let (key, long) = (arg.get_id().as_str(), arg.get_long().unwrap());
             assert_eq!(flag_of(key), format!("--{long}"));
             let value = match key {
-                "lock_memory" | "auto_resync" => None,
+                "lock_memory" | "auto_resync" | "collision" => None,
                 "instance" => Some("other"),
                 "feedback" => Some("state"),
                 "clock" => Some("robot"),
@@ -306,6 +306,7 @@ pub(super) mod tests {
                 "method" => Some("seed"),
                 "start" => Some("ready"),
                 "duration_s" => Some("5"),
+                "scene" => Some("cell.toml"),
                 _ => Some("2"),
             };
             args.push(format!("--{long}"));
@@ -315,7 +316,7 @@ pub(super) mod tests {
         let overrides = parse(&args).unwrap().overrides;
         assert_eq!(
             table(&overrides).len(),
-            30,
+            33,
             "every field set: {overrides:?}"
         );
         let mut layers = Layers::default();

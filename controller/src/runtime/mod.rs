@@ -159,7 +159,26 @@ fn set_up(
     // cannot keep are refused before anything is opened.
     let n = model.dof();
     let mut announcement = model.to_wire();
-    let core = ControlCore::new(model, cfg.core_config(), start);
+    if cfg.collision {
+        if model.collision().is_empty() {
+            warnings.push(format!(
+                "the model `{}` has no collision shapes: nothing is checked for contact (give it capsules: docs/model-files.md)",
+                model.name
+            ));
+        } else if !model.collision().unread().is_empty() {
+            warnings.push(format!(
+                "links {} have collision meshes, which rtik does not read: they are not checked for contact (give them capsules: docs/model-files.md)",
+                model.collision().unread().join(", ")
+            ));
+        }
+    }
+    let mut core = ControlCore::new(model, cfg.core_config(), start);
+    if let Some(path) = &cfg.scene {
+        let scene = rtik_kinematics::Scene::from_toml_file(path)
+            .map_err(|e| StartError::Config(e.to_string()))?;
+        core.set_scene(&scene)
+            .map_err(|e| StartError::Config(format!("scene file {}: {e}", path.display())))?;
+    }
     let limits = *core.smoother().limits();
     limits
         .check(n)

@@ -89,6 +89,8 @@ pub struct CoreConfig {
     pub null_space_gain: f64,
     /// Joint-state feedback and its watchdog.
     pub feedback: FeedbackConfig,
+    /// Where motion near a contact slows and stops.
+    pub collision: super::guard::CollisionConfig,
 }
 
 impl Default for CoreConfig {
@@ -110,6 +112,10 @@ impl Default for CoreConfig {
             settle_ticks: 200,
             null_space_gain: 0.02,
             feedback: FeedbackConfig::default(),
+            collision: super::guard::CollisionConfig {
+                enabled: false,
+                stop_distance: None,
+            },
         }
     }
 }

@@ -281,6 +281,7 @@ impl ControlCore {
             return;
         };
         let o = self.override_now;
+        let mut blocked = false;
         let done = match a.phase {
             _ if a.at_goal => true,
             Phase::Path => {
@@ -295,6 +296,7 @@ impl ControlCore {
                     a.turns += 1;
                 }
                 self.follow_path(&a, s);
+                blocked = self.slow_reference(false);
                 if a.turns > MAX_TURNS {
                     // Swinging about the end: the path cannot be followed
                     // to rest there; the reference stops, and the search
@@ -311,6 +313,7 @@ impl ControlCore {
                 } else {
                     self.q = from + (to - from) * s;
                 }
+                blocked = self.slow_reference(true);
                 self.progress.done()
             }
             Phase::Search => {
@@ -320,7 +323,9 @@ impl ControlCore {
                 true
             }
         };
-        if done {
+        // Held short of a contact, the reference is not where the goal
+        // put it: no settling on it (the guard decides, `guarded_step`).
+        if !blocked && done {
             self.settle(&mut a, t);
         }
         self.active = Some(a);

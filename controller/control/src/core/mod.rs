@@ -32,11 +32,13 @@ use crate::Nanos;
 mod config;
 mod feedback;
 mod goal;
+mod guard;
 mod report;
 mod stream;
 
 pub use config::{CoreConfig, FeedbackConfig};
 pub use feedback::StateRefusal;
+pub use guard::{CollisionConfig, GuardDistances};
 
 /// How fast the override in force follows the one asked for, per second.
 pub const OVERRIDE_RATE: f64 = 2.0;
@@ -296,6 +298,8 @@ pub struct ControlCore {
     refused_since_valid: bool,
     status: Status,
     status_sequence: u64,
+    /// Slows and stops motion near a contact.
+    guard: guard::Guard,
 }
 
 impl ControlCore {
@@ -314,6 +318,7 @@ impl ControlCore {
         let max_step = limits.velocity * period_s;
         let smoother = JointSmoother::new(&model, limits, period_s, &q);
         let rest = model.ready();
+        let guard = guard::Guard::new(&model, &cfg.collision);
         let mut core = ControlCore {
             model,
             cfg,
@@ -348,6 +353,7 @@ impl ControlCore {
             refused_since_valid: false,
             status: Status::default(),
             status_sequence: 0,
+            guard,
         };
         core.status.set_model(&core.model.name);
         if core.cfg.feedback.mode == Feedback::State {
@@ -367,6 +373,41 @@ impl ControlCore {
 
     pub fn model(&self) -> &Model {
         &self.model
+    }
+
+    /// The cell, in the model's base frame (outside the tick: it copies
+    /// it). Refused, with a message naming both, where an obstacle overlaps
+    /// a link beyond the first at the home posture.
+    pub fn set_scene(&mut self, scene: &rtik_kinematics::Scene) -> Result<(), String> {
+        self.guard
+            .set_obstacles(&self.model, scene.obstacles(), scene.names())
+    }
+
+    pub fn obstacles(&self) -> &[rtik_kinematics::Obstacle] {
+        self.guard.obstacles()
+    }
+
+    /// Per obstacle, the shapes allowed to touch it (bit `i`: shape `i`):
+    /// those that touch it at the model's home posture.
+    pub fn obstacle_allowed(&self) -> &[u32] {
+        self.guard.allowed()
+    }
+
+    /// The closest pair at the commanded posture after the last tick (of
+    /// the arm's shapes, and of them and the cell); `None` for an arm
+    /// without collision shapes.
+    pub fn closest(&self) -> Option<rtik_kinematics::Closest> {
+        self.guard.closest
+    }
+
+    /// Where motion slows and stops near a contact.
+    pub fn guard_distances(&self) -> GuardDistances {
+        self.guard.distances
+    }
+
+    /// Times the guard's shield began to brake the arm short of a contact.
+    pub fn collision_stops(&self) -> u64 {
+        self.guard.stops
     }
 
     pub fn state(&self) -> ControllerState {
@@ -549,6 +590,7 @@ impl ControlCore {
         let before = self.state;
         self.q_prev = self.q;
         self.slowing = Slowing::None;
+        self.guard.slowed = false;
         let period_s = self.cfg.period.as_secs_f64();
         let step = OVERRIDE_RATE * period_s;
         self.override_now += (self.override_target - self.override_now).clamp(-step, step);
@@ -574,8 +616,17 @@ impl ControlCore {
             self.start(p);
         }
         if self.state == ControllerState::Tracking {
-            if self.stream.is_some() {
+            if let Some(s) = self.stream {
                 self.advance_stream(t);
+                let jog = matches!(s.velocity, StreamVelocity::Jog(_));
+                if self.slow_reference(jog) {
+                    // The stream's own velocity as slowed (the cap is on
+                    // speed, so it does not compound), so that it turns
+                    // back at once when asked.
+                    if let Some(s) = &mut self.stream {
+                        s.qd = (self.q - self.q_prev) / period_s;
+                    }
+                }
             } else {
                 self.advance(t);
             }
@@ -603,9 +654,9 @@ impl ControlCore {
                     self.state = ControllerState::Halted;
                 }
             }
+            self.guard.measure(&self.model, self.smoother.q());
         } else if self.state != ControllerState::Waiting {
-            let velocity = (self.q - self.q_prev) / period_s;
-            self.smoother.step(&self.q, &velocity);
+            self.guarded_step(period_s);
         }
         if self.slowing == Slowing::None
             && self.override_now < 1.0
@@ -622,6 +673,76 @@ impl ControlCore {
             state: self.state,
             publish: self.watchdog.started,
         }
+    }
+
+    /// The output one period toward the reference, the collision guard on
+    /// both: the reference's steps toward a contact slowed, and the output
+    /// braking instead where it could not stop short of one.
+    fn guarded_step(&mut self, period_s: f64) {
+        let velocity = (self.q - self.q_prev) / period_s;
+        let before = self.smoother.snapshot();
+        self.smoother.step(&self.q, &velocity);
+        let (q, qd, qdd) = (
+            *self.smoother.q(),
+            *self.smoother.qd(),
+            *self.smoother.qdd(),
+        );
+        let limits = *self.smoother.limits();
+        if self.guard.can_stop(&self.model, &limits, &q, &qd, &qdd) {
+            self.guard.braking = false;
+        } else {
+            // Braking from the state before, which could stop in time.
+            self.smoother.restore(&before);
+            self.smoother.brake();
+            self.q = *self.smoother.q();
+            if !self.guard.braking {
+                self.guard.stops += 1;
+            }
+            // The reference left where the goal put it: the goal goes on
+            // from here (not settled on a posture it is not at).
+            if let Some(a) = &mut self.active {
+                a.at_goal = false;
+            }
+            self.guard.braking = true;
+            let q = *self.smoother.q();
+            self.guard.measure(&self.model, &q);
+        }
+        // A goal held back at rest: it cannot be reached without contact.
+        let goal = self.stream.is_none() && self.active.is_some();
+        let held = self.guard.slowed || self.guard.braking;
+        self.guard.held = if goal && held && self.state == ControllerState::Tracking {
+            self.guard.held + 1
+        } else {
+            0
+        };
+        if self.guard.held >= guard::HELD_TICKS && self.smoother.at_rest() {
+            self.state = ControllerState::Unreachable;
+            self.guard.blocked = true;
+            self.guard.held = 0;
+        }
+        if held || self.guard.blocked {
+            self.slowing = Slowing::Collision;
+        }
+    }
+
+    /// Layer 1 of the guard on this tick's reference step (see
+    /// `guard.rs`); whether it slowed it.
+    fn slow_reference(&mut self, per_joint: bool) -> bool {
+        let from = self.q_prev;
+        let limits = *self.smoother.limits();
+        let period_s = self.cfg.period.as_secs_f64();
+        let (qd, qdd) = (*self.smoother.qd(), *self.smoother.qdd());
+        let slowed = self.guard.slow_step(
+            &self.model,
+            &limits,
+            period_s,
+            (&qd, &qdd),
+            &from,
+            &mut self.q,
+            per_joint,
+        );
+        self.guard.slowed |= slowed;
+        slowed
     }
 
     /// A halt: the stream (if any) ends; a goal waits for the resume.
@@ -651,6 +772,7 @@ impl ControlCore {
 
     fn start(&mut self, p: Pending) {
         self.served_client_id = p.client_id;
+        self.guard.blocked = false;
         match p.request {
             Request::Goal { target, speed } => {
                 self.stream = None;

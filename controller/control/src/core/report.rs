@@ -1,8 +1,8 @@
 //! What a tick publishes: the command, and the Status the shell sends at
 //! its rate and on every state change.
 
-use rtik_kinematics::{evaluate_into, smallest_singular_value, Goal, MAX_JOINTS};
-use rtik_shared_types::{FaultReason, RejectReason, Status};
+use rtik_kinematics::{evaluate_into, smallest_singular_value, Goal, Other, MAX_JOINTS};
+use rtik_shared_types::{ClosestKind, FaultReason, RejectReason, Status};
 
 use super::{ControlCore, ShellFigures, Tick};
 use crate::Nanos;
@@ -65,6 +65,21 @@ impl ControlCore {
         c.sigma_min = smallest_singular_value(&self.ev, &target);
         let tip = self.ev.chain.tip.p;
         c.tip = [tip.x, tip.y, tip.z];
+        (
+            c.closest_distance,
+            c.closest_shape,
+            c.closest_other,
+            c.closest_kind,
+        ) = match self.guard.closest {
+            None => (0.0, 0, 0, ClosestKind::None as u32),
+            Some(p) => {
+                let (other, kind) = match p.other {
+                    Other::Shape(j) => (j, ClosestKind::Shape),
+                    Other::Obstacle(k) => (k, ClosestKind::Obstacle),
+                };
+                (p.distance, p.shape as u32, other as u32, kind as u32)
+            }
+        };
     }
 
     /// The Status at `now`: the core's own fields, the shell's figures
@@ -148,5 +163,21 @@ impl ControlCore {
             .map_or(Nanos::MAX, |t| now.saturating_sub(t));
         s.target_age_ns = target_age.as_nanos();
         s.stale = u32::from(self.last_valid.is_some() && target_age > self.cfg.stale_after);
+        let c = &self.command;
+        s.closest_distance = c.closest_distance;
+        s.closest_shape = c.closest_shape;
+        s.closest_other = c.closest_other;
+        s.closest_kind = c.closest_kind;
+        let g = &self.guard;
+        let on = g.checks(&self.model);
+        s.stop_distance = if on { g.distances.stop } else { 0.0 };
+        s.collision_stops = g.stops;
+        s.scene_version = g.scene_version;
+        s.collision_shapes = if on {
+            self.model.collision().shapes().len() as u32
+        } else {
+            0
+        };
+        s.obstacles = g.obstacles().len() as u32;
     }
 }
