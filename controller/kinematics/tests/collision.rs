@@ -61,10 +61,11 @@ fn the_seed_arm_is_clear_at_home_and_ready_and_hits_itself_folded() {
         let d = c.closest(&arm.world_shapes(&q), &[]).unwrap();
         assert!(d.distance > 0.0, "{d:?}");
     }
-    // Straight up, the closest checked pair is a motor 14 above the base's:
-    // 14 - 2 * 3 apart.
+    // Straight up, the closest checked pairs are a motor 28 above another
+    // (each next motor, 8 apart for ever, is not checked) and a rod and the
+    // motor past the next rod's end: 28 - 6 and 14 - 5.5.
     let d = c.closest(&arm.world_shapes(&arm.home()), &[]).unwrap();
-    assert!((d.distance - 8.0).abs() < 1e-9, "{d:?}");
+    assert!((d.distance - 8.5).abs() < 1e-9, "{d:?}");
     // Folded: sphere2 and sphere3 at 120 deg bring rod 3's end, and the
     // fourth module's motor on it, back onto the base's motor: 6 deep.
     let mut q = arm.home();

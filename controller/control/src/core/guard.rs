@@ -347,7 +347,9 @@ impl Guard {
                 rtik_kinematics::Other::Shape(_) => 2.0 * bend,
                 rtik_kinematics::Other::Obstacle(_) => bend,
             };
-            c.distance + worst - arcs >= stop || worst >= 0.0
+            // (A pair whose distance the joints cannot change has a
+            // gradient of rounding size: not closing.)
+            c.distance + worst - arcs >= stop || worst >= -1e-12 * self.lever
         })
     }
 

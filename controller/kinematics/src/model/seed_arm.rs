@@ -111,11 +111,19 @@ fn seed_shapes() -> Vec<LinkShape> {
 }
 
 /// Pairs that always touch: each rod and the next (they meet at a joint),
-/// and the first rod and the base's motor.
+/// and the first rod and the base's motor; and pairs that cannot meet: each
+/// motor and the next, a rod's length apart whatever the joints do (both
+/// sit on the joint axes at its ends).
 fn seed_allowed() -> Vec<[String; 2]> {
-    let mut allowed = vec![["base".to_string(), "sphere1".to_string()]];
+    let mut allowed = vec![
+        ["base".to_string(), "sphere1".to_string()],
+        ["base".to_string(), "cone2".to_string()],
+    ];
     for m in 1..4 {
         allowed.push([format!("sphere{m}"), format!("sphere{}", m + 1)]);
+    }
+    for m in 2..4 {
+        allowed.push([format!("cone{m}"), format!("cone{}", m + 1)]);
     }
     allowed
 }
